@@ -101,6 +101,7 @@ class FrequencySchedule:
     _dense_a: FloatArray = field(init=False, repr=False)
     _dense_f: FloatArray = field(init=False, repr=False)
     _dense_u: FloatArray = field(init=False, repr=False)
+    _dense_lag: FloatArray = field(init=False, repr=False)
     _slopes: tuple[float, float] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -136,7 +137,13 @@ class FrequencySchedule:
         dense_f = np.asarray(PchipInterpolator(accels, freqs, axis=0)(dense_a), dtype=np.float64)
         ref_hz = float(np.interp(0.0, dense_a, dense_f[:, 0]))
         dense_u = (ref_hz / dense_f[:, 0]) ** EXCITATION_EXPONENT
-        for name, value in (('_dense_a', dense_a), ('_dense_f', dense_f), ('_dense_u', dense_u)):
+        # ∫ ω₁(0)/ω₁(u) du from 0 (`lag_integral`), by the trapezoid rule on the dense table
+        inverse_rate = ref_hz / dense_f[:, 0]
+        steps = 0.5 * (inverse_rate[1:] + inverse_rate[:-1]) * np.diff(dense_a)
+        cumulative = np.concatenate([[0.0], np.cumsum(steps)])
+        dense_lag = cumulative - float(np.interp(0.0, dense_a, cumulative))
+        for name, value in (('_dense_a', dense_a), ('_dense_f', dense_f), ('_dense_u', dense_u),
+                            ('_dense_lag', dense_lag)):
             object.__setattr__(self, name, _frozen(value))
         # end slopes of the excitation, for its linear continuation outside the table
         object.__setattr__(self, '_slopes', (float((dense_u[1] - dense_u[0])
@@ -235,6 +242,25 @@ class FrequencySchedule:
         if excitation > high:
             return float(self._dense_a[-1] + (excitation - high) / self._slopes[1])
         return float(np.interp(excitation, self._dense_u, self._dense_a))
+
+    def lag_integral(self, accel_mps2: float) -> float:
+        """Return ∫₀^a ω₁(0)/ω₁(u) du [m/s²], the clock's slowing summed over a move to `a`.
+
+        A scheduled shaper whose impulses have the centroid τ (clock seconds) lags a slow ramp
+        by τ / r(u) at the level u, r = ω₁(u)/ω₁(0) the clock rate; so on reaching a and
+        holding it, it has given τ · `lag_integral` (a) less velocity than the raw command
+        (what `flexlink_shaper.scheduled`'s velocity trim aims at). Outside the table the
+        frequencies are clamped, so the integrand is constant there.
+        """
+        low, high = self.range_mps2
+        ref_hz = float(np.interp(0.0, self._dense_a, self._dense_f[:, 0]))
+        if accel_mps2 < low:
+            return float(self._dense_lag[0]
+                         + (accel_mps2 - low) * ref_hz / float(self._dense_f[0, 0]))
+        if accel_mps2 > high:
+            return float(self._dense_lag[-1]
+                         + (accel_mps2 - high) * ref_hz / float(self._dense_f[-1, 0]))
+        return float(np.interp(accel_mps2, self._dense_a, self._dense_lag))
 
     def __eq__(self, other: object) -> bool:
         """Return True if both tables are identical."""

@@ -45,36 +45,72 @@ excitation domain, phase clock (this module)                                  0.
 non-causal reference: impulse times and sag gains from the final trajectory   0.06 %
 ========================================================================  ==========
 
-The first rows stop at about 1 %: the gain of the sag, not the frequency, is what the fixed ZV
+(These residuals are without the velocity trim of "What holds", which costs some.) The first
+rows stop at about 1 %: the gain of the sag, not the frequency, is what the fixed ZV
 misses most. A prediction of a_s over the span fails at the end of a ramp (it cannot know the
 ramp stops); the clock needs none. With an undamped shaper on the damped fork every row is
 worse by about 1 %: the damping matters as much as the frequency at this level.
 
 What holds
 ----------
-- Final value: exact. Every impulse train has unit sum in the clock domain and the
-  excitation transform is inverted exactly, so the output reaches the raw final value to
-  rounding.
-- Velocity: *not* exact. The integral of a_s over a move that returns to rest differs from the
-  raw one, for two reasons that are the price of the cancellation: equal excitation halves are
-  unequal acceleration halves (for a step 0 -> A and back the plateau is above A/2 both ways),
-  and a clock running slow stretches the shaped command. Measured (ZV, modes 1 + 2; tools
-  tests): 0.066 m/s after the Fig. 7 trapezoid (0.31 % of its 21 m/s), 0.40 m/s after a 1 s
+- Final value: exact. Every impulse train has unit sum in the clock domain, the excitation
+  transform is inverted exactly and the velocity trim returns to zero, so the output reaches
+  the raw final value to rounding.
+- Velocity: exact with the *velocity trim* (``velocity_trim``, shaper_node's
+  ``schedule_velocity_trim``, on by default), off by a few % without it. Two effects cost
+  velocity, both the price of the cancellation: equal excitation halves are unequal
+  acceleration halves (e is convex, so the shaped command lies above the linearly split one
+  whenever it moves: a *surplus*, for a step 0 -> A and back the plateau is above A/2 both
+  ways), and a clock running slow stretches the shaped command. No positive shaper as short as
+  ZV can avoid them: its two impulses within half a cycle must be equal parts of what rings.
+  Without the trim (ZV, modes 1 + 2; tools tests) the velocity after a move back to rest is
+  off by 0.066 m/s after the Fig. 7 trapezoid (0.31 % of its 21 m/s), 0.40 m/s after a 1 s
   ramp to a quarter of the critical acceleration (0.8 % of 48 m/s), 5.1 m/s after a 0.25 s
-  ramp to half of it (8.5 % of 60 m/s). No positive shaper as short as ZV can have both: its
-  two impulses within half a cycle must be equal parts of what rings. A fixed shaper keeps the
-  velocity exact; a position or velocity loop downstream has to take up the difference.
+  ramp to half of it (8.5 % of 60 m/s).
+
+  The trim takes them out in two steps. (1) The *split correction*: the axial channel is also
+  shaped linearly on the same clock (a second `FilterState`); the difference is the surplus
+  S(t), and minus S, mapped to the excitation domain, is fed to a third filter on the clock
+  whose output is added in the excitation domain: the surplus's area is given back, shaped
+  like every increment (so it rings no more than they do), and it returns to zero as S does,
+  so the final value stays exact. It takes out the surplus (mode-1 ZV, Fig. 7 trapezoid:
+  0.060 -> 0.0004 m/s) but lasts a shaper duration beyond the move. (2) The *settle trim*: once the
+  move and the correction have settled, the velocity balance (`velocity_balance`: the raw
+  command's integral less the output's, less the lag τ ∫₀^a du / r(u) a slow move to the level
+  a has, `FrequencySchedule.lag_integral`, τ the centroid) is what is left; a rectangle of
+  that area, one period of mode 1 at the level long (no component at its frequency), shaped
+  with the impulses stretched to the level, delivers it: each output holds its mean over one
+  output period, so on a uniform output grid the area is exact to rounding. Back at rest the
+  velocity is then the fixed shaper's to 1e-12 (tests); at a held acceleration a the output
+  lags the raw velocity by τ ∫₀^a du / r(u) (a fixed shaper: τ a), which the return to rest
+  gives back.
+
+  The price is residual: the tip follows the acceleration (its sag), so the correction's tail
+  and the trim move it after the move's last impulse, where the residual window starts.
+  Measured (mode-1 ZV, residual / unshaped, without -> with the trim): Fig. 7 ramp-hold 0.062
+  -> 0.37 %, Fig. 7 trapezoid 0.033 -> 0.27 %, trapezoid 0.5 s to half the critical
+  acceleration 1.3 -> 1.8 %, ramp-hold 0.25 s to a quarter of it 0.73 -> 3.1 %; the shaped
+  command is final 1.4-2 s after the raw one instead of 0.36 s. Alternatives tried (same
+  rows): the settle trim alone 1.1 %, 0.88 %, 4.0 %, 2.5 % (a larger trim: the surplus is left
+  to it); the correction added in the acceleration domain 0.37 %, 0.28 %, 7.0 %, 3.5 % (its
+  halves are then unequal in excitation where the sag gain moves most); a trim aimed at the
+  fixed shaper's lag τ a instead of the slow move's, 2.4 % on the Fig. 7 trapezoid.
+  Sparse input (a step, then only the node's tail) gets no split correction (it needs the
+  samples): the settle trim takes all of it.
 - Modes above the first are shaped on mode 1's clock, designed at their frequency at rest:
   they move less (mode 2: 9.15 -> 9.08 Hz at 10.576 m/s²) than mode 1's clock (-5.6 %), so
   their factor is a few % off there; a ramp of 0.25 s or longer hardly excites them.
-- Cost: one ordinary `FilterState` push and evaluation plus three table look-ups per sample:
-  41 us (ZV) and 51 us (EI2) per 6-channel sample of a 1 kHz stream on this 2-core machine,
-  against 37 us and 22 us fixed (``ShapingStream``, modes 1 + 2).
+- Cost: the 6-channel `FilterState`, two 1-channel ones (the linear axial channel, the split
+  correction) and a few table look-ups per sample. ``scripts/bench_shaper_batch.py`` (1 kHz,
+  6 channels, modes 1 + 2, ``ShapingStream`` push + output) on this 2-core machine: ZV 70 us
+  scheduled, 116 us with the velocity trim, against 22 us fixed (3.3 x and 5.4 x); EI2 75 and
+  129 us against 24 us: 12 % of one core at 1 kHz.
 
 `ShapingStream` is what the node runs: a fixed or scheduled shaper with the live changes
 between them (see its docstring).
 """
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -99,13 +135,76 @@ FloatArray = npt.NDArray[np.float64]
 AXIAL_CHANNEL = 0
 
 
+#: Velocity balance left untrimmed, per channel [unit of the command · s]: 1 um/s on the axial
+#: channel, below what a drive resolves; one trim brings it to float rounding on a uniform
+#: output grid, so a second one is rare.
+TRIM_TOLERANCE = 1e-6
+#: A surplus below this fraction of the output is float rounding, not a split [-].
+SURPLUS_ROUNDING = 1e-12
+
+
 @dataclass(frozen=True)
 class _Tick:
-    """From `time_s` on, the clock reads `clock_s` + `rate` (t - `time_s`)."""
+    """From `time_s` on, the clock reads `clock_s` + `rate` (t - `time_s`).
+
+    The filter's own output is `value` from then on; `out_integral` is that output's integral
+    from the first sample to `time_s` [unit · s].
+    """
 
     time_s: float
     clock_s: float
     rate: float
+    out_integral: FloatArray
+    value: FloatArray
+
+    def out_integral_at(self, t_s: float) -> FloatArray:
+        """Return the output's integral up to `t_s` >= `time_s` [unit · s]."""
+        result: FloatArray = self.out_integral + self.value * (t_s - self.time_s)
+        return result
+
+
+def _time_of(tick: _Tick) -> float:
+    return tick.time_s
+
+
+def _clock_of(tick: _Tick) -> float:
+    return tick.clock_s
+
+
+@dataclass(frozen=True)
+class _Trim:
+    """A velocity trim: height · Σ_i A_i [start + d_i <= t < start + d_i + width].
+
+    A rectangle of the area wanted, shaped with the filter's impulses at the frequency of the
+    level where it is added (module docstring, "What holds").
+    """
+
+    start_s: float
+    height: FloatArray
+    width_s: float
+    amplitudes: FloatArray
+    delays_s: FloatArray
+
+    @property
+    def end_s(self) -> float:
+        """Time from which the trim is zero [s]."""
+        return self.start_s + float(np.max(self.delays_s)) + self.width_s
+
+    def _area(self, t_s: float) -> float:
+        """Integral of the unit-height trim from -inf to `t_s` [s]."""
+        spans = np.clip(t_s - self.start_s - self.delays_s, 0.0, self.width_s)
+        return float(self.amplitudes @ spans)
+
+    def mean(self, t_s: float, period_s: float) -> FloatArray:
+        """Return the mean over [t_s, t_s + period_s), or the value if `period_s` is 0.
+
+        Held for one output period, as the command is, the trim then delivers its area exactly.
+        """
+        if period_s > 0.0:
+            return self.height * ((self._area(t_s + period_s) - self._area(t_s)) / period_s)
+        active = (t_s >= self.start_s + self.delays_s) & (
+            t_s < self.start_s + self.delays_s + self.width_s)
+        return self.height * float(self.amplitudes @ active)
 
 
 class ScheduledFilter:
@@ -125,6 +224,8 @@ class ScheduledFilter:
         `DEFAULT_MAX_INTERP_GAP_S`.
     level : array_like, shape (n_channels,), optional
         Raw level before the first sample, held forever; default zeros.
+    velocity_trim : bool, optional
+        Trim the velocity whenever the output settles (module docstring); default True.
 
     Raises
     ------
@@ -142,6 +243,7 @@ class ScheduledFilter:
         *,
         max_interp_gap_s: float = DEFAULT_MAX_INTERP_GAP_S,
         level: npt.ArrayLike | None = None,
+        velocity_trim: bool = True,
     ) -> None:
         self._schedule = schedule
         self._ref_hz = float(schedule.reference_frequencies_hz[0])
@@ -153,12 +255,37 @@ class ScheduledFilter:
                                'level')
         self._inner = FilterState(shaper, n_channels, max_interp_gap_s=self._gap_s,
                                   level=self._to_excitation(start))
+        # the axial channel shaped linearly on the same clock: the split's surplus is the
+        # difference (velocity trim, module docstring)
+        self._linear = FilterState(shaper, 1, max_interp_gap_s=self._gap_s,
+                                   level=start[AXIAL_CHANNEL:AXIAL_CHANNEL + 1])
+        # the split correction: minus the surplus of each output, shaped on the clock (its
+        # samples are the outputs, interpolated between them)
+        self._correction = FilterState(shaper, 1, max_interp_gap_s=math.inf)
+        # its state before the first output since the newest sample, and what the outputs
+        # since pushed (real time, clock time, value): a late sample rewinds them
+        self._correction_base: FilterState | None = None
+        self._correction_log: list[tuple[float, float, float]] = []
+        self._cache: tuple[float, int, FloatArray, float, float] | None = None
+        self._version = 0  # counts state changes, for the cache
         self._level = start
         self._last_stamp_s = -math.inf
         self._applied = start.copy()
         # ticks since the newest sample (and the one in force at it); empty: clock = real time
         self._ticks: list[_Tick] = []
         self.n_clamped = 0  # samples and outputs whose axial value lay outside the table
+        # velocity balance: the raw command's integral up to the newest sample (the filter's
+        # piecewise-linear model), the level it started from, the output period, the trim
+        self.velocity_trim = velocity_trim
+        self._raw_integral = np.zeros(n_channels)
+        self._origin = start
+        self._last_commit_s = -math.inf
+        self._period_s = 0.0
+        self._trim: _Trim | None = None
+        self.n_trims = 0  # velocity trims started
+        # clock time from which the move's own output is constant if no sample changes again
+        # (a raw command streamed at a constant value keeps pushing samples)
+        self._quiet_clock_s = -math.inf
 
     # ------------------------------------------------------------------ properties
     @property
@@ -218,13 +345,18 @@ class ScheduledFilter:
         The rate changes while the output still moves, so this is an estimate; a caller that
         keeps evaluating until it (as shaper_node's tail does) asks again and goes on.
         """
-        end_s = self._inner.tail_end_s
+        end_s = max(min(self._inner.tail_end_s, self._quiet_clock_s),
+                    self._correction.tail_end_s)  # clock seconds
+        if self._trim is not None:
+            end_s = max(end_s, self._clock_at(self._trim.end_s))  # in force after the stamp
         if end_s == -math.inf or not self._ticks:
             return end_s
         tick = self._ticks[-1]
         if end_s <= tick.clock_s:
-            return max(self._last_stamp_s, self._time_at(end_s))
-        return tick.time_s + (end_s - tick.clock_s) / tick.rate
+            end_s = max(self._last_stamp_s, self._time_at(end_s))
+        else:
+            end_s = tick.time_s + (end_s - tick.clock_s) / tick.rate
+        return end_s
 
     # ------------------------------------------------------------------ operations
     def copy(self) -> 'ScheduledFilter':
@@ -234,7 +366,11 @@ class ScheduledFilter:
         other._inner = self._inner.copy()
         other._level = self._level.copy()
         other._applied = self._applied.copy()
-        other._ticks = list(self._ticks)  # ticks are immutable
+        other._linear = self._linear.copy()
+        other._correction = self._correction.copy()
+        other._correction_log = list(self._correction_log)
+        other._ticks = list(self._ticks)  # ticks and trims are immutable
+        other._raw_integral = self._raw_integral.copy()
         return other
 
     def push(self, stamp_s: float, sample: npt.ArrayLike) -> None:
@@ -256,17 +392,36 @@ class ScheduledFilter:
             raise SampleError(msg)
         x = checked_sample(sample, self.n_channels, 'sample')
         clock_s = self._clock_at(stamp)
-        if self._last_stamp_s > -math.inf:
+        first = self._last_stamp_s == -math.inf
+        if not first:
             # the gap test runs on clock time: scale the limit by the clock's mean rate over it
             previous_s = self._inner.last_stamp_s
             span_s = stamp - self._last_stamp_s
             self._inner.max_interp_gap_s = (self._gap_s if math.isinf(self._gap_s) else
                                             self._gap_s * (clock_s - previous_s) / span_s)
+        self._rewind_correction(stamp)
         self._inner.push(clock_s, self._to_excitation(x))
+        # fed with or without the trim, so that `velocity_trim` may change at any time
+        self._linear.max_interp_gap_s = self._inner.max_interp_gap_s
+        self._linear.push(clock_s, x[AXIAL_CHANNEL:AXIAL_CHANNEL + 1])
+        if not np.array_equal(x, self._level):
+            self._quiet_clock_s = max(self._quiet_clock_s,
+                                      clock_s + self._inner.shaper.duration_s)
         self.n_clamped += not self._schedule.contains(float(x[AXIAL_CHANNEL]))
+        if not first:  # the integral of the filter's model: a ramp, or a step after a gap
+            span_s = stamp - self._last_stamp_s
+            mean = self._level if span_s > self._gap_s else 0.5 * (self._level + x)
+            self._raw_integral = self._raw_integral + mean * span_s
+        # outputs at or after the stamp are superseded; the integrals start at the first sample
+        tick = self._tick_at(stamp)
+        integral = (np.zeros(self.n_channels) if first or tick is None
+                    else tick.out_integral_at(stamp))
+        self._ticks = [_Tick(stamp, clock_s, self.rate if tick is None else tick.rate,
+                             integral, self._level if tick is None else tick.value)]
         self._level, self._last_stamp_s = x, stamp
-        in_force = [k for k in self._ticks if k.time_s <= stamp]
-        self._ticks = [_Tick(stamp, clock_s, in_force[-1].rate if in_force else self.rate)]
+        if self._trim is not None and self._trim.start_s >= stamp:
+            self._trim = None
+        self._version += 1
 
     def evaluate(self, t_s: float) -> FloatArray:
         """Return the shaped output at `t_s` [s] without advancing the clock.
@@ -280,22 +435,60 @@ class ScheduledFilter:
         if t < self._last_stamp_s:
             msg = f't_s must be >= the newest sample stamp ({self._last_stamp_s!r} s), got {t_s!r}'
             raise SampleError(msg)
-        y = self._inner.evaluate(self._clock_at(t))
-        y[AXIAL_CHANNEL] = self._schedule.accel_from_excitation(float(y[AXIAL_CHANNEL]))
+        y = self._shaped(t)[0].copy()
+        trim = self._trim_at(t)
+        if trim is not None:
+            y += trim.mean(t, self._period_s)
         return y
 
-    def commit(self, t_s: float, applied: npt.ArrayLike) -> None:
+    def commit(self, t_s: float, applied: npt.ArrayLike, own: npt.ArrayLike | None = None) -> None:
         """Record that `applied` [unit of the command] is the command in force from `t_s` [s].
 
         Outputs already made at or after `t_s` are superseded.
+
+        Parameters
+        ----------
+        t_s : float
+            Time from which `applied` is in force [s].
+        applied : array_like, shape (n_channels,)
+            The command the fork gets: it sets the clock rate.
+        own : array_like, shape (n_channels,), optional
+            This filter's share of it, ``evaluate(t_s)`` (default `applied`): what the velocity
+            balance integrates when several filters are summed (`ShapingStream`).
         """
         t = float(t_s)
         value = np.asarray(applied, dtype=np.float64).reshape(-1)
+        mine = value if own is None else np.asarray(own, dtype=np.float64).reshape(-1)
+        trim = self._trim_at(t)
+        if trim is not None and trim is not self._trim:
+            self._trim, self.n_trims = trim, self.n_trims + 1
         clock_s = self._clock_at(t)
-        self._ticks = [k for k in self._ticks if k.time_s < t]
-        self._ticks.append(_Tick(t, clock_s, self._rate_at(value)))
+        tick = self._tick_at(t)
+        integral = np.zeros(self.n_channels) if tick is None else tick.out_integral_at(t)
+        if t > self._last_commit_s:
+            self._period_s = t - self._last_commit_s if self._last_commit_s > -math.inf else 0.0
+        self._last_commit_s = t
+        _, surplus, main = self._shaped(t)
+        correction = 0.0
+        if self.velocity_trim and surplus:
+            correction = (self._schedule.excitation(main - surplus)
+                          - self._schedule.excitation(main))
+        if clock_s > self._correction.last_stamp_s and correction != self._correction.level[0]:
+            if self._correction_base is None:
+                self._correction_base = self._correction.copy()
+            self._correction.push(clock_s, [correction])
+            self._correction_log.append((t, clock_s, correction))
+            self._quiet_clock_s = max(self._quiet_clock_s,
+                                      clock_s + self._correction.shaper.duration_s)
+        rate = self._rate_at(value)
+        self._ticks = self._ticks[:bisect.bisect_left(self._ticks, t, key=_time_of)]
+        last = self._ticks[-1] if self._ticks else None
+        if last is None or last.rate != rate or not np.array_equal(last.value, mine):
+            # a tick like the last one would change nothing: the tail at rest adds none
+            self._ticks.append(_Tick(t, clock_s, rate, integral, mine.copy()))
         self._applied = value.copy()
         self.n_clamped += not self._schedule.contains(float(value[AXIAL_CHANNEL]))
+        self._version += 1
 
     def output(self, t_s: float) -> FloatArray:
         """Return the output at `t_s` [s] and commit it: the value the fork gets from then on.
@@ -311,7 +504,30 @@ class ScheduledFilter:
 
     def settled(self, t_s: float) -> bool:
         """Return True if the output is constant from `t_s` [s] on (exact, unlike the tail)."""
-        return self._clock_at(float(t_s)) >= self._inner.tail_end_s
+        t = float(t_s)
+        return self._inner_settled(t) and self._trim_at(t) is None
+
+    def velocity_balance(self, t_s: float) -> FloatArray:
+        """Return what the output owes the raw command in velocity at `t_s` [unit · s].
+
+        That is ∫ (raw - output) dt from the first sample to `t_s` (the raw held after the
+        newest sample, the output held from each commit) less the lag the same shaper would
+        have at rest frequencies, (x - x0) (τ + period / 2): its centroid τ and the zero-order
+        hold of the output, x0 the level the filter started from. A fixed shaper's balance is
+        zero whenever its output has settled; the trim makes this one's so.
+        """
+        t = float(t_s)
+        tick = self._tick_at(t)
+        out = np.zeros(self.n_channels) if tick is None else tick.out_integral_at(t)
+        raw = self._raw_integral + self._level * (t - self._last_stamp_s)
+        centroid_s = self._inner.shaper.centroid_s
+        lag = (self._level - self._origin) * (centroid_s + 0.5 * self._period_s)
+        lag[AXIAL_CHANNEL] += centroid_s * (
+            self._schedule.lag_integral(float(self._level[AXIAL_CHANNEL]))
+            - self._schedule.lag_integral(float(self._origin[AXIAL_CHANNEL]))
+            - float(self._level[AXIAL_CHANNEL] - self._origin[AXIAL_CHANNEL]))
+        result: FloatArray = raw - out - lag
+        return result
 
     def change_shaper(self, shaper: Shaper, stamp_s: float) -> None:
         """Put `shaper` (clock seconds) in force, with `FilterState.change_shaper`'s handover.
@@ -322,9 +538,83 @@ class ScheduledFilter:
             If `stamp_s` is not finite or earlier than `last_stamp_s`.
         """
         stamp = finite_float('stamp_s', stamp_s, 's', SampleError)
-        self._inner.change_shaper(shaper, max(self._inner.last_stamp_s, self._clock_at(stamp)))
+        at_s = max(self._inner.last_stamp_s, self._clock_at(stamp))
+        self._inner.change_shaper(shaper, at_s)
+        self._linear.change_shaper(shaper, at_s)
+        self._correction.change_shaper(shaper, max(at_s, self._correction.last_stamp_s))
+        self._quiet_clock_s = max(self._quiet_clock_s, self._inner.tail_end_s)
+        self._version += 1
 
     # ------------------------------------------------------------------ internals
+    def _shaped(self, t_s: float) -> tuple[FloatArray, float, float]:
+        """Return the output at `t_s` [s] without the trim, its surplus and main part [m/s²].
+
+        Cached: commit asks for what evaluate computed a moment before.
+        """
+        if self._cache is not None and self._cache[:2] == (t_s, self._version):
+            return self._cache[2], self._cache[3], self._cache[4]
+        clock_s = self._clock_at(t_s)
+        y = self._inner.evaluate(clock_s)
+        excitation = float(y[AXIAL_CHANNEL])
+        main = self._schedule.accel_from_excitation(excitation)
+        surplus = 0.0
+        if self.velocity_trim:
+            surplus = main - float(self._linear.evaluate(clock_s)[0])
+            # rounding once the move has settled must not keep feeding changes
+            if abs(surplus) <= SURPLUS_ROUNDING * max(1.0, abs(main)):
+                surplus = 0.0
+        correction = (float(self._correction.level[0])
+                      if clock_s >= self._correction.tail_end_s  # at rest: skip the sum
+                      else float(self._correction.evaluate(
+                          max(clock_s, self._correction.last_stamp_s))[0]))
+        y[AXIAL_CHANNEL] = self._schedule.accel_from_excitation(excitation + correction)
+        self._cache = (t_s, self._version, y, surplus, main)
+        return y, surplus, main
+
+    def _rewind_correction(self, stamp_s: float) -> None:
+        """Drop the correction samples of outputs at or after `stamp_s` [s] (superseded)."""
+        if self._correction_log and self._correction_log[-1][0] >= stamp_s:
+            assert self._correction_base is not None
+            self._correction = self._correction_base
+            for t_s, clock_s, value in self._correction_log:
+                if t_s < stamp_s:
+                    self._correction.push(clock_s, [value])
+        self._correction_base, self._correction_log = None, []
+
+    def _inner_settled(self, t_s: float) -> bool:
+        """Return True if the move's output and its split correction are constant from `t_s`."""
+        clock_s = self._clock_at(t_s)
+        return (clock_s >= min(self._inner.tail_end_s, self._quiet_clock_s)
+                and self._correction.level[0] == 0.0 and clock_s >= self._correction.tail_end_s)
+
+    def _trim_at(self, t_s: float) -> _Trim | None:
+        """Return the trim in force at `t_s` [s]: the current one, one due now, or None.
+
+        A trim is due when the shaped move has settled (the inner filter's last impulse is
+        past) and the velocity balance exceeds `TRIM_TOLERANCE`; it starts at `t_s`.
+        """
+        if self._trim is not None and t_s < self._trim.end_s:
+            return self._trim
+        if (not self.velocity_trim or self._last_stamp_s == -math.inf
+                or not self._inner_settled(t_s)):
+            return None
+        balance = self.velocity_balance(t_s)
+        if not np.any(np.abs(balance) > TRIM_TOLERANCE):
+            return None
+        # one period of mode 1 at the level: a rectangle that long has no component at its
+        # frequency, and the impulses (stretched to the level) cancel it once more and take
+        # the other modes
+        accel = float(self._level[AXIAL_CHANNEL])
+        width_s = 1.0 / self._schedule.first_frequency_hz(accel)
+        inner = self._inner.shaper
+        return _Trim(t_s, balance / width_s, width_s, inner.amplitudes,
+                     inner.times_s / self._rate_at(self._level))
+
+    def _tick_at(self, t_s: float) -> _Tick | None:
+        """Return the newest tick at or before `t_s` [s], or None."""
+        index = bisect.bisect_right(self._ticks, t_s, key=_time_of)
+        return self._ticks[index - 1] if index else None
+
     def _to_excitation(self, x: FloatArray) -> FloatArray:
         u = x.copy()
         u[AXIAL_CHANNEL] = self._schedule.excitation(float(x[AXIAL_CHANNEL]))
@@ -337,20 +627,13 @@ class ScheduledFilter:
         """Clock reading at `t_s` [s] (>= the newest sample's stamp, or before any tick)."""
         if not self._ticks:
             return t_s  # nothing happened yet: clock and real time agree
-        tick = self._ticks[0]
-        for candidate in self._ticks[1:]:
-            if candidate.time_s > t_s:
-                break
-            tick = candidate
+        tick = self._ticks[max(0, bisect.bisect_right(self._ticks, t_s, key=_time_of) - 1)]
         return tick.clock_s + tick.rate * (t_s - tick.time_s)
 
     def _time_at(self, clock_s: float) -> float:
         """Real time [s] at which the clock reads `clock_s` (inverse of `_clock_at`)."""
-        tick = self._ticks[0]
-        for candidate in self._ticks[1:]:
-            if candidate.clock_s > clock_s:
-                break
-            tick = candidate
+        index = bisect.bisect_right(self._ticks, clock_s, key=_clock_of)
+        tick = self._ticks[max(0, index - 1)]
         return tick.time_s + (clock_s - tick.clock_s) / tick.rate
 
 
@@ -385,6 +668,8 @@ class ShapingStream:
         Schedule the shaper follows; None for a fixed shaper.
     max_interp_gap_s : float, optional
         Largest sample gap interpolated linearly [s]; default `DEFAULT_MAX_INTERP_GAP_S`.
+    velocity_trim : bool, optional
+        `ScheduledFilter`'s velocity trim for scheduled parts; default True.
 
     Raises
     ------
@@ -399,19 +684,34 @@ class ShapingStream:
         *,
         schedule: FrequencySchedule | None = None,
         max_interp_gap_s: float = DEFAULT_MAX_INTERP_GAP_S,
+        velocity_trim: bool = True,
     ) -> None:
+        self._velocity_trim = velocity_trim
         self._parts: list[Part] = [self._part(shaper, schedule, n_channels, max_interp_gap_s,
                                               None)]
         self._levels: list[FloatArray] = []  # x_s of each superposed change, oldest first
         self._last_stamp_s = -math.inf
         self._clamped_before = 0  # clamped counts of parts already dropped
+        self._trims_before = 0  # and their trim counts
 
-    @staticmethod
-    def _part(shaper: Shaper, schedule: FrequencySchedule | None, n_channels: int,
+    def _part(self, shaper: Shaper, schedule: FrequencySchedule | None, n_channels: int,
               gap_s: float, level: FloatArray | None) -> Part:
         if schedule is None:
             return FilterState(shaper, n_channels, max_interp_gap_s=gap_s, level=level)
-        return ScheduledFilter(shaper, schedule, n_channels, max_interp_gap_s=gap_s, level=level)
+        return ScheduledFilter(shaper, schedule, n_channels, max_interp_gap_s=gap_s, level=level,
+                               velocity_trim=self._velocity_trim)
+
+    @property
+    def velocity_trim(self) -> bool:
+        """Scheduled parts keep the velocity exact (`ScheduledFilter`); live."""
+        return self._velocity_trim
+
+    @velocity_trim.setter
+    def velocity_trim(self, value: bool) -> None:
+        self._velocity_trim = bool(value)
+        for part in self._parts:
+            if isinstance(part, ScheduledFilter):
+                part.velocity_trim = self._velocity_trim
 
     @property
     def scheduled(self) -> bool:
@@ -434,6 +734,12 @@ class ShapingStream:
         """Samples and outputs whose axial value lay outside the schedule's table."""
         return self._clamped_before + sum(p.n_clamped for p in self._parts
                                           if isinstance(p, ScheduledFilter))
+
+    @property
+    def n_trims(self) -> int:
+        """Velocity trims started (`ScheduledFilter`)."""
+        return self._trims_before + sum(p.n_trims for p in self._parts
+                                        if isinstance(p, ScheduledFilter))
 
     @property
     def last_stamp_s(self) -> float:
@@ -480,18 +786,20 @@ class ShapingStream:
         SampleError
             If `t_s` is not finite or earlier than `last_stamp_s`.
         """
-        y = self._parts[-1].evaluate(t_s)
-        for part, level in zip(self._parts[:-1], self._levels, strict=True):
-            y = y + part.evaluate(max(t_s, part.last_stamp_s)) - level
-        for part in self._parts:
+        owns = [part.evaluate(max(t_s, part.last_stamp_s)) for part in self._parts[:-1]]
+        owns.append(self._parts[-1].evaluate(t_s))
+        y = owns[-1] + sum((own - level for own, level in zip(owns, self._levels, strict=False)),
+                           np.zeros(owns[-1].size))
+        for part, own in zip(self._parts, owns, strict=True):
             if isinstance(part, ScheduledFilter):
-                part.commit(t_s, y)
+                part.commit(t_s, y, own)
         # a part that has played out holds its change level: it and the level cancel
         while len(self._parts) > 1 and _settled(self._parts[0], t_s):
             dropped = self._parts.pop(0)
             self._levels.pop(0)
             if isinstance(dropped, ScheduledFilter):
                 self._clamped_before += dropped.n_clamped
+                self._trims_before += dropped.n_trims
         return y
 
     def change(self, shaper: Shaper, schedule: FrequencySchedule | None, stamp_s: float) -> None:

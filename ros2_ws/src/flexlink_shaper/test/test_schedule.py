@@ -114,7 +114,7 @@ def test_a_step_plateaus_at_the_excitation_midpoint_for_half_a_cycle_there(sched
     """ZV on the excitation: level m with e(m) = mean e, for 1 / (2 f₁(m)) of real time."""
     accel = 40.0
     shaper = design_shaper('zv', schedule.reference_frequencies_hz[0])
-    f = ScheduledFilter(shaper, schedule, 1, max_interp_gap_s=0.0)
+    f = ScheduledFilter(shaper, schedule, 1, max_interp_gap_s=0.0, velocity_trim=False)
     f.push(0.0, [accel])
     dt = 1e-4
     times = np.arange(1, 8000) * dt
@@ -186,7 +186,9 @@ def test_scheduled_zv_cancels_what_the_fixed_zv_leaves(schedule, accel, ramp_s):
     raw = np.clip(stamps / ramp_s, 0.0, 1.0) * accel
     shaper = design_shaper('zv', F0_HZ)
     fixed = stream_fixed(FilterState(shaper, 1), stamps, raw[:, None])[:, 0]
-    scheduled = stream(ScheduledFilter(shaper, schedule, 1), stamps, raw)[:, 0]
+    # the split and the clock alone (the velocity trim is tested below)
+    scheduled = stream(ScheduledFilter(shaper, schedule, 1, velocity_trim=False),
+                       stamps, raw)[:, 0]
     assert scheduled[-1] == pytest.approx(accel, rel=1e-12)  # final value exact
     none_r, fixed_r = residual(raw, accel, dt), residual(fixed, accel, dt)
     sched_r = residual(scheduled, accel, dt)
@@ -210,9 +212,10 @@ def test_final_value_is_exact_on_every_channel(schedule):
     assert_allclose(y, samples[-1], rtol=0.0, atol=1e-12)
 
 
-def test_tail_end_is_where_the_output_stops_changing(schedule):
+@pytest.mark.parametrize('trim', [False, True])
+def test_tail_end_is_where_the_output_stops_changing(schedule, trim):
     shaper = design_shaper('zv', schedule.reference_frequencies_hz[0])
-    f = ScheduledFilter(shaper, schedule, 1)
+    f = ScheduledFilter(shaper, schedule, 1, velocity_trim=trim)
     stamps = np.arange(60) / RATE_HZ
     stream(f, stamps, np.clip(stamps / 0.5, 0.0, 1.0) * 30.0)
     t, outputs = stamps[-1], []
@@ -220,11 +223,15 @@ def test_tail_end_is_where_the_output_stops_changing(schedule):
         t += 1.0 / RATE_HZ
         outputs.append(f.output(t)[0])
     assert outputs[-1] == pytest.approx(30.0, rel=1e-12)
-    assert f.output(t + 0.3)[0] == outputs[-1]
-    # like the fixed filter's, the tail ends a shaper duration (real time at the final
-    # level) after the newest sample, within an output period
+    assert f.settled(t) and f.output(t + 0.3)[0] == outputs[-1]
+    # like the fixed filter's, the move's tail ends a shaper duration (real time at the final
+    # level) after the last change of the raw command (0.5 s; constant samples follow); with
+    # the trim, the split correction plays out (another duration), then the trim, one period
+    # of mode 1 at the level shaped likewise
     real_s = shaper.duration_s * schedule.reference_frequencies_hz[0] / law_hz(30.0)
-    assert t == pytest.approx(stamps[-1] + real_s, abs=1.0 / RATE_HZ)
+    trim_s = (real_s + 1.0 / law_hz(30.0) + real_s) if trim else 0.0
+    assert f.n_trims == int(trim)
+    assert t == pytest.approx(0.5 + real_s + trim_s, abs=2.0 / RATE_HZ)
 
 
 def test_a_late_input_rewinds_provisional_outputs(schedule):
@@ -320,3 +327,89 @@ def test_stream_keeps_the_velocity_exact_handover_between_fixed_shapers():
     assert_allclose(got, want, rtol=0.0, atol=0.0)
     with pytest.raises(SampleError, match=r'^stamp_s'):
         s.push(stamps[-1], [0.0])
+
+
+# --------------------------------------------------------------------------- the velocity trim
+
+def closed_move(accel, ramp_s, rest_s=4.0):
+    """Trapezoid 0 -> accel -> 0 (ramps of ramp_s, 0.5 s plateau), then rest: stamps, raw."""
+    stamps = np.arange(int((2.0 * ramp_s + 0.5 + rest_s) * RATE_HZ)) / RATE_HZ
+    up = np.clip(stamps / ramp_s, 0.0, 1.0) - np.clip((stamps - ramp_s - 0.5) / ramp_s, 0.0, 1.0)
+    return stamps, accel * up
+
+
+@pytest.mark.parametrize(('accel', 'ramp_s'), [(10.576, 1.0), (40.0, 0.5)])
+def test_the_trim_makes_a_closed_move_velocity_exact(schedule, accel, ramp_s):
+    """Back at rest the velocity is the fixed shaper's to rounding; without the trim it is not."""
+    dt = 1.0 / RATE_HZ
+    stamps, raw = closed_move(accel, ramp_s)
+    shaper = design_shaper('zv', F0_HZ)
+    fixed = stream_fixed(FilterState(shaper, 1), stamps, raw[:, None])[:, 0]
+    trimmed = ScheduledFilter(shaper, schedule, 1)
+    out = stream(trimmed, stamps, raw)[:, 0]
+    free = stream(ScheduledFilter(shaper, schedule, 1, velocity_trim=False), stamps, raw)[:, 0]
+    speed = float(np.sum(raw) * dt)
+    error, free_error = (float(np.sum(y - fixed) * dt) for y in (out, free))
+    print(f'a {accel} ramp {ramp_s}: velocity off by {free_error:.3g} m/s without the trim, '
+          f'{error:.2g} with it ({trimmed.n_trims} trims), of {speed:.1f} m/s')
+    assert abs(free_error) >= 1e-3 * speed  # the split and the clock do cost velocity
+    assert abs(error) <= 1e-10 * speed
+    assert trimmed.n_trims >= 1 and trimmed.settled(stamps[-1])
+    assert out[-1] == pytest.approx(0.0, abs=1e-12)
+    assert abs(trimmed.velocity_balance(stamps[-1])[0]) <= 1e-9
+    # the trim costs residual, but the scheduled ZV still beats the fixed one by far
+    fixed_r, trimmed_r = residual(fixed, 0.0, dt), residual(out, 0.0, dt)
+    assert trimmed_r <= 0.3 * fixed_r
+
+
+def test_a_step_is_trimmed_in_the_tail_to_the_lag_at_its_level(schedule):
+    """Sparse input (one step, then only the node's tail): the balance ends at zero."""
+    shaper = design_shaper('zv', F0_HZ)
+    f = ScheduledFilter(shaper, schedule, 1)
+    f.push(0.0, [30.0])
+    t = 0.0
+    while t < f.tail_end_s:
+        t += 1.0 / RATE_HZ
+        y = f.output(t)[0]
+    assert y == pytest.approx(30.0, rel=1e-12) and f.n_trims >= 1
+    # the lag is the one a slow move to 30 m/s^2 has: centroid x the clock's slowing
+    lag = shaper.centroid_s * schedule.lag_integral(30.0) + 30.0 * 0.5 / RATE_HZ
+    assert lag > shaper.centroid_s * 30.0  # slower than at rest
+    assert abs(f.velocity_balance(t)[0]) <= 1e-9
+    assert 30.0 * t - sum_held_outputs(f, t) == pytest.approx(lag, rel=1e-9)
+
+
+def sum_held_outputs(f, t):
+    """The output's integral from the first sample to t (what the balance integrates)."""
+    return float(f._tick_at(t).out_integral_at(t)[0])
+
+
+def test_a_late_input_supersedes_a_trim_in_the_provisional_tail(schedule):
+    shaper = design_shaper('zv', F0_HZ)
+    f = ScheduledFilter(shaper, schedule, 1)
+    f.push(0.0, [20.0])
+    t = 0.0
+    while not f.n_trims:
+        t += 1.0 / RATE_HZ
+        f.output(t)
+    late = t + 0.5 / RATE_HZ
+    quick = f.copy()  # the late sample came in time: no provisional outputs after the trim
+    for k in range(1, 11):  # the trim runs in the provisional tail
+        f.output(t + k / RATE_HZ)
+    for g in (f, quick):
+        g.push(late, [5.0])
+    assert_allclose([f.output(late + k / RATE_HZ) for k in range(300)],
+                    [quick.output(late + k / RATE_HZ) for k in range(300)], rtol=1e-12)
+
+
+def test_the_stream_switches_the_trim_live(schedule):
+    stamps, raw = closed_move(20.0, 0.5)
+    s = ShapingStream(design_shaper('zv', F0_HZ), 1, schedule=schedule)
+    assert s.velocity_trim
+    s.velocity_trim = False
+    out = stream(s, stamps, raw)
+    assert s.n_trims == 0 and out[-1, 0] == pytest.approx(0.0, abs=1e-12)
+    s.velocity_trim = True
+    more = 0.0 + stamps[-1] + np.arange(1, 400) / RATE_HZ
+    stream(s, more, np.zeros(more.size))
+    assert s.n_trims >= 1  # the balance left is trimmed once it is on again
