@@ -128,3 +128,43 @@ def test_schedule_changes_live_and_bad_tables_are_refused(link) -> None:
     link.wait_for(lambda: link.status[-1].clamped_commands >= 1)
     link.wait_for(lambda: link.shaped[-1].accel.linear.x == pytest.approx(25.0, rel=1e-12))
     assert link.proc.popen.poll() is None
+
+
+def closed_move_velocity(link, start_s: float) -> tuple[float, float]:
+    """Send 0 -> 20 -> 0 m/s^2 (0.5 s ramps) at start_s; return raw and shaped velocity [m/s].
+
+    Both are the held commands' integrals: the outputs come on the 100 Hz grid of the input
+    and of the tail (output_rate_hz), so each holds for 1 / RATE_HZ.
+    """
+    n = 250
+    stamps_ns = round(start_s * NS_PER_S) + np.arange(n) * round(NS_PER_S / RATE_HZ)
+    t = np.arange(n) / RATE_HZ
+    raw = 20.0 * (np.clip(t / 0.5, 0.0, 1.0) - np.clip((t - 0.7) / 0.5, 0.0, 1.0))
+    before = len(link.shaped)
+    link.send(stamps_ns, raw)
+    # the tail ends once the move, its split correction and the trim have played out: no
+    # output for a second (the tail publishes at 100 Hz while it runs)
+    seen = {'count': -1, 'since': time.monotonic()}
+
+    def quiet() -> bool:
+        if len(link.shaped) != seen['count']:
+            seen['count'], seen['since'] = len(link.shaped), time.monotonic()
+        return len(link.shaped) > before + n and time.monotonic() - seen['since'] > 1.0
+
+    link.wait_for(quiet)
+    assert link.shaped[-1].accel.linear.x == pytest.approx(0.0, abs=1e-12)
+    answers = {s: a for s, a in link.answers().items() if s >= stamps_ns[0]}
+    return float(np.sum(raw)) / RATE_HZ, sum(answers.values()) / RATE_HZ
+
+
+def test_the_velocity_trim_through_the_node(link) -> None:
+    raw, shaped = closed_move_velocity(link, 5.0)
+    assert shaped == pytest.approx(raw, rel=1e-9)  # exact, as a fixed shaper's
+    ros = link.ros
+    bad = ros.set_remote('shaper_node', [Parameter('schedule_velocity_trim', value=1.0)])[0]
+    assert bad.successful is False and 'BOOL' in bad.reason  # rclpy's type check
+    off = [Parameter('schedule_velocity_trim', value=False)]
+    assert ros.set_remote('shaper_node', off)[0].successful is True
+    raw, shaped = closed_move_velocity(link, 20.0)
+    assert abs(shaped - raw) >= 1e-3 * raw  # the split's surplus stays
+    assert link.proc.popen.poll() is None

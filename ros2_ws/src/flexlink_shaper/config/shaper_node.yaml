@@ -16,6 +16,8 @@ shaper_node:
     schedule_accelerations_mps2: [-48.0, -24.0, 0.0, 24.0, 48.0]
     # Frequency schedule, row-major: entry i * n_modes + j is mode j + 1 at schedule_accelerations_mps2[i]. [Hz]
     schedule_frequencies_hz: [1.787, 1.632, 1.461, 1.266, 1.035]
+    # On the schedule, keep the velocity exact: correct the excitation split's surplus and trim what is left once the output settles (flexlink_shaper.scheduled); false: shortest tail, velocity off by up to a few %.
+    schedule_velocity_trim: true
     # A shaper lasting longer than this is refused. [s]
     max_delay_s: 5.0
     # Rate of the shaped output while the input is silent (tail). [Hz]

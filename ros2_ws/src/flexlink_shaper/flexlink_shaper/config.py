@@ -101,6 +101,7 @@ class ShaperConfig:
     schedule: bool = False
     schedule_accelerations_mps2: tuple[float, ...] = DEFAULT_SCHEDULE_ACCELERATIONS_MPS2
     schedule_frequencies_hz: tuple[float, ...] = DEFAULT_SCHEDULE_FREQUENCIES_HZ
+    schedule_velocity_trim: bool = True
     max_delay_s: float = 5.0
     output_rate_hz: float = 100.0
     max_interp_gap_s: float = 0.05  # 5 periods of a 100 Hz command stream
@@ -117,7 +118,7 @@ class ShaperConfig:
         if self.executor not in EXECUTORS:
             msg = f'executor must be one of {EXECUTORS}, got {self.executor!r}'
             raise ShaperConfigError(msg)
-        for name in ('enabled', 'schedule'):
+        for name in ('enabled', 'schedule', 'schedule_velocity_trim'):
             if not isinstance(getattr(self, name), bool):
                 msg = f'{name} must be a bool, got {getattr(self, name)!r}'
                 raise ShaperConfigError(msg)
@@ -287,6 +288,9 @@ PARAMS: tuple[ParamSpec, ...] = (
          'mode j + 1 at schedule_accelerations_mps2[i].',
          constraints='a multiple of len(schedule_accelerations_mps2) entries, '
                      'len(frequencies_hz) columns with schedule; mode 1 strictly decreasing'),
+    _row('schedule_velocity_trim', 'On the schedule, keep the velocity exact: correct the '
+         "excitation split's surplus and trim what is left once the output settles "
+         '(flexlink_shaper.scheduled); false: shortest tail, velocity off by up to a few %.'),
     _row('max_delay_s', 'A shaper lasting longer than this is refused.', read_only=True),
     _row('output_rate_hz', 'Rate of the shaped output while the input is silent (tail).'),
     _row('max_interp_gap_s', 'Larger sample gaps are steps, smaller ones ramps.'),

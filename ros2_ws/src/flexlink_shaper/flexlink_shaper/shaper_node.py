@@ -58,7 +58,8 @@ class ShaperNode(Node):
         self._config = config_from_params(declare_table(self, PARAMS))  # invalid: no start
         self._filter = ShapingStream(build_shaper(self._config), N_CHANNELS,
                                      schedule=build_schedule(self._config),
-                                     max_interp_gap_s=self._config.max_interp_gap_s)
+                                     max_interp_gap_s=self._config.max_interp_gap_s,
+                                     velocity_trim=self._config.schedule_velocity_trim)
         self._accepted = self._rejected = self._rejected_params = self._clamped = 0
         self._last_rejection = ''
         self._frame_id = ''
@@ -173,6 +174,7 @@ class ShaperNode(Node):
         now_s = max(self._filter.last_stamp_s, self._output_ns / NS_PER_S)
         self._filter.change(build_shaper(self._config), build_schedule(self._config), now_s)
         self._filter.max_interp_gap_s = self._config.max_interp_gap_s
+        self._filter.velocity_trim = self._config.schedule_velocity_trim
         if old.qos_depth != self._config.qos_depth:
             self._open_topics()
         if (old.output_rate_hz, old.status_rate_hz) != (self._config.output_rate_hz,
