@@ -8,6 +8,10 @@
    the general ``method='interp'`` path, needed for irregular stamps, is timed too.
 2. Streaming: `FilterState.push` + `evaluate` per sample for a 6-channel stream (the six
    components of geometry_msgs/Accel) at 1 kHz with the same 2-mode shaper.
+3. Scheduled streaming: shaper_node's `ShapingStream` (push + output per sample, 6 channels,
+   1 kHz, trapezoid moves to 10.576 m/s² on the axial channel) fixed, and on the κ = 0.10
+   fork's frequency schedule with and without the velocity trim; ratios against the fixed
+   stream of the same run.
 
 Times are the best of several repeats (``time.perf_counter``); nothing is estimated.
 
@@ -22,6 +26,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from flexlink_shaper.filter import FilterState, shape_batch
+from flexlink_shaper.schedule import FrequencySchedule, symmetric_accelerations_mps2
+from flexlink_shaper.scheduled import ShapingStream
 from flexlink_shaper.shapers import Shaper, design_multimode
 from scipy.signal import oaconvolve
 
@@ -92,6 +98,44 @@ def bench_stream(shaper: Shaper, n_samples: int) -> float:
     return per_sample_us
 
 
+def fork_schedule() -> FrequencySchedule:
+    """The κ = 0.10 fork's two modes against the acceleration (eq. 29 form, ω² linear in a)."""
+    accels = symmetric_accelerations_mps2(48.0, 21)
+    critical_mps2 = (96.3, 1140.0)  # where each mode's ω² reaches zero [m/s²]
+    freqs = np.stack([f * np.sqrt(1.0 - accels / c) for f, c in zip(MODES_HZ, critical_mps2,
+                                                                      strict=True)], axis=1)
+    return FrequencySchedule(accels, freqs)
+
+
+def bench_scheduled(kind: str, n_samples: int, repeats: int) -> None:
+    """Print the per-sample cost of the node's stream, fixed and scheduled [µs]."""
+    period_s = 1.0 / RATE_HZ
+    schedule = fork_schedule()
+    shaper = design_multimode(kind, MODES_HZ, [DAMPING], 0.05)
+    t = np.arange(n_samples) * period_s
+    cycle = np.mod(t, 4.0)  # a trapezoid every 4 s: ramps of 1 s, 1 s plateau
+    axial = 10.576 * (np.clip(cycle, 0.0, 1.0) - np.clip(cycle - 2.0, 0.0, 1.0))
+    samples = np.zeros((n_samples, 6))
+    samples[:, 0] = axial
+
+    def run(schedule_in: FrequencySchedule | None, trim: bool) -> Callable[[], None]:
+        def go() -> None:
+            stream = ShapingStream(shaper, 6, schedule=schedule_in, velocity_trim=trim)
+            for k in range(n_samples):
+                stream.push(t[k], samples[k])
+                stream.output(t[k])
+        return go
+
+    fixed, _ = best_of(run(None, False), repeats)
+    free, _ = best_of(run(schedule, False), repeats)
+    trimmed, _ = best_of(run(schedule, True), repeats)
+    us = 1e6 / n_samples
+    print(f'  {kind} x 2 modes: fixed {us * fixed:.1f} us/sample, scheduled '
+          f'{us * free:.1f} ({free / fixed:.2f} x fixed), scheduled with the velocity trim '
+          f'{us * trimmed:.1f} ({trimmed / fixed:.2f} x fixed, '
+          f'{100 * trimmed / n_samples * RATE_HZ:.1f} % of one core at {RATE_HZ:g} Hz)')
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run both benchmarks; return 0 (the numbers are the result, not a pass/fail)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -109,6 +153,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f'  goal batch <= {GOAL_RATIO} x oaconvolve: {"met" if all(met) else "NOT met"}')
     print('streaming filter:')
     bench_stream(shaper, args.stream_samples)
+    print(f'node stream (ShapingStream), {args.stream_samples} samples, best of '
+          f'{max(1, args.repeats // 2)}:')
+    for kind in ('zv', 'ei2'):
+        bench_scheduled(kind, args.stream_samples, max(1, args.repeats // 2))
     return 0
 
 

@@ -39,6 +39,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from beam_args import OneLineArgumentParser, add_beam_arguments, beam_spec_from_args
 from flexlink_shaper.errors import FlexlinkError, ShaperConfigError
 from flexlink_shaper.schedule import FREQUENCIES_NAME, FrequencySchedule
@@ -88,6 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
     sched.add_argument('--schedule-frequency-hz', type=float, nargs='+', metavar='F',
                        help='its frequencies [Hz], row-major: all modes at the first '
                             'acceleration, then the next')
+    sched.add_argument('--no-velocity-trim', dest='velocity_trim', action='store_false',
+                       help='schedule_velocity_trim false: no velocity trim (shortest tail, '
+                            'velocity off after the move)')
     beam = parser.add_argument_group('fork (as flexlink modes)')
     add_beam_arguments(beam)
     beam.add_argument('--modal-damping', type=float, nargs='+',
@@ -223,6 +228,11 @@ def summary(model: BeamModel, options: ShaperOptions, run: SimulationRun) -> dic
         'base_frequencies_hz': model.base_frequencies_hz.tolist(),
         'critical_acceleration_mps2': model.critical_accel_mps2,
         'scheduled': run.schedule is not None,
+        'velocity_trim': run.schedule is not None and run.velocity_trim,
+        'final_s': run.final_s,
+        # what the fork's base gains in velocity over the run (the held commands' integral)
+        'velocity_change_mps': float(np.sum(run.beam.applied_accel_mps2)
+                                     * (run.beam.time_s[1] - run.beam.time_s[0])),
     }
 
 
@@ -302,7 +312,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             options = scheduled_options(options, schedule)
         run = run_pipeline(model, profile, options.shaper, duration_s=args.duration_s,
                            command_rate_hz=args.command_rate_hz, sim_rate_hz=args.sim_rate_hz,
-                           schedule=schedule)
+                           schedule=schedule, velocity_trim=args.velocity_trim)
         result = summary(model, options, run)
         if args.plot:
             types = ', '.join(sorted(set(options.types)))

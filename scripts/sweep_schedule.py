@@ -10,17 +10,21 @@ Every row is one move on one fork, run with `flexlink_tools.simulation.run_pipel
 twin of command_generator -> shaper_node -> sim_node) without a shaper and with each of
 ZV, ZVD, EI2 (V = 0.001) at the fork's base frequencies and scheduled ZV and scheduled ZVD
 (shaper_node ``schedule`` on the fork's own frequency schedule, `model_schedule`). All shape
-modes 1 + 2 with the fork's modal damping; the last column, scheduled ZV1, shapes mode 1 only
-(what ramps of 0.25 s or longer excite) and so saves mode 2's share of the delay. The grid:
+modes 1 + 2 with the fork's modal damping; scheduled ZV1 shapes mode 1 only (what ramps of
+0.25 s or longer excite) and so saves mode 2's share of the delay. The scheduled columns keep
+the velocity exact (``schedule_velocity_trim``, the default); the last, ZV1 free, is scheduled
+ZV1 without it: less residual, but the velocity is off after the move. The grid:
 ramp times 0.25 to 3 s; ramp-hold and trapezoid (1 s plateau); plateau accelerations 0.11
 (the paper's Fig. 7, 10.576 m/s² on the bare fork), 0.25 and 0.5 of the fork's critical
 acceleration; payloads 0 and 50 % of the fork's mass on its outer half.
 
-Residuals are in % of the unshaped one; delays are from the raw command's end until the
-shaped one is final [s]. The goal of issue 6, checked per row: scheduled ZV beats fixed ZV,
-and reaches within 2x EI2's residual at a third of EI2's delay or less (marks +/-), and the
-same for scheduled ZV1. The last lines count where it holds and where not. ``--json`` writes
-every row; ``--plot`` a PNG of the residuals.
+Residuals are in % of the unshaped one, over the window that starts at the delay (trims
+included); delays are from the raw command's end until the shaped move is final [s] (its last
+impulse; a velocity trim's small pulse follows, reported as ``final_s`` in the JSON). The goal
+of issue 6, checked per row: scheduled ZV beats fixed ZV, and reaches within 2x EI2's residual
+at a third of EI2's delay or less (marks +/-), and the same for scheduled ZV1 and ZV1 free.
+The last lines count where it holds and where not. ``--json`` writes every row; ``--plot`` a
+PNG of the residuals.
 """
 
 import argparse
@@ -56,7 +60,7 @@ DELAY_FRACTION = 1.0 / 3.0
 DELAY_TOL_S = 1e-9
 FIXED = ('zv', 'zvd', 'ei2')
 SCHEDULED = ('zv', 'zvd')
-COLUMNS = ('none', 'ZV', 'ZVD', 'EI2', 'sched ZV', 'sched ZVD', 'sched ZV1')
+COLUMNS = ('none', 'ZV', 'ZVD', 'EI2', 'sched ZV', 'sched ZVD', 'sched ZV1', 'ZV1 free')
 
 
 @dataclass(frozen=True)
@@ -84,31 +88,39 @@ def run_case(case: Case) -> dict[str, Any]:
     zeta = tuple(float(z) for z in model.spec.damping_ratios)
     schedule: FrequencySchedule = model_schedule(model)
     ref_hz = schedule.reference_frequencies_hz
-    runs: dict[str, tuple[Shaper | None, FrequencySchedule | None]] = {'none': (None, None)}
+    runs: dict[str, tuple[Shaper | None, FrequencySchedule | None, bool]] = {
+        'none': (None, None, True)}
     for name in FIXED:
-        runs[name.upper()] = (design_multimode(name, base_hz, zeta, EI2_TOLERANCE), None)
+        runs[name.upper()] = (design_multimode(name, base_hz, zeta, EI2_TOLERANCE), None, True)
     for name in SCHEDULED:
-        runs[f'sched {name.upper()}'] = (design_multimode(name, ref_hz, zeta), schedule)
+        runs[f'sched {name.upper()}'] = (design_multimode(name, ref_hz, zeta), schedule, True)
     # mode 1 only: all that ramps of 0.25 s and longer excite, without mode 2's extra delay
     first = FrequencySchedule(schedule.accelerations_mps2, schedule.frequencies_hz[:, :1])
-    runs['sched ZV1'] = (design_multimode('zv', ref_hz[:1], zeta[:1]), first)
-    residual_m, delay_s = {}, {}
-    for label, (shaper, sched) in runs.items():
-        run = run_pipeline(model, profile, shaper, schedule=sched)
+    zv1 = design_multimode('zv', ref_hz[:1], zeta[:1])
+    runs['sched ZV1'] = (zv1, first, True)
+    runs['ZV1 free'] = (zv1, first, False)
+    residual_m, delay_s, final_s = {}, {}, {}
+    for label, (shaper, sched, trim) in runs.items():
+        run = run_pipeline(model, profile, shaper, schedule=sched, velocity_trim=trim)
         residual_m[label], delay_s[label] = run.residual_p2p_m, run.delay_s
+        final_s[label] = run.final_s
     ratio = {k: v / residual_m['none'] for k, v in residual_m.items()}
+
+    def goal(column: str) -> bool:
+        return bool(ratio[column] < ratio['ZV']
+                    and ratio[column] <= RESIDUAL_FACTOR * ratio['EI2']
+                    and delay_s[column] <= DELAY_FRACTION * delay_s['EI2'] + DELAY_TOL_S)
+
     beats_zv = bool(ratio['sched ZV'] < ratio['ZV'])
     near_ei2 = bool(ratio['sched ZV'] <= RESIDUAL_FACTOR * ratio['EI2'])
     short = bool(delay_s['sched ZV'] <= DELAY_FRACTION * delay_s['EI2'] + DELAY_TOL_S)
-    one = bool(ratio['sched ZV1'] < ratio['ZV']
-               and ratio['sched ZV1'] <= RESIDUAL_FACTOR * ratio['EI2']
-               and delay_s['sched ZV1'] <= DELAY_FRACTION * delay_s['EI2'] + DELAY_TOL_S)
     return {'profile': case.kind.value, 'ramp_s': case.ramp_s,
             'accel_fraction': case.accel_fraction, 'accel_mps2': accel,
             'payload_fraction': case.payload_fraction, 'payload_kg': model.spec.payload_kg,
-            'residual_m': residual_m, 'ratio': ratio, 'delay_s': delay_s,
+            'residual_m': residual_m, 'ratio': ratio, 'delay_s': delay_s, 'final_s': final_s,
             'beats_zv': beats_zv, 'near_ei2': near_ei2, 'short': short,
-            'goal': beats_zv and near_ei2 and short, 'goal_mode1': one}
+            'goal': beats_zv and near_ei2 and short, 'goal_mode1': goal('sched ZV1'),
+            'goal_free': goal('ZV1 free')}
 
 
 def cases(quick: bool) -> list[Case]:
@@ -128,7 +140,7 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     width = 10 * len(COLUMNS[1:])
     units = (f'{"":<10}{"[s]":>5}{"[-]":>7}{"[m/s2]":>7}{"[%]":>5} | '
              + f'{"residual [% of none]":^{width}} | {"delay [s]":^{width}} |')
-    lines = [head.replace('| goal', '| goal (ZV, ZV1)'), units, '-' * len(head)]
+    lines = [head.replace('| goal', '| goal (ZV, ZV1, free)'), units, '-' * len(head)]
     for r in rows:
         marks = ''.join('+' if r[k] else '-' for k in ('beats_zv', 'near_ei2', 'short'))
         lines.append(
@@ -137,10 +149,10 @@ def format_table(rows: list[dict[str, Any]]) -> str:
             + ''.join(f'{100 * r["ratio"][c]:>10.3g}' for c in COLUMNS[1:]) + ' | '
             + ''.join(f'{r["delay_s"][c]:>10.3f}' for c in COLUMNS[1:])
             + f' | {marks} {"yes" if r["goal"] else "no"}'
-            + f' {"yes" if r["goal_mode1"] else "no"}')
+            + f' {"yes" if r["goal_mode1"] else "no"} {"yes" if r["goal_free"] else "no"}')
     n = len(rows)
     count = {k: sum(r[k] for r in rows)
-             for k in ('beats_zv', 'near_ei2', 'short', 'goal', 'goal_mode1')}
+             for k in ('beats_zv', 'near_ei2', 'short', 'goal', 'goal_mode1', 'goal_free')}
     share = [r['delay_s']['sched ZV'] / r['delay_s']['EI2'] for r in rows]
     lines += ['', 'goal marks: sched ZV beats ZV / within 2x of EI2 / at most a third of '
               "EI2's delay",
@@ -151,7 +163,11 @@ def format_table(rows: list[dict[str, Any]]) -> str:
               "fixed ZV's (both at the base frequencies); the fork rings slower while it "
               'accelerates, and a ZV at its true frequency is that much longer.',
               f'sched ZV1 (mode 1 only) meets the whole goal in {count["goal_mode1"]} of {n} '
-              'rows.']
+              f'rows; without the velocity trim (ZV1 free) in {count["goal_free"]}.',
+              'with the trim the shaped command is final '
+              f'{min(r["final_s"]["sched ZV1"] for r in rows):.2f} to '
+              f'{max(r["final_s"]["sched ZV1"] for r in rows):.2f} s after the raw end (ZV1; '
+              'its move is done at the delay, a small shaped pulse trims the velocity after).']
     misses = [r for r in rows if not r['goal_mode1']]
     if misses:
         lines.append('sched ZV1 misses it: ' + '; '.join(
@@ -183,8 +199,9 @@ def plot_sweep(rows: list[dict[str, Any]], path: str) -> None:
 
     # fixed ZVD is in the table; the plot leaves it out to stay readable
     styles = {'ZV': ('tab:blue', 'ZV (fixed)'), 'EI2': ('tab:orange', 'EI2, V = 0.001 (fixed)'),
-              'sched ZV': ('tab:red', 'scheduled ZV'), 'sched ZVD': ('tab:purple',
-                                                                   'scheduled ZVD')}
+              'sched ZV': ('tab:red', 'scheduled ZV'),
+              'sched ZVD': ('tab:purple', 'scheduled ZVD'),
+              'ZV1 free': ('tab:green', 'scheduled ZV1, no velocity trim')}
     dashes = dict(zip(ACCEL_FRACTIONS, ('-', '--', ':'), strict=True))
     figure, grid = plt.subplots(len(KINDS), len(PAYLOAD_FRACTIONS), figsize=(12.0, 8.5),
                                 sharex=True, sharey=True, squeeze=False)
@@ -215,7 +232,7 @@ def plot_sweep(rows: list[dict[str, Any]], path: str) -> None:
                 axes.set_ylabel('residual vibration [% of unshaped]')
             if i == len(KINDS) - 1:
                 axes.set_xlabel('ramp time [s]')
-    figure.legend(loc='lower center', ncol=4, fontsize='x-small')
+    figure.legend(loc='lower center', ncol=5, fontsize='x-small')
     figure.suptitle('Fixed vs frequency-scheduled shapers (modes 1 + 2, modal damping 0.01)')
     figure.tight_layout(rect=(0.0, 0.1, 1.0, 0.97))
     figure.savefig(path, dpi=110)

@@ -123,8 +123,9 @@ def test_sweep_prints_the_goal_and_writes_its_plot(tmp_path):
     rows = json.loads(rows_file.read_text())
     fig7 = next(r for r in rows if r['payload_fraction'] == 0.0 and r['ramp_s'] == 1.0)
     assert fig7['ratio']['sched ZV'] <= 0.005 < fig7['ratio']['ZV']
-    assert fig7['ratio']['sched ZV'] <= 2.0 * fig7['ratio']['EI2']
-    assert fig7['goal_mode1'] is True
+    assert fig7['ratio']['ZV1 free'] <= 2.0 * fig7['ratio']['EI2']
+    assert fig7['goal_free'] is True
+    assert fig7['final_s']['sched ZV1'] > fig7['delay_s']['sched ZV1']  # the trim follows
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     bad = run_script('sweep_schedule.py', '--quick', '--plot', '/nonexistent/dir/x.png')
     assert bad.returncode != 0 and 'cannot write' in bad.stderr
@@ -139,9 +140,17 @@ def simulate_json(*args: str) -> dict:
 
 def test_simulate_schedule_options():
     fixed = simulate_json('--type', 'zv', '--damping', '0.01')
-    own = simulate_json('--type', 'zv', '--damping', '0.01', '--schedule')
+    trimmed = simulate_json('--type', 'zv', '--damping', '0.01', '--schedule')
+    own = simulate_json('--type', 'zv', '--damping', '0.01', '--schedule', '--no-velocity-trim')
     assert fixed['scheduled'] is False and own['scheduled'] is True
+    assert trimmed['velocity_trim'] is True and own['velocity_trim'] is False
+    assert own['residual_p2p_m'] < trimmed['residual_p2p_m'] < 0.1 * fixed['residual_p2p_m']
     assert own['residual_p2p_m'] < 0.05 * fixed['residual_p2p_m']
+    # a ramp-hold: the trim sets the velocity the fork has at the hold to the lag of a slow
+    # move there, so the two differ; the final value is the same
+    assert trimmed['velocity_change_mps'] != pytest.approx(own['velocity_change_mps'], rel=1e-6)
+    assert trimmed['final_s'] > own['final_s'] == pytest.approx(own['shaper_duration_s'],
+                                                                abs=0.011)
     assert own['design_frequencies_hz'] == pytest.approx([1.4606], rel=1e-4)
     assert own['window_start_s'] == pytest.approx(1.0 + own['shaper_duration_s'])
     # the same schedule given as a table (one mode, mode 1 of the fork at five points)
@@ -149,7 +158,8 @@ def test_simulate_schedule_options():
     grid = [-40.0, -20.0, 0.0, 20.0, 40.0]
     table = [str(model.natural_frequencies_hz(a)[0]) for a in grid]
     given = simulate_json('--type', 'zv', '--damping', '0.01', '--schedule-accel-mps2',
-                          *map(str, grid), '--schedule-frequency-hz', *table)
+                          *map(str, grid), '--schedule-frequency-hz', *table,
+                          '--no-velocity-trim')
     # five rows 20 m/s^2 apart interpolate the fork less closely than the model's 21
     assert own['residual_p2p_m'] < given['residual_p2p_m'] < 0.05 * fixed['residual_p2p_m']
 
@@ -168,3 +178,11 @@ def test_simulate_bad_schedules_are_one_line_errors(args, text):
     assert done.returncode != 0 and 'Traceback' not in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1
     assert text in done.stderr, done.stderr
+
+
+def test_the_shaper_benchmark_prints_the_scheduled_stream_cost():
+    done = run_script('bench_shaper_batch.py', '--samples', '3000', '--stream-samples', '3000',
+                      '--repeats', '1')
+    assert done.returncode == 0, done.stderr
+    lines = [line for line in done.stdout.splitlines() if 'with the velocity trim' in line]
+    assert len(lines) == 2 and all('x fixed' in line for line in lines), done.stdout

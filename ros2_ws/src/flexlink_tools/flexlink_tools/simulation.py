@@ -208,18 +208,21 @@ def shape_scheduled(
     shaper: Shaper,
     schedule: FrequencySchedule,
     max_interp_gap_s: float = DEFAULT_MAX_INTERP_GAP_S,
+    velocity_trim: bool = True,
 ) -> FloatArray:
     """Return shaper_node's answers with ``schedule`` true [m/s²], (m,).
 
     Each sample is pushed and answered at its stamp (``output``), which advances the phase
-    clock with the command the fork gets from then on, as in the node.
+    clock with the command the fork gets from then on, as in the node; `velocity_trim` is its
+    ``schedule_velocity_trim``.
 
     Raises
     ------
     flexlink_shaper.errors.SampleError
         If the stamps or samples are invalid.
     """
-    state = ScheduledFilter(shaper, schedule, 1, max_interp_gap_s=max_interp_gap_s)
+    state = ScheduledFilter(shaper, schedule, 1, max_interp_gap_s=max_interp_gap_s,
+                            velocity_trim=velocity_trim)
     shaped = np.empty(raw_mps2.size)
     for k in range(raw_mps2.size):
         state.push(float(stamps_s[k]), raw_mps2[k:k + 1])
@@ -246,6 +249,23 @@ def scheduled_delay_s(
         left_s -= rates[k] * (stamps_s[k + 1] - t_s)
         k, t_s = k + 1, float(stamps_s[k + 1])
     return t_s + left_s / float(rates[k]) - end_s
+
+
+#: Changes of the shaped command below this fraction of its largest value are rounding [-].
+FINAL_RTOL = 1e-12
+
+
+def final_after_s(stamps_s: FloatArray, shaped_mps2: FloatArray, end_s: float) -> float:
+    """Return how long after `end_s` [s] the shaped command last changes [s] (0 if before).
+
+    On a schedule with the velocity trim this is later than the delay: the trim's small
+    shaped pulse follows the move (`flexlink_shaper.scheduled`).
+    """
+    # float noise of a batch-shaped hold is no change
+    noise = FINAL_RTOL * max(1.0, float(np.max(np.abs(shaped_mps2), initial=0.0)))
+    changed = np.nonzero(np.abs(np.diff(shaped_mps2)) > noise)[0]
+    last_s = float(stamps_s[changed[-1] + 1]) if changed.size else float(stamps_s[0])
+    return max(0.0, last_s - end_s)
 
 
 def hold_commands(
@@ -346,8 +366,13 @@ class SimulationRun:
     schedule : FrequencySchedule or None
         The schedule it ran on; None for a fixed shaper.
     delay_s : float
-        From the raw command's end until the shaped one holds its final value [s]: the
-        shaper's duration, or on a schedule `scheduled_delay_s`.
+        From the raw command's end until the shaped one reaches its final value [s]: the
+        shaper's duration, or on a schedule `scheduled_delay_s` (the move's last impulse).
+    final_s : float
+        From the raw command's end until the shaped one last changes [s] (`final_after_s`):
+        the delay, or with the velocity trim the trim's end.
+    velocity_trim : bool
+        The scheduled shaper's velocity trim was on (meaningless without a schedule).
     metrics : RunMetrics
         Residual [m], final static deflection [m], window [s], settling [s], peaks [m],
         frequency range [Hz] and ratio range [-] (`flexlink_tools.analysis`).
@@ -361,6 +386,8 @@ class SimulationRun:
     shaper: Shaper
     schedule: FrequencySchedule | None
     delay_s: float
+    final_s: float
+    velocity_trim: bool
     metrics: RunMetrics
 
     @property
@@ -380,6 +407,7 @@ def run_pipeline(
     max_interp_gap_s: float = DEFAULT_MAX_INTERP_GAP_S,
     shape: ShapeStage | None = None,
     schedule: FrequencySchedule | None = None,
+    velocity_trim: bool = True,
 ) -> SimulationRun:
     """Simulate a move as command_generator -> shaper_node -> sim_node would run it.
 
@@ -405,7 +433,10 @@ def run_pipeline(
         then only sets the window (its duration must be the stage's).
     schedule : FrequencySchedule, optional
         Shape on this schedule (`shape_scheduled`, `shaper` in clock seconds); the window
-        starts where the shaped command reaches its final value.
+        starts where the shaped command reaches its final value (the velocity trim, which
+        follows, lies inside it).
+    velocity_trim : bool, optional
+        shaper_node's ``schedule_velocity_trim`` (only with `schedule`); default True.
 
     Returns
     -------
@@ -427,7 +458,8 @@ def run_pipeline(
     stamps_s = stamps_ns / NS_PER_S
     delay_s = shaper.duration_s
     if schedule is not None:
-        shaped = shape_scheduled(stamps_s, raw, shaper, schedule, max_interp_gap_s)
+        shaped = shape_scheduled(stamps_s, raw, shaper, schedule, max_interp_gap_s,
+                                 velocity_trim)
         delay_s = scheduled_delay_s(stamps_s, shaped, shaper, schedule,
                                     command_end_s(stamps_s, raw))
     elif shape is None:
@@ -444,4 +476,7 @@ def run_pipeline(
     return SimulationRun(
         command_time_s=stamps_s, raw_accel_mps2=raw, shaped_accel_mps2=shaped, beam=beam,
         freq_ratio=beam.natural_frequencies_hz[:, 0] / base_hz[0], shaper=shaper,
-        schedule=schedule, delay_s=delay_s, metrics=run_metrics(record))
+        schedule=schedule, delay_s=delay_s,
+        final_s=final_after_s(stamps_s, shaped, command_end_s(stamps_s, raw)),
+        velocity_trim=velocity_trim,
+        metrics=run_metrics(record))
