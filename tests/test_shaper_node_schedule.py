@@ -160,6 +160,7 @@ def closed_move_velocity(link, start_s: float) -> tuple[float, float]:
 def test_the_velocity_trim_through_the_node(link) -> None:
     raw, shaped = closed_move_velocity(link, 5.0)
     assert shaped == pytest.approx(raw, rel=1e-9)  # exact, as a fixed shaper's
+    link.wait_for(lambda: link.status[-1].velocity_trims >= 1)
     ros = link.ros
     bad = ros.set_remote('shaper_node', [Parameter('schedule_velocity_trim', value=1.0)])[0]
     assert bad.successful is False and 'BOOL' in bad.reason  # rclpy's type check

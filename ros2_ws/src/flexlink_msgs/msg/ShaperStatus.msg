@@ -22,3 +22,4 @@ string last_rejection           # reason of the most recent rejection, empty if 
 bool scheduled                  # true when new commands are shaped on the frequency schedule
 float64[] scheduled_frequencies # schedule's frequency of each mode at the command applied now [Hz]
 uint64 clamped_commands         # commands outside the schedule's table (frequencies clamped) [-]
+uint64 velocity_trims           # velocity trims started (schedule_velocity_trim) since start [-]

@@ -335,8 +335,9 @@ class ScheduledFilter:
 
     @property
     def n_pending(self) -> int:
-        """Stored records: the inner filter's plus the clock's ticks (bounded likewise)."""
-        return self._inner.n_pending + len(self._ticks)
+        """Stored records: the filters' plus the clock's ticks and the correction's log."""
+        return (self._inner.n_pending + self._linear.n_pending + self._correction.n_pending
+                + len(self._ticks) + len(self._correction_log))
 
     @property
     def tail_end_s(self) -> float:
@@ -454,7 +455,8 @@ class ScheduledFilter:
             The command the fork gets: it sets the clock rate.
         own : array_like, shape (n_channels,), optional
             This filter's share of it, ``evaluate(t_s)`` (default `applied`): what the velocity
-            balance integrates when several filters are summed (`ShapingStream`).
+            balance integrates when several filters are summed (`ShapingStream`, which then
+            counts the clamped outputs itself, once).
         """
         t = float(t_s)
         value = np.asarray(applied, dtype=np.float64).reshape(-1)
@@ -487,7 +489,8 @@ class ScheduledFilter:
             # a tick like the last one would change nothing: the tail at rest adds none
             self._ticks.append(_Tick(t, clock_s, rate, integral, mine.copy()))
         self._applied = value.copy()
-        self.n_clamped += not self._schedule.contains(float(value[AXIAL_CHANNEL]))
+        if own is None:
+            self.n_clamped += not self._schedule.contains(float(value[AXIAL_CHANNEL]))
         self._version += 1
 
     def output(self, t_s: float) -> FloatArray:
@@ -693,6 +696,7 @@ class ShapingStream:
         self._last_stamp_s = -math.inf
         self._clamped_before = 0  # clamped counts of parts already dropped
         self._trims_before = 0  # and their trim counts
+        self._clamped_outputs = 0  # outputs outside the table of the schedule in play
 
     def _part(self, shaper: Shaper, schedule: FrequencySchedule | None, n_channels: int,
               gap_s: float, level: FloatArray | None) -> Part:
@@ -732,8 +736,8 @@ class ShapingStream:
     @property
     def n_clamped(self) -> int:
         """Samples and outputs whose axial value lay outside the schedule's table."""
-        return self._clamped_before + sum(p.n_clamped for p in self._parts
-                                          if isinstance(p, ScheduledFilter))
+        samples = sum(p.n_clamped for p in self._parts if isinstance(p, ScheduledFilter))
+        return self._clamped_before + self._clamped_outputs + samples
 
     @property
     def n_trims(self) -> int:
@@ -790,9 +794,13 @@ class ShapingStream:
         owns.append(self._parts[-1].evaluate(t_s))
         y = owns[-1] + sum((own - level for own, level in zip(owns, self._levels, strict=False)),
                            np.zeros(owns[-1].size))
+        scheduled = [p for p in self._parts if isinstance(p, ScheduledFilter)]
         for part, own in zip(self._parts, owns, strict=True):
             if isinstance(part, ScheduledFilter):
                 part.commit(t_s, y, own)
+        if scheduled:  # an output is counted once, on the newest schedule in play
+            axial = float(y[AXIAL_CHANNEL])
+            self._clamped_outputs += not scheduled[-1].schedule.contains(axial)
         # a part that has played out holds its change level: it and the level cancel
         while len(self._parts) > 1 and _settled(self._parts[0], t_s):
             dropped = self._parts.pop(0)

@@ -197,7 +197,7 @@ class ShaperNode(Node):
             rejected_inputs=self._rejected, rejected_parameter_changes=self._rejected_params,
             last_rejection=self._last_rejection, scheduled=self._filter.scheduled,
             scheduled_frequencies=self._filter.frequencies_now_hz.tolist(),
-            clamped_commands=self._clamped)
+            clamped_commands=self._clamped, velocity_trims=self._filter.n_trims)
         status.header.stamp = self.get_clock().now().to_msg()
         status.header.frame_id = self._frame_id
         self._status_pub.publish(status)

@@ -413,3 +413,16 @@ def test_the_stream_switches_the_trim_live(schedule):
     more = 0.0 + stamps[-1] + np.arange(1, 400) / RATE_HZ
     stream(s, more, np.zeros(more.size))
     assert s.n_trims >= 1  # the balance left is trimmed once it is on again
+
+
+def test_the_stream_counts_a_clamped_output_once_while_parts_overlap(schedule):
+    shaper = design_shaper('zv', F0_HZ)
+    s = ShapingStream(shaper, 1, schedule=schedule, velocity_trim=False)
+    stamps = np.arange(100) / RATE_HZ
+    out = stream(s, stamps, np.full(100, 60.0))  # beyond the table's 48.15 m/s^2
+    assert out[-1, 0] == pytest.approx(60.0)
+    before = s.n_clamped
+    other = FrequencySchedule(schedule.accelerations_mps2, schedule.frequencies_hz * 1.01)
+    s.change(design_shaper('zv', F0_HZ * 1.01), other, stamps[-1])  # a new table: parts overlap
+    stream(s, stamps[-1] + np.arange(1, 11) / RATE_HZ, np.full(10, 60.0))
+    assert s.n_clamped - before == 20  # ten samples, ten outputs, each counted once
