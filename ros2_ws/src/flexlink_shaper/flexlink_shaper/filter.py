@@ -428,6 +428,32 @@ class FilterState:
             y = y + handover.value(t)
         return y
 
+    def evaluate_many(self, times_s: npt.ArrayLike, channel: int) -> FloatArray:
+        """Return one channel of `evaluate` at each of `times_s` [s] at once, shape (m,).
+
+        Raises
+        ------
+        SampleError
+            If a time is not finite or earlier than `last_stamp_s`.
+        """
+        t = np.asarray(times_s, dtype=np.float64).reshape(-1)
+        if t.size and not (np.all(np.isfinite(t)) and float(np.min(t)) >= self._last_stamp_s):
+            msg = (f'times_s must be finite and >= the newest sample stamp '
+                   f'({self._last_stamp_s!r} s), got {t.tolist()!r}')
+            raise SampleError(msg)
+        if self._handovers:  # rare (a shaper change in play): one at a time
+            return np.array([self.evaluate(float(x))[channel] for x in t])
+        if self._k1 <= self._k0:  # no sample yet
+            level = float(self._offset[channel] + self._level[channel]
+                          * float(np.sum(self._all_amplitudes)))
+            return np.full(t.size, level)
+        taus = np.minimum(np.maximum(t[:, None] - self._all_times_s, self._all_lo_s),
+                          self._all_hi_s)
+        raw = np.interp(taus.ravel(), self._knot_t[self._k0:self._k1],
+                        self._knot_x[channel, self._k0:self._k1]).reshape(taus.shape)
+        result: FloatArray = self._offset[channel] + raw @ self._all_amplitudes
+        return result
+
     def change_shaper(
         self, shaper: Shaper, stamp_s: float, handover_s: float | None = None
     ) -> None:

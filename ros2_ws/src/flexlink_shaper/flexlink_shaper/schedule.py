@@ -262,6 +262,21 @@ class FrequencySchedule:
                          + (accel_mps2 - high) * ref_hz / float(self._dense_f[-1, 0]))
         return float(np.interp(accel_mps2, self._dense_a, self._dense_lag))
 
+    def accels_from_excitations(self, excitations: FloatArray) -> FloatArray:
+        """Return `accel_from_excitation` of each of `excitations` [-] at once [m/s²]."""
+        low, high = self._dense_u[0], self._dense_u[-1]
+        inside = np.interp(excitations, self._dense_u, self._dense_a)
+        result: FloatArray = np.where(
+            excitations < low, self._dense_a[0] + (excitations - low) / self._slopes[0],
+            np.where(excitations > high,
+                     self._dense_a[-1] + (excitations - high) / self._slopes[1], inside))
+        return result
+
+    def first_frequencies_hz(self, accels_mps2: FloatArray) -> FloatArray:
+        """Return `first_frequency_hz` of each of `accels_mps2` [m/s²] at once [Hz]."""
+        result: FloatArray = np.interp(accels_mps2, self._dense_a, self._dense_f[:, 0])
+        return result
+
     def __eq__(self, other: object) -> bool:
         """Return True if both tables are identical."""
         if not isinstance(other, FrequencySchedule):

@@ -68,43 +68,46 @@ What holds
   ramp to a quarter of the critical acceleration (0.8 % of 48 m/s), 5.1 m/s after a 0.25 s
   ramp to half of it (8.5 % of 60 m/s).
 
-  The trim takes them out in two steps. (1) The *split correction*: the axial channel is also
-  shaped linearly on the same clock (a second `FilterState`); the difference is the surplus
-  S(t), and minus S, mapped to the excitation domain, is fed to a third filter on the clock
-  whose output is added in the excitation domain: the surplus's area is given back, shaped
-  like every increment (so it rings no more than they do), and it returns to zero as S does,
-  so the final value stays exact. It takes out the surplus (mode-1 ZV, Fig. 7 trapezoid:
-  0.060 -> 0.0004 m/s) but lasts a shaper duration beyond the move. (2) The *settle trim*: once the
-  move and the correction have settled, the velocity balance (`velocity_balance`: the raw
-  command's integral less the output's, less the lag τ ∫₀^a du / r(u) a slow move to the level
-  a has, `FrequencySchedule.lag_integral`, τ the centroid) is what is left; a rectangle of
-  that area, one period of mode 1 at the level long (no component at its frequency), shaped
-  with the impulses stretched to the level, delivers it: each output holds its mean over one
-  output period, so on a uniform output grid the area is exact to rounding. Back at rest the
-  velocity is then the fixed shaper's to 1e-12 (tests); at a held acceleration a the output
-  lags the raw velocity by τ ∫₀^a du / r(u) (a fixed shaper: τ a), which the return to rest
-  gives back.
+  The trim (`flexlink_shaper.velocity_trim`) takes them out in two steps. (1) The *split
+  correction*: the axial channel is also shaped linearly on the same clock (a second
+  `FilterState`); the difference is the surplus S(t). A correction rate c, mapped to the
+  excitation domain and shaped on the clock by a third filter, aims at the surplus made so far
+  plus the surplus still to come if no sample changed (the filters evaluated ahead), so it is
+  done by the raw command's end and its shaped form by the move's last impulse, and it returns
+  to zero, so the final value stays exact. (2) The *settle trim*: once the move has settled,
+  the velocity balance (`velocity_balance`: the raw command's integral less the output's,
+  less the lag τ ∫₀^a du / r(u) a slow move to the level a has, `FrequencySchedule.lag_integral`,
+  τ the centroid) is what the correction left (the clock's stretch, second-order terms); a
+  rectangle of that area, one period of mode 1 at the level long (no component at its
+  frequency), shaped with the impulses stretched to the level, delivers it, each output
+  holding its mean over one output period, so on a uniform output grid the area is exact to
+  rounding. Back at rest the velocity is then the fixed shaper's to 1e-12 (tests); at a held
+  acceleration a the output lags the raw velocity by τ ∫₀^a du / r(u) (a fixed shaper: τ a),
+  which the return to rest gives back.
 
-  The price is residual: the tip follows the acceleration (its sag), so the correction's tail
-  and the trim move it after the move's last impulse, where the residual window starts.
-  Measured (mode-1 ZV, residual / unshaped, without -> with the trim): Fig. 7 ramp-hold 0.062
-  -> 0.37 %, Fig. 7 trapezoid 0.033 -> 0.27 %, trapezoid 0.5 s to half the critical
-  acceleration 1.3 -> 1.8 %, ramp-hold 0.25 s to a quarter of it 0.73 -> 3.1 %; the shaped
-  command is final 1.4-2 s after the raw one instead of 0.36 s. Alternatives tried (same
-  rows): the settle trim alone 1.1 %, 0.88 %, 4.0 %, 2.5 % (a larger trim: the surplus is left
-  to it); the correction added in the acceleration domain 0.37 %, 0.28 %, 7.0 %, 3.5 % (its
-  halves are then unequal in excitation where the sag gain moves most); a trim aimed at the
-  fixed shaper's lag τ a instead of the slow move's, 2.4 % on the Fig. 7 trapezoid.
-  Sparse input (a step, then only the node's tail) gets no split correction (it needs the
-  samples): the settle trim takes all of it.
+  The price is residual: the tip follows the acceleration (its sag), so the settle trim moves
+  it after the move's last impulse, where the residual window starts. Measured (mode-1 ZV,
+  residual / unshaped, without -> with the trim): Fig. 7 ramp-hold 0.062 -> 0.11 %, Fig. 7
+  trapezoid 0.034 -> 0.092 %, trapezoid 0.5 s to half the critical acceleration 1.31 ->
+  1.37 %, ramp-hold 0.25 s to a quarter of it 0.73 -> 1.04 %; the command is final 1.4-1.5 s
+  after the raw one instead of 0.36 s. ZVD leaves the settle trim more (its span is twice as
+  long): Fig. 7 0.013 -> 0.92 %. Alternatives tried on the four mode-1 rows: the settle trim
+  alone 1.1, 0.88, 4.0, 2.5 % (it then takes all the surplus); correcting the surplus as it
+  comes (c = S, no look-ahead) 0.37, 0.27, 1.8, 3.1 % (a shaper duration of correction after
+  the move); that correction added in the acceleration domain, not the excitation's: 7.0 % on
+  the third row; a trim aimed at the fixed shaper's lag τ a: 2.4 % on the Fig. 7 trapezoid.
+  Sparse input (a step, then only the node's tail) gets the correction at a bounded rate
+  (`velocity_trim.RATE_LIMIT`), so it then lasts beyond the move.
 - Modes above the first are shaped on mode 1's clock, designed at their frequency at rest:
   they move less (mode 2: 9.15 -> 9.08 Hz at 10.576 m/s²) than mode 1's clock (-5.6 %), so
   their factor is a few % off there; a ramp of 0.25 s or longer hardly excites them.
 - Cost: the 6-channel `FilterState`, two 1-channel ones (the linear axial channel, the split
-  correction) and a few table look-ups per sample. ``scripts/bench_shaper_batch.py`` (1 kHz,
-  6 channels, modes 1 + 2, ``ShapingStream`` push + output) on this 2-core machine: ZV 70 us
-  scheduled, 116 us with the velocity trim, against 22 us fixed (3.3 x and 5.4 x); EI2 75 and
-  129 us against 24 us: 12 % of one core at 1 kHz.
+  correction) and a few table look-ups per sample, plus, for each sample that changes, the
+  look-ahead (`HOLD_POINTS` times at once, `FilterState.evaluate_many`).
+  ``scripts/bench_shaper_batch.py`` (1 kHz, 6 channels, modes 1 + 2, ``ShapingStream`` push +
+  output, trapezoid moves) on this 2-core machine: ZV 80 us scheduled, 159 us with the
+  velocity trim, against 24 us fixed (3.4 x and 6.7 x); EI2 83 and 156 us against 34 us:
+  16 % of one core at 1 kHz.
 
 `ShapingStream` is what the node runs: a fixed or scheduled shaper with the live changes
 between them (see its docstring).
@@ -127,20 +130,19 @@ from flexlink_shaper.filter import (
 from flexlink_shaper.schedule import FrequencySchedule
 from flexlink_shaper.shapers import Shaper
 from flexlink_shaper.validation import finite_float
+from flexlink_shaper.velocity_trim import (
+    HOLD_POINTS,
+    ROUNDING,
+    TRIM_TOLERANCE,
+    SplitCorrection,
+    Trim,
+)
 
 FloatArray = npt.NDArray[np.float64]
 
 #: The channel whose acceleration sets the fork's frequencies: linear.x, the fork's axis
 #: (LinkState.msg's frame; sim_node applies it).
 AXIAL_CHANNEL = 0
-
-
-#: Velocity balance left untrimmed, per channel [unit of the command · s]: 1 um/s on the axial
-#: channel, below what a drive resolves; one trim brings it to float rounding on a uniform
-#: output grid, so a second one is rare.
-TRIM_TOLERANCE = 1e-6
-#: A surplus below this fraction of the output is float rounding, not a split [-].
-SURPLUS_ROUNDING = 1e-12
 
 
 @dataclass(frozen=True)
@@ -169,42 +171,6 @@ def _time_of(tick: _Tick) -> float:
 
 def _clock_of(tick: _Tick) -> float:
     return tick.clock_s
-
-
-@dataclass(frozen=True)
-class _Trim:
-    """A velocity trim: height · Σ_i A_i [start + d_i <= t < start + d_i + width].
-
-    A rectangle of the area wanted, shaped with the filter's impulses at the frequency of the
-    level where it is added (module docstring, "What holds").
-    """
-
-    start_s: float
-    height: FloatArray
-    width_s: float
-    amplitudes: FloatArray
-    delays_s: FloatArray
-
-    @property
-    def end_s(self) -> float:
-        """Time from which the trim is zero [s]."""
-        return self.start_s + float(np.max(self.delays_s)) + self.width_s
-
-    def _area(self, t_s: float) -> float:
-        """Integral of the unit-height trim from -inf to `t_s` [s]."""
-        spans = np.clip(t_s - self.start_s - self.delays_s, 0.0, self.width_s)
-        return float(self.amplitudes @ spans)
-
-    def mean(self, t_s: float, period_s: float) -> FloatArray:
-        """Return the mean over [t_s, t_s + period_s), or the value if `period_s` is 0.
-
-        Held for one output period, as the command is, the trim then delivers its area exactly.
-        """
-        if period_s > 0.0:
-            return self.height * ((self._area(t_s + period_s) - self._area(t_s)) / period_s)
-        active = (t_s >= self.start_s + self.delays_s) & (
-            t_s < self.start_s + self.delays_s + self.width_s)
-        return self.height * float(self.amplitudes @ active)
 
 
 class ScheduledFilter:
@@ -259,13 +225,7 @@ class ScheduledFilter:
         # difference (velocity trim, module docstring)
         self._linear = FilterState(shaper, 1, max_interp_gap_s=self._gap_s,
                                    level=start[AXIAL_CHANNEL:AXIAL_CHANNEL + 1])
-        # the split correction: minus the surplus of each output, shaped on the clock (its
-        # samples are the outputs, interpolated between them)
-        self._correction = FilterState(shaper, 1, max_interp_gap_s=math.inf)
-        # its state before the first output since the newest sample, and what the outputs
-        # since pushed (real time, clock time, value): a late sample rewinds them
-        self._correction_base: FilterState | None = None
-        self._correction_log: list[tuple[float, float, float]] = []
+        self._split = SplitCorrection(shaper, schedule)
         self._cache: tuple[float, int, FloatArray, float, float] | None = None
         self._version = 0  # counts state changes, for the cache
         self._level = start
@@ -281,7 +241,7 @@ class ScheduledFilter:
         self._origin = start
         self._last_commit_s = -math.inf
         self._period_s = 0.0
-        self._trim: _Trim | None = None
+        self._trim: Trim | None = None
         self.n_trims = 0  # velocity trims started
         # clock time from which the move's own output is constant if no sample changes again
         # (a raw command streamed at a constant value keeps pushing samples)
@@ -336,8 +296,8 @@ class ScheduledFilter:
     @property
     def n_pending(self) -> int:
         """Stored records: the filters' plus the clock's ticks and the correction's log."""
-        return (self._inner.n_pending + self._linear.n_pending + self._correction.n_pending
-                + len(self._ticks) + len(self._correction_log))
+        return (self._inner.n_pending + self._linear.n_pending + self._split.n_pending
+                + len(self._ticks))
 
     @property
     def tail_end_s(self) -> float:
@@ -347,7 +307,7 @@ class ScheduledFilter:
         keeps evaluating until it (as shaper_node's tail does) asks again and goes on.
         """
         end_s = max(min(self._inner.tail_end_s, self._quiet_clock_s),
-                    self._correction.tail_end_s)  # clock seconds
+                    self._split.tail_end_s)  # clock seconds
         if self._trim is not None:
             end_s = max(end_s, self._clock_at(self._trim.end_s))  # in force after the stamp
         if end_s == -math.inf or not self._ticks:
@@ -368,8 +328,7 @@ class ScheduledFilter:
         other._level = self._level.copy()
         other._applied = self._applied.copy()
         other._linear = self._linear.copy()
-        other._correction = self._correction.copy()
-        other._correction_log = list(self._correction_log)
+        other._split = self._split.copy()
         other._ticks = list(self._ticks)  # ticks and trims are immutable
         other._raw_integral = self._raw_integral.copy()
         return other
@@ -400,12 +359,13 @@ class ScheduledFilter:
             span_s = stamp - self._last_stamp_s
             self._inner.max_interp_gap_s = (self._gap_s if math.isinf(self._gap_s) else
                                             self._gap_s * (clock_s - previous_s) / span_s)
-        self._rewind_correction(stamp)
         self._inner.push(clock_s, self._to_excitation(x))
         # fed with or without the trim, so that `velocity_trim` may change at any time
         self._linear.max_interp_gap_s = self._inner.max_interp_gap_s
         self._linear.push(clock_s, x[AXIAL_CHANNEL:AXIAL_CHANNEL + 1])
-        if not np.array_equal(x, self._level):
+        changed = not np.array_equal(x, self._level)
+        self._split.note_sample(stamp, changed)
+        if changed:
             self._quiet_clock_s = max(self._quiet_clock_s,
                                       clock_s + self._inner.shaper.duration_s)
         self.n_clamped += not self._schedule.contains(float(x[AXIAL_CHANNEL]))
@@ -414,7 +374,8 @@ class ScheduledFilter:
             mean = self._level if span_s > self._gap_s else 0.5 * (self._level + x)
             self._raw_integral = self._raw_integral + mean * span_s
         # outputs at or after the stamp are superseded; the integrals start at the first sample
-        tick = self._tick_at(stamp)
+        index = bisect.bisect_left(self._ticks, stamp, key=_time_of)  # the tick before it
+        tick = self._ticks[index - 1] if index else None
         integral = (np.zeros(self.n_channels) if first or tick is None
                     else tick.out_integral_at(stamp))
         self._ticks = [_Tick(stamp, clock_s, self.rate if tick is None else tick.rate,
@@ -471,17 +432,10 @@ class ScheduledFilter:
             self._period_s = t - self._last_commit_s if self._last_commit_s > -math.inf else 0.0
         self._last_commit_s = t
         _, surplus, main = self._shaped(t)
-        correction = 0.0
-        if self.velocity_trim and surplus:
-            correction = (self._schedule.excitation(main - surplus)
-                          - self._schedule.excitation(main))
-        if clock_s > self._correction.last_stamp_s and correction != self._correction.level[0]:
-            if self._correction_base is None:
-                self._correction_base = self._correction.copy()
-            self._correction.push(clock_s, [correction])
-            self._correction_log.append((t, clock_s, correction))
-            self._quiet_clock_s = max(self._quiet_clock_s,
-                                      clock_s + self._correction.shaper.duration_s)
+        if self._split.commit(t, clock_s, self._period_s, surplus, main,
+                              lambda: self._hold_surplus(clock_s, surplus), self.velocity_trim,
+                              t > self._last_stamp_s):
+            self._quiet_clock_s = max(self._quiet_clock_s, clock_s + self._inner.shaper.duration_s)
         rate = self._rate_at(value)
         self._ticks = self._ticks[:bisect.bisect_left(self._ticks, t, key=_time_of)]
         last = self._ticks[-1] if self._ticks else None
@@ -544,7 +498,7 @@ class ScheduledFilter:
         at_s = max(self._inner.last_stamp_s, self._clock_at(stamp))
         self._inner.change_shaper(shaper, at_s)
         self._linear.change_shaper(shaper, at_s)
-        self._correction.change_shaper(shaper, max(at_s, self._correction.last_stamp_s))
+        self._split.change_shaper(shaper, at_s)
         self._quiet_clock_s = max(self._quiet_clock_s, self._inner.tail_end_s)
         self._version += 1
 
@@ -564,33 +518,40 @@ class ScheduledFilter:
         if self.velocity_trim:
             surplus = main - float(self._linear.evaluate(clock_s)[0])
             # rounding once the move has settled must not keep feeding changes
-            if abs(surplus) <= SURPLUS_ROUNDING * max(1.0, abs(main)):
+            if abs(surplus) <= ROUNDING * max(1.0, abs(main)):
                 surplus = 0.0
-        correction = (float(self._correction.level[0])
-                      if clock_s >= self._correction.tail_end_s  # at rest: skip the sum
-                      else float(self._correction.evaluate(
-                          max(clock_s, self._correction.last_stamp_s))[0]))
-        y[AXIAL_CHANNEL] = self._schedule.accel_from_excitation(excitation + correction)
+        y[AXIAL_CHANNEL] = self._schedule.accel_from_excitation(
+            excitation + self._split.value(clock_s))
         self._cache = (t_s, self._version, y, surplus, main)
         return y, surplus, main
 
-    def _rewind_correction(self, stamp_s: float) -> None:
-        """Drop the correction samples of outputs at or after `stamp_s` [s] (superseded)."""
-        if self._correction_log and self._correction_log[-1][0] >= stamp_s:
-            assert self._correction_base is not None
-            self._correction = self._correction_base
-            for t_s, clock_s, value in self._correction_log:
-                if t_s < stamp_s:
-                    self._correction.push(clock_s, [value])
-        self._correction_base, self._correction_log = None, []
+    def _hold_surplus(self, clock_s: float, surplus: float) -> tuple[float, float]:
+        """Return the surplus still to come if no sample changed [m/s], and its span [s].
+
+        The split's surplus at `HOLD_POINTS` clock times over the shaper's span ahead (the
+        filters hold their newest sample), each clock step taken at the rate of the command
+        there, by the trapezoid rule from the `surplus` now.
+        """
+        span_s = self._inner.shaper.duration_s
+        if span_s <= 0.0:
+            return 0.0, math.inf
+        step_s = span_s / HOLD_POINTS
+        ahead_s = clock_s + step_s * np.arange(1, HOLD_POINTS + 1)
+        excitations = self._inner.evaluate_many(ahead_s, AXIAL_CHANNEL)
+        linear = self._linear.evaluate_many(ahead_s, 0)
+        accels = self._schedule.accels_from_excitations(excitations)
+        # the surplus per real second: clock steps last 1 / rate of the command there
+        ahead = (accels - linear) * self._ref_hz / self._schedule.first_frequencies_hz(accels)
+        total = 0.5 * surplus / self.rate + float(np.sum(ahead[:-1])) + 0.5 * float(ahead[-1])
+        return total * step_s, span_s / self.rate
 
     def _inner_settled(self, t_s: float) -> bool:
         """Return True if the move's output and its split correction are constant from `t_s`."""
         clock_s = self._clock_at(t_s)
         return (clock_s >= min(self._inner.tail_end_s, self._quiet_clock_s)
-                and self._correction.level[0] == 0.0 and clock_s >= self._correction.tail_end_s)
+                and self._split.settled(clock_s))
 
-    def _trim_at(self, t_s: float) -> _Trim | None:
+    def _trim_at(self, t_s: float) -> Trim | None:
         """Return the trim in force at `t_s` [s]: the current one, one due now, or None.
 
         A trim is due when the shaped move has settled (the inner filter's last impulse is
@@ -610,7 +571,7 @@ class ScheduledFilter:
         accel = float(self._level[AXIAL_CHANNEL])
         width_s = 1.0 / self._schedule.first_frequency_hz(accel)
         inner = self._inner.shaper
-        return _Trim(t_s, balance / width_s, width_s, inner.amplitudes,
+        return Trim(t_s, balance / width_s, width_s, inner.amplitudes,
                      inner.times_s / self._rate_at(self._level))
 
     def _tick_at(self, t_s: float) -> _Tick | None:

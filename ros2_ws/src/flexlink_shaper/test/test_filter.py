@@ -311,3 +311,19 @@ def test_tail_end_initial_level_and_copies():
     y, out = apply([1.1, 1.2], [[0.0], [0.0]], snapshot)
     assert snapshot.last_stamp_s == 1.0 and out.last_stamp_s == 1.2
     assert y.shape == (2, 1)
+
+
+def test_evaluate_many_is_evaluate_at_each_time():
+    shaper = design_multimode('zvd', [1.0, 4.0])
+    f = FilterState(shaper, 2)
+    for k in range(50):
+        f.push(0.01 * k, [math.sin(0.1 * k), 0.5 * k])
+    times = 0.49 + np.linspace(0.0, 2.0, 17)
+    for channel in (0, 1):
+        want = [f.evaluate(float(t))[channel] for t in times]
+        np.testing.assert_allclose(f.evaluate_many(times, channel), want, rtol=0.0, atol=1e-12)
+    f.change_shaper(design_multimode('zv', [1.2]), 0.49)  # a handover in play
+    np.testing.assert_allclose(f.evaluate_many(times, 0),
+                               [f.evaluate(float(t))[0] for t in times], rtol=0.0, atol=0.0)
+    with pytest.raises(SampleError, match=r'^times_s'):
+        f.evaluate_many(np.array([0.1]), 0)

@@ -225,11 +225,11 @@ def test_tail_end_is_where_the_output_stops_changing(schedule, trim):
     assert outputs[-1] == pytest.approx(30.0, rel=1e-12)
     assert f.settled(t) and f.output(t + 0.3)[0] == outputs[-1]
     # like the fixed filter's, the move's tail ends a shaper duration (real time at the final
-    # level) after the last change of the raw command (0.5 s; constant samples follow); with
-    # the trim, the split correction plays out (another duration), then the trim, one period
-    # of mode 1 at the level shaped likewise
+    # level) after the last change of the raw command (0.5 s; constant samples follow), and
+    # the split correction with it; with the trim, the settle trim follows: one period of
+    # mode 1 at the level, shaped likewise
     real_s = shaper.duration_s * schedule.reference_frequencies_hz[0] / law_hz(30.0)
-    trim_s = (real_s + 1.0 / law_hz(30.0) + real_s) if trim else 0.0
+    trim_s = (1.0 / law_hz(30.0) + real_s) if trim else 0.0
     assert f.n_trims == int(trim)
     assert t == pytest.approx(0.5 + real_s + trim_s, abs=2.0 / RATE_HZ)
 

@@ -65,7 +65,7 @@ def status(store, k: int):
         vibration_tolerance=0.05, amplitudes=np.array([0.5, 0.5]), times=np.array([0.0, 0.5]),
         duration=0.5, accepted_inputs=k, rejected_inputs=0, rejected_parameter_changes=0,
         last_rejection='', scheduled=False, scheduled_frequencies=np.zeros(0),
-        clamped_commands=0)
+        clamped_commands=0, velocity_trims=0)
 
 
 def write_run(path: Path, namespaces=('/zv',)) -> Path:

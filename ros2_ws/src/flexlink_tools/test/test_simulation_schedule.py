@@ -69,9 +69,9 @@ def test_fig7_scheduled_zv_leaves_ei_level_vibration_at_zv_delay(model, fig7):
     assert ratio['zv'] >= 0.04  # fixed ZV: about 5 % (issue 6)
     for name in ('sched zv', 'sched zv mode 1', 'free zv', 'free zv mode 1'):
         assert ratio[name] <= 0.005
-    # the velocity trim costs residual (its tail's sag moves the tip): without it the
-    # scheduled ZV is at EI2's level, with it about three times EI2's (0.35 %)
-    for name in ('free zv', 'free zv mode 1'):
+    # the velocity trim costs residual (the settle trim's sag moves the tip): mode 1 alone
+    # stays at EI2's level with it (0.11 %), modes 1 + 2 under 2x (0.21 %)
+    for name in ('free zv', 'free zv mode 1', 'sched zv', 'sched zv mode 1'):
         assert ratio[name] <= 2.0 * ratio['ei2']
     assert ratio['sched zv'] > ratio['free zv']
     # modes 1 + 2 shaped: 0.61 base periods (mode 2's factor adds 0.08); mode 1 alone, which

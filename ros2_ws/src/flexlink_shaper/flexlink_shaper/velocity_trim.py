@@ -1,0 +1,255 @@
+"""The scheduled shaper's velocity trim: the split correction and the settle trim.
+
+`flexlink_shaper.scheduled` splits the axial channel into equal parts of the excitation e(a),
+which grows faster than a, so the shaped command lies above the linearly split one whenever it
+moves: its *surplus* S(t) (the linearly split command is the same shaper on the same clock
+applied to a itself). Integrated, the surplus is velocity the fork gains and the raw command
+does not have. Two pieces give it back (module docstring of `flexlink_shaper.scheduled`,
+"What holds", has the numbers):
+
+- `SplitCorrection` subtracts a correction rate c(t) from the command, shaped on the clock like
+  every increment (so it rings no more than they do). It aims at the surplus already made plus
+  the surplus still to come if no sample changed again, R(t) = ∫ S_hold dt over the rest of
+  the shaper's span (`HOLD_POINTS` evaluations of the filters ahead): c = d/dt (∫S + R). Once
+  the raw command stops changing, ∫S + R no longer changes, so c returns to zero by the raw
+  command's end and its shaped form by the move's last impulse: no tail after the move.
+  Correcting the surplus as it comes (c = S) instead left a shaper duration of tail whose sag
+  moved the tip: Fig. 7 residual 0.37 % against 0.11 % (mode-1 ZV).
+- `Trim` is the settle trim: what the correction leaves (its second-order error and the
+  clock's), delivered once the move has settled as a rectangle one period of mode 1 long,
+  shaped with the impulses at the level.
+"""
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from flexlink_shaper.filter import FilterState
+from flexlink_shaper.schedule import FrequencySchedule
+from flexlink_shaper.shapers import Shaper
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Velocity balance left untrimmed, per channel [unit of the command · s]: 1 um/s on the axial
+#: channel, below what a drive resolves.
+TRIM_TOLERANCE = 1e-6
+#: A surplus or correction below this fraction of the command is float rounding [-].
+ROUNDING = 1e-12
+#: Evaluations of the filters ahead for the surplus still to come [-]: the trapezoid rule's
+#: error only shifts correction from the move to the settle trim (the totals stay exact).
+HOLD_POINTS = 8
+#: The correction rate is held within this factor of the larger of the surplus now and the
+#: surplus to come spread over a span [-]: a sparse step would otherwise ask for all of it in
+#: one output period.
+RATE_LIMIT = 2.0
+
+
+@dataclass(frozen=True)
+class Trim:
+    """A settle trim: height · Σ_i A_i [start + d_i <= t < start + d_i + width].
+
+    Attributes
+    ----------
+    start_s : float
+        Start [s].
+    height : ndarray, shape (n_channels,)
+        Rectangle height [unit of the command]: the balance / `width_s`.
+    width_s : float
+        Rectangle length [s]: one period of mode 1 at the level, so it has no component at
+        that frequency.
+    amplitudes, delays_s : ndarray
+        The shaper's impulses, their times stretched to the level's clock rate [s].
+    """
+
+    start_s: float
+    height: FloatArray
+    width_s: float
+    amplitudes: FloatArray
+    delays_s: FloatArray
+
+    @property
+    def end_s(self) -> float:
+        """Time from which the trim is zero [s]."""
+        return self.start_s + float(np.max(self.delays_s)) + self.width_s
+
+    def _area(self, t_s: float) -> float:
+        """Integral of the unit-height trim from -inf to `t_s` [s]."""
+        spans = np.clip(t_s - self.start_s - self.delays_s, 0.0, self.width_s)
+        return float(self.amplitudes @ spans)
+
+    def mean(self, t_s: float, period_s: float) -> FloatArray:
+        """Return the mean over [t_s, t_s + period_s), or the value if `period_s` is 0.
+
+        Held for one output period, as the command is, the trim then delivers its area exactly.
+        """
+        if period_s > 0.0:
+            result: FloatArray = self.height * (
+                (self._area(t_s + period_s) - self._area(t_s)) / period_s)
+            return result
+        active = (t_s >= self.start_s + self.delays_s) & (
+            t_s < self.start_s + self.delays_s + self.width_s)
+        result = self.height * float(self.amplitudes @ active)
+        return result
+
+
+@dataclass(frozen=True)
+class _Books:
+    """The correction's accounts after an output (all axial, real time)."""
+
+    surplus_area: float = 0.0  # ∫ S dt of the outputs so far [m/s]
+    delivered: float = 0.0  # ∫ c dt of the correction so far [m/s]
+    surplus: float = 0.0  # S of the newest output, held until the next [m/s²]
+    rate: float = 0.0  # c of the newest output, held likewise [m/s²]
+    target: float = 0.0  # what ∫ c dt aims at: ∫ S dt + the surplus to come [m/s]
+    limit: float = 0.0  # bound of |c| [m/s²]
+    stale: bool = False  # a sample changed since the target was set
+
+
+#: Callback giving the surplus still to come if no sample changed [m/s] and the span it
+#: comes in [s] (real time).
+HoldSurplus = Callable[[], tuple[float, float]]
+
+
+class SplitCorrection:
+    """Correction of the excitation split's surplus, shaped on the phase clock.
+
+    Its filter holds the correction in the excitation domain, ``e(a - c) - e(a)`` at the
+    command a, so that its halves are equal parts of what rings like every increment's. Its
+    samples are the outputs (clock seconds, held between them); those of outputs superseded by
+    a late sample are rewound (`rewind`).
+
+    Parameters
+    ----------
+    shaper : Shaper
+        The scheduled filter's design (clock seconds).
+    schedule : FrequencySchedule
+        Its schedule (the excitation transform).
+    """
+
+    def __init__(self, shaper: Shaper, schedule: FrequencySchedule) -> None:
+        self._schedule = schedule
+        self._filter = FilterState(shaper, 1, max_interp_gap_s=0.0)
+        self._books = _Books()
+        # the state before the first provisional output (later than the newest sample, so a
+        # late sample may supersede it) and every one since: (time [s], clock time of a push
+        # or None, value pushed, books after)
+        self._base: tuple[FilterState, _Books] | None = None
+        self._log: list[tuple[float, float | None, float, _Books]] = []
+
+    # ------------------------------------------------------------------ state
+    @property
+    def tail_end_s(self) -> float:
+        """Clock time from which the correction is constant [s]."""
+        return self._filter.tail_end_s
+
+    @property
+    def n_pending(self) -> int:
+        """Stored records: the filter's and the log's."""
+        return self._filter.n_pending + len(self._log)
+
+    def value(self, clock_s: float) -> float:
+        """Return the correction at `clock_s` [-] (excitation domain)."""
+        if clock_s >= self._filter.tail_end_s:  # at rest: skip the sum
+            return float(self._filter.level[0])
+        return float(self._filter.evaluate(max(clock_s, self._filter.last_stamp_s))[0])
+
+    def settled(self, clock_s: float) -> bool:
+        """Return True if the correction is zero from `clock_s` [s] on."""
+        return self._filter.level[0] == 0.0 and clock_s >= self._filter.tail_end_s
+
+    def copy(self) -> 'SplitCorrection':
+        """Return an independent snapshot (books and log entries are immutable)."""
+        other = object.__new__(SplitCorrection)
+        other.__dict__.update(self.__dict__)
+        other._filter = self._filter.copy()
+        other._log = list(self._log)
+        return other
+
+    # ------------------------------------------------------------------ operations
+    def note_sample(self, stamp_s: float, changed: bool) -> None:
+        """Take a raw sample at `stamp_s` [s]: rewind superseded outputs, mark a change."""
+        self.rewind(stamp_s)
+        if changed:
+            self._books = dataclasses.replace(self._books, stale=True)
+
+    def rewind(self, stamp_s: float) -> None:
+        """Drop what the outputs at or after `stamp_s` [s] did (a late sample supersedes them)."""
+        if self._log and self._log[-1][0] >= stamp_s and self._base is not None:
+            state, books = self._base
+            for t_s, clock_s, value, after in self._log:
+                if t_s >= stamp_s:
+                    break
+                if clock_s is not None:
+                    state.push(clock_s, [value])
+                books = after
+            self._filter, self._books = state, books
+        self._base, self._log = None, []
+
+    def change_shaper(self, shaper: Shaper, clock_s: float) -> None:
+        """Put `shaper` in force at `clock_s` [s] (`FilterState.change_shaper`)."""
+        self._filter.change_shaper(shaper, max(clock_s, self._filter.last_stamp_s))
+
+    def commit(
+        self, t_s: float, clock_s: float, period_s: float, surplus: float, accel: float,
+        hold: HoldSurplus, enabled: bool, provisional: bool,
+    ) -> bool:
+        """Account for the output at `t_s` [s] and set the correction from it on.
+
+        Parameters
+        ----------
+        t_s, clock_s : float
+            The output's time and clock time [s].
+        period_s : float
+            The interval since the previous output [s] (0 for the first).
+        surplus : float
+            The split's surplus in this output [m/s²].
+        accel : float
+            The uncorrected axial command [m/s²] (where the correction maps to excitation).
+        hold : callable
+            The surplus still to come and its span (`HoldSurplus`), asked only when a sample
+            changed since the target was last set.
+        enabled : bool
+            False: no correction (it returns to zero) and fresh books when switched on again.
+        provisional : bool
+            The output is later than the newest sample: logged, so that `rewind` can undo it.
+
+        Returns
+        -------
+        bool
+            True if the correction changed here (its impulses then play out).
+        """
+        books = self._books
+        if provisional and self._base is None:
+            self._base = (self._filter.copy(), books)
+        rate = 0.0
+        if not enabled:
+            after = _Books()
+        else:
+            after = dataclasses.replace(books,
+                                        surplus_area=books.surplus_area + books.surplus * period_s,
+                                        delivered=books.delivered + books.rate * period_s)
+            if period_s > 0.0:
+                if after.stale:
+                    to_come, span_s = hold()
+                    after = dataclasses.replace(
+                        after, target=after.surplus_area + to_come, stale=False,
+                        limit=RATE_LIMIT * max(abs(surplus), abs(to_come) / span_s))
+                rate = (after.target - after.delivered) / period_s
+                rate = max(-after.limit, min(after.limit, rate))
+                if abs(rate) <= ROUNDING * max(1.0, abs(accel)):
+                    rate = 0.0
+            after = dataclasses.replace(after, surplus=surplus, rate=rate)
+        value = 0.0
+        if rate:
+            value = self._schedule.excitation(accel - rate) - self._schedule.excitation(accel)
+        pushed = clock_s > self._filter.last_stamp_s and value != self._filter.level[0]
+        if pushed:
+            self._filter.push(clock_s, [value])
+        if provisional:
+            self._log.append((t_s, clock_s if pushed else None, value, after))
+        self._books = after
+        return pushed
+
