@@ -31,11 +31,11 @@ from typing import TypedDict
 
 import numpy as np
 from beam_args import OneLineArgumentParser, add_beam_arguments, beam_spec_from_args
+from cli_common import one_line_errors, save_figure
 from flexlink_shaper.config import ShaperConfig, params_yaml
 from flexlink_shaper.schedule import FrequencySchedule
 from flexlink_shaper.shapers import ShaperType
 from flexlink_sim.beam import BeamModel, BeamSpec
-from flexlink_sim.errors import FlexlinkError
 from flexlink_tools.simulation import model_schedule
 from tune import write_new
 
@@ -200,9 +200,7 @@ def plot_frequency_ratios(base_spec: BeamSpec, path: str) -> None:
     axes.set_title('Dynamic softening of the translating fork (Shin & Rhim 2015, Fig. 4)')
     axes.grid(True, alpha=0.3)
     axes.legend(fontsize='small', ncol=2)
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
+    save_figure(figure, path)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -214,23 +212,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         With a one-line message on invalid input or an unstable acceleration.
     """
     args = build_parser().parse_args(argv)
-    target = args.plot
-    try:
+    with one_line_errors('flexlink modes') as target:
         model = BeamModel(beam_spec_from_args(args))
         result = summary(model, args.accel_mps2)
         if args.schedule_yaml:
-            target = args.schedule_yaml
+            target.path = args.schedule_yaml
             write_new(Path(args.schedule_yaml),
                       params_yaml(schedule_config(model, args.accel_mps2)), args.force)
         if args.plot:
-            target = args.plot
+            target.path = args.plot
             plot_frequency_ratios(model.spec, args.plot)
-    except FlexlinkError as err:
-        msg = f'flexlink modes: error: {err}'
-        raise SystemExit(msg) from None
-    except OSError as err:
-        msg = f'flexlink modes: error: cannot write {target}: {err}'
-        raise SystemExit(msg) from None
     if args.json:
         # allow_nan=False: the contract never carries NaN or inf (the model refuses first).
         print(json.dumps(result, allow_nan=False))

@@ -14,7 +14,6 @@ shaper_status or cmd_accel (as for ``flexlink analyze``); the PNG is written onl
 bag has been read.
 """
 
-import os
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -22,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 from analyze import load_run
-from cli_common import OneLineArgumentParser
+from cli_common import OneLineArgumentParser, one_line_errors, save_figure
 from flexlink_tools.analysis import motion_start_s
 from flexlink_tools.bag_reader import CLI_ERRORS, accel_arrays, read_bag
 from flexlink_tools.errors import BagError
@@ -138,16 +137,7 @@ def plot_runs(bags: Sequence[str | Path], output: str | Path, *,
             axes.legend(fontsize='small', loc='best')
     if title:
         figure.suptitle(title)
-    figure.tight_layout()
-    output = Path(output)
-    tmp = output.with_name(f'.{output.name}.tmp.png')
-    try:
-        figure.savefig(tmp, dpi=DPI)
-        os.replace(tmp, output)
-    finally:
-        plt.close(figure)
-        tmp.unlink(missing_ok=True)
-    return output
+    return save_figure(figure, output, dpi=DPI)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -162,14 +152,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.output.suffix.lower() != '.png':
         parser.error(f'--output must be a .png file, got {args.output}')
-    try:
+    with one_line_errors(PROG, CLI_ERRORS, path=args.output):
         path = plot_runs(args.bags, args.output, title=args.title, namespace=args.ns)
-    except CLI_ERRORS as err:
-        msg = f'{PROG}: error: {err}'
-        raise SystemExit(msg) from None
-    except OSError as err:
-        msg = f'{PROG}: error: cannot write {args.output}: {err}'
-        raise SystemExit(msg) from None
     print(f'wrote {path}')
     return 0
 

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from typing import TypedDict
 
 import numpy as np
-from flexlink_shaper.errors import FlexlinkError
+from cli_common import one_line_errors, save_figure
 from flexlink_shaper.sensitivity import residual_vibration
 from flexlink_shaper.shapers import insensitivity_band_hz
 from shaper_args import (
@@ -141,9 +141,7 @@ def plot_sensitivity(options: ShaperOptions, path: str, scale: str) -> None:
     axes.set_title(f'Sensitivity of the {kinds} shaper ({shaper.duration_s:.3g} s long)')
     axes.grid(True, which='both', alpha=0.3)
     axes.legend(fontsize='small')
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
+    save_figure(figure, path)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -155,16 +153,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         With a one-line message on invalid input or an unwritable plot file.
     """
     args = build_parser().parse_args(argv)
-    try:
+    with one_line_errors('flexlink shaper', path=args.plot):
         options = shaper_from_args(args)
         if args.plot:
             plot_sensitivity(options, args.plot, args.plot_scale)
-    except FlexlinkError as err:
-        msg = f'flexlink shaper: error: {err}'
-        raise SystemExit(msg) from None
-    except OSError as err:
-        msg = f'flexlink shaper: error: cannot write {args.plot}: {err}'
-        raise SystemExit(msg) from None
     if args.json:
         print(json.dumps(to_json(options), allow_nan=False))
     else:

@@ -40,8 +40,8 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-
 from beam_args import OneLineArgumentParser, add_beam_arguments, beam_spec_from_args
+from cli_common import one_line_errors, save_figure
 from flexlink_shaper.errors import FlexlinkError, ShaperConfigError
 from flexlink_shaper.schedule import FREQUENCIES_NAME, FrequencySchedule
 from flexlink_shaper.shapers import design_multimode
@@ -289,9 +289,7 @@ def plot_run(run: SimulationRun, path: str, title: str) -> None:
     ratio_ax.legend(fontsize='small')
     for axes in (cmd_ax, tip_ax, ratio_ax):
         axes.grid(True, alpha=0.3)
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
+    save_figure(figure, path)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -303,7 +301,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         With a one-line message on invalid input, an unstable move or an unwritable plot.
     """
     args = build_parser().parse_args(argv)
-    try:
+    with one_line_errors(PROG, path=args.plot):
         profile = Profile(ProfileKind(args.profile), args.accel_mps2, args.ramp_s, args.hold_s)
         options = shaper_from_args(args)
         model = beam_model(args)
@@ -318,12 +316,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             types = ', '.join(sorted(set(options.types)))
             plot_run(run, args.plot, f'{profile.kind.value} to {profile.accel_mps2:g} m/s$^2$, '
                                      f'shaper: {types}')
-    except FlexlinkError as err:
-        msg = f'{PROG}: error: {err}'
-        raise SystemExit(msg) from None
-    except OSError as err:
-        msg = f'{PROG}: error: cannot write {args.plot}: {err}'
-        raise SystemExit(msg) from None
     if args.json:
         print(json.dumps(result, allow_nan=False))
     else:

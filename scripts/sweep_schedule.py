@@ -36,8 +36,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
-from cli_common import OneLineArgumentParser
-from flexlink_shaper.errors import FlexlinkError
+from cli_common import OneLineArgumentParser, one_line_errors, save_figure
 from flexlink_shaper.schedule import FrequencySchedule
 from flexlink_shaper.shapers import Shaper, design_multimode
 from flexlink_sim.beam import BeamModel, BeamSpec
@@ -234,9 +233,7 @@ def plot_sweep(rows: list[dict[str, Any]], path: str) -> None:
                 axes.set_xlabel('ramp time [s]')
     figure.legend(loc='lower center', ncol=5, fontsize='x-small')
     figure.suptitle('Fixed vs frequency-scheduled shapers (modes 1 + 2, modal damping 0.01)')
-    figure.tight_layout(rect=(0.0, 0.1, 1.0, 0.97))
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save_figure(figure, path, dpi=110, rect=(0.0, 0.1, 1.0, 0.97))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -254,23 +251,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--jobs', type=int, default=None,
                         help='worker processes (default: one per CPU)')
     args: argparse.Namespace = parser.parse_args(argv)
-    target = ''
-    try:
+    with one_line_errors(PROG) as target:
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             rows = list(pool.map(run_case, cases(args.quick)))
         if args.json:
-            target = args.json
+            target.path = args.json
             with open(args.json, 'w') as stream:
                 json.dump(rows, stream, indent=1, allow_nan=False)
         if args.plot:
-            target = args.plot
+            target.path = args.plot
             plot_sweep(rows, args.plot)
-    except FlexlinkError as err:
-        msg = f'{PROG}: error: {err}'
-        raise SystemExit(msg) from None
-    except OSError as err:
-        msg = f'{PROG}: error: cannot write {target}: {err}'
-        raise SystemExit(msg) from None
     print(format_table(rows))
     for path in (args.json, args.plot):
         if path:

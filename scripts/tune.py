@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 from analyze import STATE, add_bag_arguments, analyze_bag
 from beam_args import OneLineArgumentParser
+from cli_common import one_line_errors
 from flexlink_shaper.config import ShaperConfig
 from flexlink_shaper.config import params_yaml as config_yaml
 from flexlink_shaper.schedule import (
@@ -44,7 +45,6 @@ from flexlink_shaper.schedule import (
 )
 from flexlink_shaper.shapers import ShaperType
 from flexlink_tools.bag_reader import link_state_arrays, match_topics, read_bag
-from flexlink_tools.errors import FlexlinkError
 from flexlink_tools.simulation import SCHEDULE_POINTS
 from flexlink_tools.tuning import (
     DEFAULT_TOLERANCE,
@@ -132,7 +132,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.output.exists() and not args.force:  # before the work: fail fast, touch nothing
         msg = f'{PROG}: error: {args.output} exists; pass --force to overwrite it'
         raise SystemExit(msg)
-    try:
+    with one_line_errors(PROG, path=args.output):
         _, analysis = analyze_bag(args)
         m = analysis.metrics
         identified = () if analysis.fit is None else analysis.fit.modes
@@ -143,12 +143,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         text = (params_yaml(rec) if schedule is None
                 else config_yaml(scheduled_config(shaper_config(rec), schedule)))
         write_new(args.output, text, args.force)
-    except FlexlinkError as err:
-        msg = f'{PROG}: error: {err}'
-        raise SystemExit(msg) from None
-    except OSError as err:
-        msg = f'{PROG}: error: cannot write {args.output}: {err}'
-        raise SystemExit(msg) from None
     choice = rec.choice
     print(f"shaper_type: {choice.shaper_type.value}, frequencies_hz: "
           f"[{', '.join(f'{f:.6g}' for f in choice.frequencies_hz)}], damping_ratios: "
