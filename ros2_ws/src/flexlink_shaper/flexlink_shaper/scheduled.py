@@ -88,7 +88,7 @@ What holds
   The price is residual: the tip follows the acceleration (its sag), so the settle trim moves
   it after the move's last impulse, where the residual window starts. Measured (mode-1 ZV,
   residual / unshaped, without -> with the trim): Fig. 7 ramp-hold 0.062 -> 0.11 %, Fig. 7
-  trapezoid 0.034 -> 0.092 %, trapezoid 0.5 s to half the critical acceleration 1.31 ->
+  trapezoid 0.034 -> 0.086 %, trapezoid 0.5 s to half the critical acceleration 1.31 ->
   1.37 %, ramp-hold 0.25 s to a quarter of it 0.73 -> 1.04 %; the command is final 1.4-1.5 s
   after the raw one instead of 0.36 s. ZVD leaves the settle trim more (its span is twice as
   long): Fig. 7 0.013 -> 0.92 %. Alternatives tried on the four mode-1 rows: the settle trim

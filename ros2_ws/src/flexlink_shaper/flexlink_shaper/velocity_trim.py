@@ -242,6 +242,8 @@ class SplitCorrection:
                 if abs(rate) <= ROUNDING * max(1.0, abs(accel)):
                     rate = 0.0
             after = dataclasses.replace(after, surplus=surplus, rate=rate)
+            if not (surplus or rate or after.stale):  # settled: fresh books, no float drift
+                after = _Books()
         value = 0.0
         if rate:
             value = self._schedule.excitation(accel - rate) - self._schedule.excitation(accel)
