@@ -5,6 +5,7 @@ Examples
     scripts/flexlink replay runs/demo/none --topics cmd_accel_raw
     scripts/flexlink replay runs/mine --rate 2                    # twice as fast
     scripts/flexlink replay runs/demo/zv --topics cmd_accel_raw --namespace /retuned
+    scripts/flexlink replay runs/mine --clock 100                 # and /clock at 100 Hz
 
 Runs the ``replay`` node of flexlink_tools in the foreground: it waits for a subscriber on
 every replayed topic (``--wait-s``), publishes the recorded CDR bytes unchanged with the
@@ -39,6 +40,9 @@ def build_parser() -> OneLineArgumentParser:
     parser.add_argument('--wait-s', type=float, default=_DEFAULTS['wait_for_subscribers_s'],
                         help='wait this long for subscribers before starting [s] '
                              f'(default {_DEFAULTS["wait_for_subscribers_s"]})')
+    parser.add_argument('--clock', type=float, default=_DEFAULTS['clock_rate_hz'], metavar='HZ',
+                        help='publish /clock at HZ with the bag time reached (for nodes with '
+                             'use_sim_time), as ros2 bag play --clock; default 0: none')
     return parser
 
 
@@ -50,12 +54,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Check here what the node would refuse, so that bad input is one line and no node.
         config = ReplayConfig(bag=str(args.bag), rate=args.rate, topics=topics,
                               target_namespace=args.namespace,
-                              wait_for_subscribers_s=args.wait_s)
+                              wait_for_subscribers_s=args.wait_s, clock_rate_hz=args.clock)
         found = bag_topics(args.bag, config.topic_names)
         print(f'{PROG}: {args.bag}: {", ".join(found)}', flush=True)
         params = {'bag': str(args.bag), 'rate': repr(float(args.rate)), 'topics': topics,
                   'target_namespace': args.namespace,
-                  'wait_for_subscribers_s': repr(float(args.wait_s))}
+                  'wait_for_subscribers_s': repr(float(args.wait_s)),
+                  'clock_rate_hz': repr(float(args.clock)) if args.clock else ''}
         # An empty override does not parse: leave those at their default (empty) value.
         ros_args = [a for name, value in params.items() if value
                     for a in ('-p', f'{name}:={value}')]

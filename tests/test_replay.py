@@ -15,6 +15,7 @@ TIMEOUT_S = 30.0
 TOPICS = 'link_state cmd_accel_raw'
 RATE = 2.0
 MIN_MESSAGES = 200  # per topic in the first recording
+CLOCK_HZ = 50.0  # /clock rate of the replay [Hz]
 
 
 def recorder(start_executable, ns: str, bag: Path):
@@ -56,8 +57,15 @@ def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_no
     recorded = read_raw(first)
 
     rec2 = recorder(start_executable, '/again', again)
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    ticks: list[int] = []
+    ros_node.node.create_subscription(
+        Clock, '/clock', lambda m: ticks.append(m.clock.sec * 10**9 + m.clock.nanosec),
+        QoSProfile(depth=10000, history=HistoryPolicy.KEEP_LAST,
+                   reliability=ReliabilityPolicy.BEST_EFFORT))
     done = run_cli('replay.py', str(first), '--rate', str(RATE), '--namespace', '/again',
-                   '--topics', *TOPICS.split())
+                   '--topics', *TOPICS.split(), '--clock', str(CLOCK_HZ))
     assert done.returncode == 0, done.stdout + done.stderr
 
     def all_replayed() -> bool:
@@ -77,12 +85,25 @@ def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_no
         span_got_s = (got[-1].log_time_ns - got[0].log_time_ns) / 1e9
         # Receive times jitter by milliseconds; the span shows the rate was applied.
         np.testing.assert_allclose(span_got_s, span_sent_s / RATE, rtol=0.1, err_msg=name)
+    # /clock: the recorded time the replay reached, every 1 / CLOCK_HZ of wall time
+    first_ns = min(m.log_time_ns for m in recorded.messages)
+    last_ns = max(m.log_time_ns for m in recorded.messages)
+    sent_ticks = int(np.ceil((last_ns - first_ns) / 1e9 / RATE * CLOCK_HZ - 1e-9)) + 1
+    # best effort on the loopback: allow a few lost ticks
+    assert ros_node.spin_until(lambda: len(ticks) >= sent_ticks - 3, TIMEOUT_S), len(ticks)
+    ros_node.spin_until(lambda: len(ticks) >= sent_ticks, 1.0)
+    step_ns = round(RATE * 1e9 / CLOCK_HZ)  # each tick: RATE / CLOCK_HZ of bag time
+    assert ticks[0] >= first_ns and ticks[-1] <= last_ns + step_ns
+    assert ticks[-1] >= last_ns - 5 * step_ns  # best effort: a tick may be lost, not many
+    steps = np.diff(ticks)
+    assert np.all(steps > 0) and np.all(steps % step_ns == 0)
 
 
 def test_replay_bad_input_is_one_line(tmp_path) -> None:
     for args, text in (((str(tmp_path / 'nothing'),), 'no such bag'),
                        ((str(tmp_path),), 'not a rosbag2 bag'),
-                       ((str(tmp_path), '--rate', '0'), 'rate must be')):
+                       ((str(tmp_path), '--rate', '0'), 'rate must be'),
+                       ((str(tmp_path), '--clock', '0.5'), 'clock_rate_hz must be')):
         done = run_cli('replay.py', *args)
         assert done.returncode != 0
         assert 'Traceback' not in done.stderr

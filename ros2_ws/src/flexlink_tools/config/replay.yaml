@@ -10,3 +10,5 @@ replay:
     target_namespace: ''
     # Wait this long for a subscriber on every topic before starting. [s]
     wait_for_subscribers_s: 10.0
+    # Publish /clock at this rate of wall time, reading the bag time the replay has reached (as ros2 bag play --clock), for nodes with use_sim_time; 0: none. [Hz]
+    clock_rate_hz: 0.0

@@ -12,6 +12,8 @@ from flexlink_tools.topic_names import split_topic_list
 
 NS_PER_S = 1_000_000_000
 MAX_RATE = 1000.0  # fastest replay [-]: beyond it the schedule is only the message order
+#: /clock rates a replay may publish at [Hz] (0: none), as ``ros2 bag play --clock``.
+CLOCK_RATE_BOUNDS_HZ = (1.0, 1000.0)
 
 
 @dataclass(frozen=True)
@@ -29,6 +31,7 @@ class ReplayConfig:
     topics: str = ''
     target_namespace: str = ''
     wait_for_subscribers_s: float = 10.0
+    clock_rate_hz: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.bag.strip():
@@ -39,6 +42,11 @@ class ReplayConfig:
             raise ToolConfigError(msg)
         if not (math.isfinite(self.wait_for_subscribers_s) and self.wait_for_subscribers_s >= 0):
             msg = f'wait_for_subscribers_s must be >= 0 [s], got {self.wait_for_subscribers_s!r}'
+            raise ToolConfigError(msg)
+        low, high = CLOCK_RATE_BOUNDS_HZ
+        if not (self.clock_rate_hz == 0.0 or low <= self.clock_rate_hz <= high):
+            msg = (f'clock_rate_hz must be 0 (no /clock) or in [{low}, {high}] [Hz], got '
+                   f'{self.clock_rate_hz!r}')
             raise ToolConfigError(msg)
 
     @property
@@ -65,6 +73,11 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('wait_for_subscribers_s', _DEFAULTS['wait_for_subscribers_s'],
               'Wait this long for a subscriber on every topic before starting.', 's',
               0.0, 3600.0, read_only=True),
+    ParamSpec('clock_rate_hz', _DEFAULTS['clock_rate_hz'],
+              'Publish /clock at this rate of wall time, reading the bag time the replay has '
+              'reached (as ros2 bag play --clock), for nodes with use_sim_time; 0: none.',
+              'Hz', 0.0, CLOCK_RATE_BOUNDS_HZ[1], read_only=True,
+              constraints=f'0 or in [{CLOCK_RATE_BOUNDS_HZ[0]}, {CLOCK_RATE_BOUNDS_HZ[1]}]'),
 )
 
 
@@ -89,3 +102,28 @@ def schedule_s(log_times_ns: npt.ArrayLike, rate: float) -> npt.NDArray[np.float
         return np.zeros(0)
     offsets_s: npt.NDArray[np.float64] = (t - t[0]).astype(np.float64) / NS_PER_S / rate
     return offsets_s
+
+
+def timeline(offsets_s: npt.ArrayLike, clock_rate_hz: float) -> list[tuple[float, int]]:
+    """Merge the message offsets with /clock ticks into one publication order.
+
+    Parameters
+    ----------
+    offsets_s : array_like
+        Wall-clock offsets of the messages from the first one [s], ascending (`schedule_s`).
+    clock_rate_hz : float
+        /clock rate [Hz]; 0 for none.
+
+    Returns
+    -------
+    list of (float, int)
+        (offset [s], message index), ascending in offset; index -1 is a /clock tick. Ticks
+        come every 1 / `clock_rate_hz` from 0 until the last message's offset is covered, a
+        tick before the message at the same offset (the clock never lags the messages).
+    """
+    offsets = np.asarray(offsets_s, dtype=np.float64)
+    events = [(float(o), k) for k, o in enumerate(offsets)]
+    if clock_rate_hz > 0.0 and offsets.size:
+        ticks = int(np.ceil(offsets[-1] * clock_rate_hz - 1e-9)) + 1
+        events += [(k / clock_rate_hz, -1) for k in range(ticks)]
+    return sorted(events)

@@ -5,7 +5,10 @@ exactly what the recorder received; header stamps stay as recorded. Message i go
 ``(t_i - t_0) / rate`` of wall time after the first one, where t are the recorded log (receive)
 times. Publishing starts once every replayed topic has a subscriber (or after
 ``wait_for_subscribers_s``), and the node exits when the last message is acknowledged by the
-reliable readers (or after ``DRAIN_TIMEOUT_S``).
+reliable readers (or after ``DRAIN_TIMEOUT_S``). With ``clock_rate_hz`` it also publishes
+/clock (rosgraph_msgs/Clock, sim_node's QoS) at that rate of wall time, reading the recorded
+time the replay has reached, t_0 + rate · (wall time since the start): nodes with
+``use_sim_time`` then run on the bag's time base, as with ``ros2 bag play --clock``.
 
 The node is not spun: it serves no callbacks, and a plain loop sleeping to each instant keeps
 the timing to the scheduler's wake-up precision (tens of µs), which a 1 kHz timer would not.
@@ -15,13 +18,15 @@ import time
 
 from flexlink_shaper.ros_executor import run_node
 from flexlink_shaper.ros_params import declare_table
+from flexlink_shaper.ros_qos import CLOCK_QOS
 from rclpy.duration import Duration
 from rclpy.logging import get_logger
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 
 from flexlink_tools.bag_reader import read_raw
 from flexlink_tools.errors import BagError
-from flexlink_tools.replay_config import PARAMS, ReplayConfig, schedule_s
+from flexlink_tools.replay_config import NS_PER_S, PARAMS, ReplayConfig, schedule_s, timeline
 from flexlink_tools.ros_bag import message_class, replay_qos
 from flexlink_tools.topic_names import in_namespace
 
@@ -50,6 +55,8 @@ class Replay(Node):
             self._pubs[topic] = self.create_publisher(
                 msg_class, in_namespace(topic, self._config.target_namespace),
                 replay_qos(self._bag.offered_qos[topic], QOS_DEPTH))
+        self._clock_pub = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
+                           if self._config.clock_rate_hz > 0.0 else None)
 
     def run(self) -> None:
         """Wait for subscribers, publish every message on time, wait for the acks."""
@@ -59,14 +66,21 @@ class Replay(Node):
         names = ', '.join(p.topic_name for p in self._pubs.values())
         self.get_logger().info(f'replaying {len(messages)} messages on {names} over '
                                f'{offsets_s[-1]:.3f} s (rate {self._config.rate})')
+        t0_ns, tick = messages[0].log_time_ns, Clock()
         start_s = time.monotonic()
-        for message, offset_s in zip(messages, offsets_s, strict=True):
+        for offset_s, index in timeline(offsets_s, self._config.clock_rate_hz):
             delay_s = start_s + offset_s - time.monotonic()
             if delay_s > 0.0:
                 time.sleep(delay_s)
             if not self.context.ok():
                 return
-            self._pubs[message.topic].publish(message.data)
+            if index >= 0:
+                message = messages[index]
+                self._pubs[message.topic].publish(message.data)
+            elif self._clock_pub is not None:
+                now_ns = t0_ns + round(offset_s * self._config.rate * NS_PER_S)
+                tick.clock.sec, tick.clock.nanosec = divmod(now_ns, NS_PER_S)
+                self._clock_pub.publish(tick)
         late_s = time.monotonic() - start_s - offsets_s[-1]
         for pub in self._pubs.values():
             pub.wait_for_all_acked(Duration(seconds=DRAIN_TIMEOUT_S))
