@@ -27,7 +27,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from flexlink_shaper.filter import FilterState, shape_batch
 from flexlink_shaper.schedule import FrequencySchedule, symmetric_accelerations_mps2
-from flexlink_shaper.scheduled import ShapingStream
+from flexlink_shaper.stream import ShapingStream
 from flexlink_shaper.shapers import Shaper, design_multimode
 from scipy.signal import oaconvolve
 

@@ -209,7 +209,7 @@ def build_shaper(config: ShaperConfig) -> Shaper:
     bypass is bumpless. The design itself, e.g. for a status message while bypassed, is
     ``build_shaper(dataclasses.replace(config, enabled=True))``. With ``schedule`` its times
     are clock seconds of the schedule `build_schedule` returns
-    (`flexlink_shaper.scheduled.ShapingStream` runs both).
+    (`flexlink_shaper.stream.ShapingStream` runs both).
 
     Parameters
     ----------

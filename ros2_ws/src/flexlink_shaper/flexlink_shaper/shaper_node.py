@@ -36,7 +36,7 @@ from flexlink_shaper import ros_qos as qos
 from flexlink_shaper.config import build_schedule, build_shaper, config_from_params
 from flexlink_shaper.config import design_frequencies_hz, PARAMS, ShaperConfig
 from flexlink_shaper.errors import FlexlinkError
-from flexlink_shaper.scheduled import ShapingStream
+from flexlink_shaper.stream import ShapingStream
 from flexlink_shaper.ros_executor import run_node
 from flexlink_shaper.ros_params import changes, declare_table
 from geometry_msgs.msg import AccelStamped

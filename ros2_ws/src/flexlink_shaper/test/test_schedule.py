@@ -11,8 +11,9 @@ from flexlink_shaper.schedule import (
     fit_schedule,
     symmetric_accelerations_mps2,
 )
-from flexlink_shaper.scheduled import ScheduledFilter, ShapingStream
+from flexlink_shaper.scheduled import ScheduledFilter
 from flexlink_shaper.shapers import design_multimode, design_shaper
+from flexlink_shaper.stream import ShapingStream
 from numpy.testing import assert_allclose
 
 # The paper's single-mode law (eq. 29, ω² linear in a) for its κ = 0.10 fork.
