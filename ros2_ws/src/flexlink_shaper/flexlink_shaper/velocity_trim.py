@@ -12,7 +12,9 @@ does not have. Two pieces give it back (module docstring of `flexlink_shaper.sch
   the surplus still to come if no sample changed again, R(t) = ∫ S_hold dt over the rest of
   the shaper's span (`HOLD_POINTS` evaluations of the filters ahead): c = d/dt (∫S + R). Once
   the raw command stops changing, ∫S + R no longer changes, so c returns to zero by the raw
-  command's end and its shaped form by the move's last impulse: no tail after the move.
+  command's end and its shaped form by the move's last impulse: no tail after the move. The
+  target ∫S + R is therefore set only at outputs after a sample that changed (at others the
+  look-ahead's rounding would only add jitter), and c is bounded (`RATE_LIMIT`).
   Correcting the surplus as it comes (c = S) instead left a shaper duration of tail whose sag
   moved the tip: Fig. 7 residual 0.37 % against 0.11 % (mode-1 ZV).
 - `Trim` is the settle trim: what the correction leaves (its second-order error and the
