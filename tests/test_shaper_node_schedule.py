@@ -146,13 +146,13 @@ def closed_move_velocity(link, start_s: float) -> tuple[float, float]:
     # output for a second (the tail publishes at 100 Hz while it runs)
     seen = {'count': -1, 'since': time.monotonic()}
 
-    def quiet() -> bool:
+    def quiet() -> bool:  # at rest again (a stall mid-trim leaves the output off zero)
         if len(link.shaped) != seen['count']:
             seen['count'], seen['since'] = len(link.shaped), time.monotonic()
-        return len(link.shaped) > before + n and time.monotonic() - seen['since'] > 1.0
+        return (len(link.shaped) > before + n and time.monotonic() - seen['since'] > 1.0
+                and abs(link.shaped[-1].accel.linear.x) <= 1e-12)
 
     link.wait_for(quiet)
-    assert link.shaped[-1].accel.linear.x == pytest.approx(0.0, abs=1e-12)
     answers = {s: a for s, a in link.answers().items() if s >= stamps_ns[0]}
     return float(np.sum(raw)) / RATE_HZ, sum(answers.values()) / RATE_HZ
 
