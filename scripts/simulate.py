@@ -14,7 +14,8 @@ at 21 accelerations over ± half the critical acceleration), or on the table giv
 ``--schedule-accel-mps2`` and ``--schedule-frequency-hz`` (row-major, as the node's
 ``schedule_frequencies_hz``; e.g. one written for another payload). It shapes as many modes as
 ``--frequency-hz`` lists, designed at the table's frequencies at rest; ``shaper_duration_s`` is
-then the measured delay from the raw command's end to the shaped one's.
+then the measured delay from the raw command's end to the shaped move's last impulse. The
+velocity trim is on, as in the node (``--no-velocity-trim``: off).
 
 The run is `flexlink_tools.simulation.run_pipeline`, the twin of command_generator ->
 shaper_node -> sim_node. The shaper options are those of ``flexlink shaper`` except that
@@ -22,14 +23,16 @@ shaper_node -> sim_node. The shaper options are those of ``flexlink shaper`` exc
 plus ``--modal-damping`` for the modes' damping ratios (``--damping`` is the shaper's).
 
 With ``--json`` one object is printed; its keys carry their units: ``residual_p2p_m``
-(peak-to-peak of tip - final static over the 10 s after the shaped command has reached its
-final value), ``final_static_tip_m``, ``shaper_duration_s``, ``freq_ratio_min`` and
+(peak-to-peak of tip - final static over the 10 s after the shaped move has reached its
+final value, a velocity trim included), ``final_static_tip_m``, ``shaper_duration_s``, ``freq_ratio_min`` and
 ``freq_ratio_max`` (of ω₁(a)/ω₁,b over the run), ``peak_tip_deflection_m``,
 ``peak_excursion_m``, ``settling_time_s`` (null if not settled within the run),
 ``settling_band_m``, ``window_start_s``, ``window_end_s``, ``command_end_s``, ``duration_s``,
 ``shaper_type``, ``design_frequencies_hz``, ``base_frequencies_hz``, ``frequency_range_hz``,
-``final_frequencies_hz``, ``critical_acceleration_mps2``, ``scheduled``. Times are from the
-motion start.
+``final_frequencies_hz``, ``critical_acceleration_mps2``, ``scheduled``, ``velocity_trim``
+(on the schedule: ``schedule_velocity_trim``), ``final_s`` (from the raw command's end until
+the shaped one last changes: the velocity trim follows the delay) and ``velocity_change_mps``
+(what the fork's base gained in velocity over the run). Times are from the motion start.
 """
 
 import argparse
