@@ -180,7 +180,7 @@ class SplitCorrection:
     def rewind(self, stamp_s: float) -> None:
         """Drop what the outputs at or after `stamp_s` [s] did (a late sample supersedes them)."""
         if self._log and self._log[-1][0] >= stamp_s and self._base is not None:
-            state, books = self._base
+            state, books = self._base[0].copy(), self._base[1]  # copies may share the base
             for t_s, clock_s, value, after in self._log:
                 if t_s >= stamp_s:
                     break

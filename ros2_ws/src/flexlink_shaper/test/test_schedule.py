@@ -427,3 +427,19 @@ def test_the_stream_counts_a_clamped_output_once_while_parts_overlap(schedule):
     s.change(design_shaper('zv', F0_HZ * 1.01), other, stamps[-1])  # a new table: parts overlap
     stream(s, stamps[-1] + np.arange(1, 11) / RATE_HZ, np.full(10, 60.0))
     assert s.n_clamped - before == 20  # ten samples, ten outputs, each counted once
+
+
+def test_copies_rewind_independently(schedule):
+    """Two snapshots that take the same late sample give the same answers."""
+    shaper = design_shaper('zv', F0_HZ)
+    f = ScheduledFilter(shaper, schedule, 1)
+    stamps = np.arange(40) / RATE_HZ
+    stream(f, stamps, np.clip(stamps / 0.3, 0.0, 1.0) * 20.0)
+    for k in range(1, 6):  # a provisional tail, then two snapshots of it
+        f.output(stamps[-1] + 0.01 * k)
+    a, b = f.copy(), f.copy()
+    late = stamps[-1] + 0.02
+    for g in (a, b):
+        g.push(late, [25.0])
+    assert_allclose([a.output(late + 0.01 * k) for k in range(80)],
+                    [b.output(late + 0.01 * k) for k in range(80)], rtol=0.0, atol=0.0)
