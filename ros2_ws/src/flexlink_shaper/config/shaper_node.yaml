@@ -16,7 +16,7 @@ shaper_node:
     schedule_accelerations_mps2: [-48.0, -24.0, 0.0, 24.0, 48.0]
     # Frequency schedule, row-major: entry i * n_modes + j is mode j + 1 at schedule_accelerations_mps2[i]. [Hz]
     schedule_frequencies_hz: [1.787, 1.632, 1.461, 1.266, 1.035]
-    # On the schedule, keep the velocity exact: correct the excitation split's surplus and trim what is left once the output settles (flexlink_shaper.scheduled); false: shortest tail, velocity off by up to a few %.
+    # On the schedule, keep the velocity exact: correct the excitation split's surplus and trim what is left once the output settles (flexlink_shaper.velocity_trim); false: less residual, but the velocity is off after a move (0.3 % on the paper's Fig. 7 trapezoid, up to 9 % on hard moves).
     schedule_velocity_trim: true
     # A shaper lasting longer than this is refused. [s]
     max_delay_s: 5.0

@@ -290,7 +290,8 @@ PARAMS: tuple[ParamSpec, ...] = (
                      'len(frequencies_hz) columns with schedule; mode 1 strictly decreasing'),
     _row('schedule_velocity_trim', 'On the schedule, keep the velocity exact: correct the '
          "excitation split's surplus and trim what is left once the output settles "
-         '(flexlink_shaper.scheduled); false: shortest tail, velocity off by up to a few %.'),
+         '(flexlink_shaper.velocity_trim); false: less residual, but the velocity is off after '
+         "a move (0.3 % on the paper's Fig. 7 trapezoid, up to 9 % on hard moves)."),
     _row('max_delay_s', 'A shaper lasting longer than this is refused.', read_only=True),
     _row('output_rate_hz', 'Rate of the shaped output while the input is silent (tail).'),
     _row('max_interp_gap_s', 'Larger sample gaps are steps, smaller ones ramps.'),
