@@ -227,6 +227,7 @@ class ScheduledFilter:
                                    level=start[AXIAL_CHANNEL:AXIAL_CHANNEL + 1])
         self._split = SplitCorrection(shaper, schedule)
         self._cache: tuple[float, int, FloatArray, float, float] | None = None
+        self._due: tuple[float, int, Trim | None] | None = None  # `_trim_at`'s, likewise
         self._version = 0  # counts state changes, for the cache
         self._level = start
         self._last_stamp_s = -math.inf
@@ -236,9 +237,10 @@ class ScheduledFilter:
         self.n_clamped = 0  # samples and outputs whose axial value lay outside the table
         # velocity balance: the raw command's integral up to the newest sample (the filter's
         # piecewise-linear model), the level it started from, the output period, the trim
-        self.velocity_trim = velocity_trim
+        self._velocity_trim = velocity_trim
         self._raw_integral = np.zeros(n_channels)
         self._origin = start
+        self._origin_lag = schedule.lag_integral(float(start[AXIAL_CHANNEL]))
         self._last_commit_s = -math.inf
         self._period_s = 0.0
         self._trim: Trim | None = None
@@ -276,6 +278,16 @@ class ScheduledFilter:
     @max_interp_gap_s.setter
     def max_interp_gap_s(self, value: float) -> None:
         self._gap_s = check_interp_gap(value)
+
+    @property
+    def velocity_trim(self) -> bool:
+        """Keep the velocity exact (module docstring); may change at any time."""
+        return self._velocity_trim
+
+    @velocity_trim.setter
+    def velocity_trim(self, value: bool) -> None:
+        self._velocity_trim = bool(value)
+        self._version += 1
 
     @property
     def rate(self) -> float:
@@ -480,8 +492,7 @@ class ScheduledFilter:
         centroid_s = self._inner.shaper.centroid_s
         lag = (self._level - self._origin) * (centroid_s + 0.5 * self._period_s)
         lag[AXIAL_CHANNEL] += centroid_s * (
-            self._schedule.lag_integral(float(self._level[AXIAL_CHANNEL]))
-            - self._schedule.lag_integral(float(self._origin[AXIAL_CHANNEL]))
+            self._schedule.lag_integral(float(self._level[AXIAL_CHANNEL])) - self._origin_lag
             - float(self._level[AXIAL_CHANNEL] - self._origin[AXIAL_CHANNEL]))
         result: FloatArray = raw - out - lag
         return result
@@ -555,10 +566,19 @@ class ScheduledFilter:
         """Return the trim in force at `t_s` [s]: the current one, one due now, or None.
 
         A trim is due when the shaped move has settled (the inner filter's last impulse is
-        past) and the velocity balance exceeds `TRIM_TOLERANCE`; it starts at `t_s`.
+        past) and the velocity balance exceeds `TRIM_TOLERANCE`; it starts at `t_s`. Cached:
+        commit asks for what evaluate found a moment before.
         """
         if self._trim is not None and t_s < self._trim.end_s:
             return self._trim
+        if self._due is not None and self._due[:2] == (t_s, self._version):
+            return self._due[2]
+        due = self._trim_due(t_s)
+        self._due = (t_s, self._version, due)
+        return due
+
+    def _trim_due(self, t_s: float) -> Trim | None:
+        """Return the trim due at `t_s` [s], or None (`_trim_at`)."""
         if (not self.velocity_trim or self._last_stamp_s == -math.inf
                 or not self._inner_settled(t_s)):
             return None

@@ -110,6 +110,9 @@ class _Books:
     stale: bool = False  # a sample changed since the target was set
 
 
+#: The books of a correction at rest (nothing owed, nothing under way).
+_FRESH = _Books()
+
 #: Callback giving the surplus still to come if no sample changed [m/s] and the span it
 #: comes in [s] (real time).
 HoldSurplus = Callable[[], tuple[float, float]]
@@ -134,7 +137,7 @@ class SplitCorrection:
     def __init__(self, shaper: Shaper, schedule: FrequencySchedule) -> None:
         self._schedule = schedule
         self._filter = FilterState(shaper, 1, max_interp_gap_s=0.0)
-        self._books = _Books()
+        self._books = _FRESH
         # the state before the first provisional output (later than the newest sample, so a
         # late sample may supersede it) and every one since: (time [s], clock time of a push
         # or None, value pushed, books after)
@@ -227,8 +230,8 @@ class SplitCorrection:
         if provisional and self._base is None:
             self._base = (self._filter.copy(), books)
         rate = 0.0
-        if not enabled:
-            after = _Books()
+        if not enabled or (books is _FRESH and not surplus):
+            after = _FRESH  # off, or at rest: nothing to account
         else:
             after = dataclasses.replace(books,
                                         surplus_area=books.surplus_area + books.surplus * period_s,
@@ -245,7 +248,7 @@ class SplitCorrection:
                     rate = 0.0
             after = dataclasses.replace(after, surplus=surplus, rate=rate)
             if not (surplus or rate or after.stale):  # settled: fresh books, no float drift
-                after = _Books()
+                after = _FRESH
         value = 0.0
         if rate:
             value = self._schedule.excitation(accel - rate) - self._schedule.excitation(accel)
