@@ -101,7 +101,10 @@ def bench_stream(shaper: Shaper, n_samples: int) -> float:
 def fork_schedule() -> FrequencySchedule:
     """The κ = 0.10 fork's two modes against the acceleration (eq. 29 form, ω² linear in a)."""
     accels = symmetric_accelerations_mps2(48.0, 21)
-    critical_mps2 = (96.3, 1140.0)  # where each mode's ω² reaches zero [m/s²]
+    # where each mode's ω² reaches zero [m/s²], on the line through the beam model's
+    # frequencies at 0 and 40 m/s² (flexlink_sim.beam, κ = 0.10: 1.4606 -> 1.1173 Hz,
+    # 9.1533 -> 8.8835 Hz); mode 1's is the fork's critical acceleration (96.3 m/s²)
+    critical_mps2 = (96.4, 689.0)
     freqs = np.stack([f * np.sqrt(1.0 - accels / c) for f, c in zip(MODES_HZ, critical_mps2,
                                                                       strict=True)], axis=1)
     return FrequencySchedule(accels, freqs)

@@ -105,21 +105,20 @@ def run_case(case: Case) -> dict[str, Any]:
         final_s[label] = run.final_s
     ratio = {k: v / residual_m['none'] for k, v in residual_m.items()}
 
-    def goal(column: str) -> bool:
-        return bool(ratio[column] < ratio['ZV']
-                    and ratio[column] <= RESIDUAL_FACTOR * ratio['EI2']
-                    and delay_s[column] <= DELAY_FRACTION * delay_s['EI2'] + DELAY_TOL_S)
+    def marks(column: str) -> tuple[bool, bool, bool]:
+        """The goal's three parts for `column`: beats ZV, near EI2, short."""
+        return (bool(ratio[column] < ratio['ZV']),
+                bool(ratio[column] <= RESIDUAL_FACTOR * ratio['EI2']),
+                bool(delay_s[column] <= DELAY_FRACTION * delay_s['EI2'] + DELAY_TOL_S))
 
-    beats_zv = bool(ratio['sched ZV'] < ratio['ZV'])
-    near_ei2 = bool(ratio['sched ZV'] <= RESIDUAL_FACTOR * ratio['EI2'])
-    short = bool(delay_s['sched ZV'] <= DELAY_FRACTION * delay_s['EI2'] + DELAY_TOL_S)
+    beats_zv, near_ei2, short = marks('sched ZV')
     return {'profile': case.kind.value, 'ramp_s': case.ramp_s,
             'accel_fraction': case.accel_fraction, 'accel_mps2': accel,
             'payload_fraction': case.payload_fraction, 'payload_kg': model.spec.payload_kg,
             'residual_m': residual_m, 'ratio': ratio, 'delay_s': delay_s, 'final_s': final_s,
             'beats_zv': beats_zv, 'near_ei2': near_ei2, 'short': short,
-            'goal': beats_zv and near_ei2 and short, 'goal_mode1': goal('sched ZV1'),
-            'goal_free': goal('ZV1 free')}
+            'goal': beats_zv and near_ei2 and short, 'goal_mode1': all(marks('sched ZV1')),
+            'goal_free': all(marks('ZV1 free'))}
 
 
 def cases(quick: bool) -> list[Case]:
