@@ -411,7 +411,7 @@ def test_the_stream_switches_the_trim_live(schedule):
     out = stream(s, stamps, raw)
     assert s.n_trims == 0 and out[-1, 0] == pytest.approx(0.0, abs=1e-12)
     s.velocity_trim = True
-    more = 0.0 + stamps[-1] + np.arange(1, 400) / RATE_HZ
+    more = stamps[-1] + np.arange(1, 400) / RATE_HZ
     stream(s, more, np.zeros(more.size))
     assert s.n_trims >= 1  # the balance left is trimmed once it is on again
 
