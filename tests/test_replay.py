@@ -1,8 +1,10 @@
 """record -> replay -> record again: the replayed payloads are the recorded bytes, on time."""
 
 import os
+import signal
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +39,27 @@ def run_cli(script: str, *args: str) -> subprocess.CompletedProcess[str]:
                           env=dict(os.environ))
 
 
+def run_cli_spinning(ros_node, script: str, *args: str) -> tuple[int, str]:
+    """Run a CLI while spinning ``ros_node``, so that it reads what the CLI publishes live.
+
+    Returns the exit status and the CLI's output (stdout and stderr together).
+    """
+    with tempfile.TemporaryFile(mode='w+') as out:
+        proc = subprocess.Popen([sys.executable, str(ROOT / 'scripts' / script), *args],
+                                stdout=out, stderr=subprocess.STDOUT, text=True,
+                                env=dict(os.environ), start_new_session=True)
+        try:
+            exited = ros_node.spin_until(lambda: proc.poll() is not None, 2 * TIMEOUT_S)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        out.seek(0)
+        text = out.read()
+    assert exited, f'{script} still running after {2 * TIMEOUT_S} s: {text}'
+    return proc.returncode, text
+
+
 def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_node) -> None:
     first, again = tmp_path / 'first', tmp_path / 'again'
     rec1 = recorder(start_executable, '/rec1', first)
@@ -64,9 +87,11 @@ def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_no
         Clock, '/clock', lambda m: ticks.append(m.clock.sec * 10**9 + m.clock.nanosec),
         QoSProfile(depth=10000, history=HistoryPolicy.KEEP_LAST,
                    reliability=ReliabilityPolicy.BEST_EFFORT))
-    done = run_cli('replay.py', str(first), '--rate', str(RATE), '--namespace', '/again',
-                   '--topics', *TOPICS.split(), '--clock', str(CLOCK_HZ))
-    assert done.returncode == 0, done.stdout + done.stderr
+    # Spin while the replay runs: /clock is best effort and not queued for a late reader.
+    status, output = run_cli_spinning(ros_node, 'replay.py', str(first), '--rate', str(RATE),
+                                      '--namespace', '/again', '--topics', *TOPICS.split(),
+                                      '--clock', str(CLOCK_HZ))
+    assert status == 0, output
 
     def all_replayed() -> bool:
         return sum(counts(again).values()) >= len(recorded.messages)
@@ -89,8 +114,8 @@ def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_no
     first_ns = min(m.log_time_ns for m in recorded.messages)
     last_ns = max(m.log_time_ns for m in recorded.messages)
     sent_ticks = int(np.ceil((last_ns - first_ns) / 1e9 / RATE * CLOCK_HZ - 1e-9)) + 1
-    # best effort, and the replay waits for the recorder, not for a /clock reader: the first
-    # ticks may go out before this subscription matched
+    # the replay waited for this reader and the test spun throughout; best effort may still
+    # lose a tick to a full socket buffer on a loaded machine, not many
     assert ros_node.spin_until(lambda: len(ticks) >= 0.8 * sent_ticks, TIMEOUT_S), len(ticks)
     ros_node.spin_until(lambda: len(ticks) >= sent_ticks, 1.0)
     step_ns = round(RATE * 1e9 / CLOCK_HZ)  # each tick: RATE / CLOCK_HZ of bag time

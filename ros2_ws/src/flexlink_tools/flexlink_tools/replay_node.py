@@ -3,8 +3,8 @@
 The CDR bytes of the bag are published as they are (``publish(bytes)``), so a subscriber gets
 exactly what the recorder received; header stamps stay as recorded. Message i goes out
 ``(t_i - t_0) / rate`` of wall time after the first one, where t are the recorded log (receive)
-times. Publishing starts once every replayed topic has a subscriber (or after
-``wait_for_subscribers_s``), and the node exits when the last message is acknowledged by the
+times. Publishing starts once every replayed topic has a subscriber, and /clock too with
+``clock_rate_hz`` (or after ``wait_for_subscribers_s``), and the node exits when the last message is acknowledged by the
 reliable readers (or after ``DRAIN_TIMEOUT_S``). With ``clock_rate_hz`` it also publishes
 /clock (rosgraph_msgs/Clock, sim_node's QoS) at that rate of wall time, reading the recorded
 time the replay has reached, t_0 + rate · (wall time since the start): nodes with
@@ -90,6 +90,8 @@ class Replay(Node):
     def _wait_for_subscribers(self) -> None:
         deadline_s = time.monotonic() + self._config.wait_for_subscribers_s
         waiting = list(self._pubs.values())
+        if self._clock_pub is not None:  # a use_sim_time node would miss the first ticks
+            waiting.append(self._clock_pub)
         while waiting and time.monotonic() < deadline_s and self.context.ok():
             waiting = [p for p in waiting if p.get_subscription_count() == 0]
             if waiting:
