@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--check', action='store_true', help='only report stale files')
     args = parser.parse_args(argv)
-    wanted = {yaml_path(node): to_yaml(table, node) for node, (_, table) in NODES.items()}
+    wanted = {yaml_path(node): to_yaml(table) for node, (_, table) in NODES.items()}
     wanted[README] = rendered_readme(README.read_text())
     stale = [p for p, text in wanted.items() if not p.exists() or p.read_text() != text]
     if args.check:

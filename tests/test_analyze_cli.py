@@ -76,7 +76,8 @@ def write_run(writer, store, ns: str, run: SimulationRun, model: BeamModel, shap
         design_frequencies=np.array(model.base_frequencies_hz), damping_ratios=np.zeros(1),
         vibration_tolerance=0.05, amplitudes=np.array(shaper.amplitudes),
         times=np.array(shaper.times_s), duration=shaper.duration_s, accepted_inputs=0,
-        rejected_inputs=0, rejected_parameter_changes=0, last_rejection='', scheduled=False,
+        rejected_inputs=0, rejected_parameter_changes=0, last_rejection='',
+        far_stamped_inputs=0, clock_waiting=False, scheduled=False,
         scheduled_frequencies=np.zeros(0), clamped_commands=0, velocity_trims=0))
     beam = run.beam
     applied = np.concatenate([[0.0], beam.applied_accel_mps2])
@@ -228,7 +229,7 @@ def test_tune_writes_a_params_file_and_explains(bags, tmp_path):
     done = run_script('tune.py', str(bags['both']), '--ns', '/none', '-o', str(out),
                       '--tolerance', '0.001')
     assert done.returncode == 0, done.stderr
-    params = yaml.safe_load(out.read_text())['shaper_node']['ros__parameters']
+    params = yaml.safe_load(out.read_text())['/**']['ros__parameters']
     config = config_from_params(params)
     assert config.shaper_type in ('ei2', 'zvdd')  # 1.5 periods: the paper's range at V = 0.001
     assert config.vibration_tolerance == 0.001
@@ -247,7 +248,7 @@ def test_tune_never_overwrites_without_force(bags, tmp_path):
     assert out.read_text() == 'keep me\n'
     done = run_script('tune.py', str(bags['zv']), '-o', str(out), '--force')
     assert done.returncode == 0, done.stderr
-    assert 'shaper_node:' in out.read_text()
+    assert out.read_text().startswith('/**:\n')
     assert not list(tmp_path.glob('.params.yaml.*'))  # no temporary left behind
 
 
@@ -267,7 +268,7 @@ def test_shaper_node_starts_from_the_tuned_params_file(bags, tmp_path, start_exe
     done = run_script('tune.py', str(bags['zv']), '-o', str(out))
     assert done.returncode == 0, done.stderr
     expected = config_from_params(
-        yaml.safe_load(out.read_text())['shaper_node']['ros__parameters'])
+        yaml.safe_load(out.read_text())['/**']['ros__parameters'])
     status: list = []
     ros_node.node.create_subscription(ShaperStatus, 'shaper_status', status.append, 10)
     proc = start_executable('flexlink_shaper', 'shaper_node', '--params-file', str(out))

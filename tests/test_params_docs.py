@@ -28,9 +28,13 @@ def test_yaml_defaults_equal_the_tables() -> None:
                                  ('recorder', 'flexlink_tools', RECORDER_PARAMS),
                                  ('replay', 'flexlink_tools', REPLAY_PARAMS)):
         path = ROOT / 'ros2_ws' / 'src' / package / 'config' / f'{node}.yaml'
-        values = yaml.safe_load(path.read_text())[node]['ros__parameters']
-        assert set(values) == {spec.name for spec in table}
-        for spec in table:
+        values = yaml.safe_load(path.read_text())['/**']['ros__parameters']
+        # a node with live parameters: its file loads live (ros2 param load), so a read-only
+        # parameter at its default is only a comment
+        live = any(not spec.read_only for spec in table)
+        written = [spec for spec in table if not (live and spec.read_only)]
+        assert set(values) == {spec.name for spec in written}
+        for spec in written:
             want = list(spec.default) if isinstance(spec.default, tuple) else spec.default
             assert values[spec.name] == want, spec.name
             assert type(values[spec.name]) is type(want), spec.name

@@ -43,7 +43,7 @@ def run_script(name: str, *args: str) -> subprocess.CompletedProcess[str]:
 
 
 def params_of(path: Path) -> dict:
-    doc = yaml.safe_load(path.read_text())['shaper_node']['ros__parameters']
+    doc = yaml.safe_load(path.read_text())['/**']['ros__parameters']
     return {k: tuple(v) if isinstance(v, list) else v for k, v in doc.items()}
 
 

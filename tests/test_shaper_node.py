@@ -67,6 +67,10 @@ class Link:
     def wait_for(self, condition) -> None:
         assert self.ros.spin_until(condition, TIMEOUT_S), self.proc.log()
 
+    def now_ns(self) -> int:
+        """The clock both nodes stamp with (wall time): commands are stamped near it."""
+        return self.ros.node.get_clock().now().nanoseconds
+
 
 @pytest.fixture
 def link(start_executable, ros_node, request):
@@ -85,7 +89,7 @@ def _ramp_stream(n: int, start_ns: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_output_matches_the_batch_shaper_and_the_tail_completes(link) -> None:
-    start_ns = 10 * NS_PER_S
+    start_ns = link.now_ns()
     stamps_ns, samples = _ramp_stream(80, start_ns)
     link.stream(stamps_ns, samples)
     shaper = build_shaper(ShaperConfig())  # the node runs its defaults
@@ -95,14 +99,17 @@ def test_output_matches_the_batch_shaper_and_the_tail_completes(link) -> None:
     got = {_ns(m): _vector(m) for m in link.shaped}
     answered = [s for s in stamps_ns if s in got]
     assert len(answered) == len(stamps_ns)
-    want = shape_batch(stamps_ns / NS_PER_S, samples, shaper)
+    # shaping is time-invariant: compute on seconds since the start (float64 seconds since
+    # 1970 resolve only 0.2 us)
+    rel_s = (stamps_ns - start_ns) / NS_PER_S
+    want = shape_batch(rel_s, samples, shaper)
     np.testing.assert_allclose([got[s] for s in stamps_ns], want, rtol=1e-9, atol=1e-12)
     tail = sorted(s for s in got if s > stamps_ns[-1])
     assert tail, 'no tail after the input stopped'
     # The raw ramp ends 0.5 s after the start: the shaped one a shaper duration later.
     assert (tail[-1] - start_ns) / NS_PER_S >= 0.5 + shaper.duration_s - 1.0 / RATE_HZ
-    want_tail = shape_batch(stamps_ns / NS_PER_S, samples, shaper,
-                            times_s=np.array(tail) / NS_PER_S)
+    want_tail = shape_batch(rel_s, samples, shaper,
+                            times_s=(np.array(tail) - start_ns) / NS_PER_S)
     np.testing.assert_allclose([got[s] for s in tail], want_tail, rtol=1e-9, atol=1e-12)
     stamps_out = [_ns(m) for m in link.shaped]
     assert stamps_out == sorted(stamps_out)
@@ -122,9 +129,11 @@ def test_live_parameter_change_and_rejections(link) -> None:
         assert name in result.reason or 'range' in result.reason, result.reason
     assert ros.get_remote('shaper_node', ['shaper_type', 'frequencies_hz']) == \
         ['ei2', [1.46]]
-    # Wrong type: rclpy's descriptor refuses it.
-    assert ros.set_remote('shaper_node', [Parameter('vibration_tolerance', value=1)])[0] \
+    # Wrong type: rclpy's descriptor refuses it; an integer for a double is that double.
+    assert ros.set_remote('shaper_node', [Parameter('vibration_tolerance', value='high')])[0] \
         .successful is False
+    assert ros.set_remote('shaper_node', [Parameter('vibration_tolerance', value=1)])[0] \
+        .successful is False  # 1.0 is outside (0, 1)
     # A valid change of several parameters at once, atomically.
     ok = ros.set_remote('shaper_node', [Parameter('shaper_type', value='zv'),
                                         Parameter('frequencies_hz', value=[1.0, 3.0]),
@@ -136,15 +145,16 @@ def test_live_parameter_change_and_rejections(link) -> None:
     link.wait_for(lambda: link.status[-1].shaper_type == 'zv')
     np.testing.assert_allclose(link.status[-1].amplitudes, want.amplitudes, rtol=1e-12)
     np.testing.assert_allclose(link.status[-1].times, want.times_s, rtol=1e-12)
-    # Out-of-range and wrong-type values never reach the node: rclpy's descriptor refuses them.
-    assert link.status[-1].rejected_parameter_changes == 4
+    # Every refusal counts, rclpy's own (range, type) too.
+    assert link.status[-1].rejected_parameter_changes == 7
+    assert 'vibration_tolerance' in link.status[-1].last_rejection
     # Rates and QoS depth change live too (timers and topics are re-created).
-    ok = ros.set_remote('shaper_node', [Parameter('output_rate_hz', value=50.0),
+    ok = ros.set_remote('shaper_node', [Parameter('output_rate_hz', value=50),
                                         Parameter('qos_depth', value=20)], atomically=True)
     assert ok[0].successful is True, ok[0].reason
     link.wait_for(lambda: link.pub.get_subscription_count() > 0)
     # The new shaper is what shapes a step now.
-    t0 = 20 * NS_PER_S
+    t0 = link.now_ns()
     link.stream([t0], [(1.0, 0, 0, 0, 0, 0)])
     link.wait_for(lambda: any(_ns(m) == t0 for m in link.shaped))
     first = next(m for m in link.shaped if _ns(m) == t0)
@@ -152,7 +162,7 @@ def test_live_parameter_change_and_rejections(link) -> None:
 
 
 def test_bad_input_is_dropped_counted_and_the_node_lives(link) -> None:
-    t0 = 30 * NS_PER_S
+    t0 = link.now_ns()
     link.stream([t0], [(1.0, 0, 0, 0, 0, 0)])
     bad = [(t0 + 10_000_000, (math.nan, 0, 0, 0, 0, 0)),
            (t0 + 20_000_000, (0, 0, 0, 0, math.inf, 0)),
@@ -179,3 +189,69 @@ def test_params_file_and_override_load(link) -> None:
     assert link.ros.get_remote('shaper_node', ['shaper_type', 'vibration_tolerance']) == \
         ['zvd', ShaperConfig().vibration_tolerance]
     assert link.status[-1].shaper_type == 'zvd'
+
+
+def _quiet_for(link, seconds: float):
+    """A condition: no shaped output has arrived for ``seconds`` of wall time."""
+    seen = {'count': -1, 'since': time.monotonic()}
+
+    def quiet() -> bool:
+        if len(link.shaped) != seen['count']:
+            seen['count'], seen['since'] = len(link.shaped), time.monotonic()
+        return time.monotonic() - seen['since'] > seconds
+    return quiet
+
+
+def test_a_change_during_silence_sends_no_stale_command(link) -> None:
+    link.stream([link.now_ns()], [(1.0, 0, 0, 0, 0, 0)])
+    link.wait_for(lambda: bool(link.shaped) and link.shaped[-1].accel.linear.x == 1.0)
+    link.wait_for(_quiet_for(link, 2.0))  # the tail is over and the input silent for 2 s
+    before, changed_ns = len(link.shaped), link.now_ns()
+    assert link.ros.set_remote('shaper_node', [Parameter('frequencies_hz', value=[1.2])])[0] \
+        .successful
+    link.wait_for(lambda: link.status[-1].design_frequencies[0] == 1.2)
+    link.wait_for(_quiet_for(link, 1.0))
+    after = [_ns(m) for m in link.shaped[before:]]
+    # nothing stamped before the change (the tail used to restart from the last output, 2 s
+    # back); 50 ms: the node's time is the input's stamp plus the clock time since it arrived
+    assert after and min(after) >= changed_ns - 50_000_000, (min(after) - changed_ns) / 1e9
+    # the tail on its grid from the change on, not a burst of catching up
+    period_ns = round(NS_PER_S / ShaperConfig().output_rate_hz)
+    assert np.all(np.diff(after) == period_ns)
+    # the handover (the old shaper plays out, the new one takes over) ends at the raw value
+    assert _vector(link.shaped[-1])[0] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_far_stamps_are_dropped_without_locking_the_stream_out(link) -> None:
+    hour_ns = 3600 * NS_PER_S
+    for stamp_ns in (link.now_ns() + hour_ns, (2**31 - 1) * NS_PER_S, link.now_ns() - hour_ns):
+        link.stream([stamp_ns], [(5.0, 0, 0, 0, 0, 0)])
+    link.wait_for(lambda: link.status[-1].far_stamped_inputs == 3)
+    assert 'from the node clock' in link.status[-1].last_rejection
+    stamps_ns, samples = _ramp_stream(30, link.now_ns())
+    link.stream(stamps_ns, samples)
+    link.wait_for(lambda: set(stamps_ns) <= {_ns(m) for m in link.shaped})
+    link.wait_for(lambda: link.status[-1].accepted_inputs == 30)
+    assert link.status[-1].rejected_inputs == 3
+    assert max(_ns(m) for m in link.shaped) < stamps_ns[-1] + 10 * NS_PER_S
+    assert 'stamp_tolerance_s' in link.proc.log()
+
+
+@pytest.mark.parametrize('link', [('-p', 'use_sim_time:=true')], indirect=True)
+def test_use_sim_time_without_clock_is_reported_not_silent(link) -> None:
+    from rosgraph_msgs.msg import Clock
+
+    assert link.status[-1].clock_waiting is True  # the status comes on the steady clock
+    link.stream([0], [(1.0, 0, 0, 0, 0, 0)])
+    link.wait_for(lambda: link.status[-1].rejected_inputs == 1)
+    assert '/clock' in link.status[-1].last_rejection
+    clock = link.ros.node.create_publisher(Clock, '/clock', 10)
+    tick = Clock()
+    tick.clock.sec = 100
+
+    def ticking() -> bool:
+        clock.publish(tick)
+        return link.status[-1].clock_waiting is False
+    link.wait_for(ticking)
+    link.stream([100 * NS_PER_S], [(1.0, 0, 0, 0, 0, 0)])
+    link.wait_for(lambda: any(_ns(m) == 100 * NS_PER_S for m in link.shaped))

@@ -62,6 +62,10 @@ class Link:
             while (left := due - time.monotonic()) > 0.0:
                 self.ros.executor.spin_once(timeout_sec=left)
 
+    def now_ns(self) -> int:
+        """The clock both nodes stamp with (wall time): commands are stamped near it."""
+        return self.ros.node.get_clock().now().nanoseconds
+
     def answers(self) -> dict[int, float]:
         return {m.header.stamp.sec * NS_PER_S + m.header.stamp.nanosec: m.accel.linear.x
                 for m in self.shaped}
@@ -77,7 +81,7 @@ def test_the_node_answers_what_the_scheduled_core_computes(link) -> None:
     status = link.status[-1]
     assert status.scheduled is True
     assert list(status.scheduled_frequencies) == pytest.approx([1.4606], rel=1e-9)
-    stamps_ns = 5 * NS_PER_S + np.arange(150) * round(NS_PER_S / RATE_HZ)
+    stamps_ns = link.now_ns() + np.arange(150) * round(NS_PER_S / RATE_HZ)
     ramp = np.clip(np.arange(150) / RATE_HZ / 1.0, 0.0, 1.0) * 30.0  # [m/s^2]
     link.send(stamps_ns, ramp)
     link.wait_for(lambda: set(stamps_ns) <= set(link.answers()))
@@ -87,8 +91,8 @@ def test_the_node_answers_what_the_scheduled_core_computes(link) -> None:
                          max_interp_gap_s=config.max_interp_gap_s)
     want = []
     for stamp_ns, accel in zip(stamps_ns, ramp, strict=True):
-        twin.push(stamp_ns / NS_PER_S, [accel, 0, 0, 0, 0, 0])
-        want.append(twin.output(stamp_ns / NS_PER_S)[0])
+        twin.push((stamp_ns - stamps_ns[0]) / NS_PER_S, [accel, 0, 0, 0, 0, 0])
+        want.append(twin.output((stamp_ns - stamps_ns[0]) / NS_PER_S)[0])
     got = link.answers()
     np.testing.assert_allclose([got[s] for s in stamps_ns], want, rtol=1e-9, atol=1e-12)
     # the tail reaches the raw final value, and the status follows the command
@@ -124,7 +128,7 @@ def test_schedule_changes_live_and_bad_tables_are_refused(link) -> None:
     # back on, and a command beyond the table is shaped with clamped frequencies, and counted
     assert ros.set_remote('shaper_node', [Parameter('schedule', value=True)])[0].successful
     link.wait_for(lambda: link.status[-1].scheduled is True)
-    link.send([40 * NS_PER_S], [25.0])
+    link.send([link.now_ns()], [25.0])
     link.wait_for(lambda: link.status[-1].clamped_commands >= 1)
     link.wait_for(lambda: link.shaped[-1].accel.linear.x == pytest.approx(25.0, rel=1e-12))
     assert link.proc.popen.poll() is None
@@ -149,7 +153,7 @@ def closed_move_velocity(link, start_s: float) -> tuple[float, float]:
     def quiet() -> bool:  # at rest again (a stall mid-trim leaves the output off zero)
         if len(link.shaped) != seen['count']:
             seen['count'], seen['since'] = len(link.shaped), time.monotonic()
-        return (len(link.shaped) > before + n and time.monotonic() - seen['since'] > 1.0
+        return (len(link.shaped) >= before + n and time.monotonic() - seen['since'] > 1.0
                 and abs(link.shaped[-1].accel.linear.x) <= 1e-12)
 
     link.wait_for(quiet)
@@ -158,7 +162,7 @@ def closed_move_velocity(link, start_s: float) -> tuple[float, float]:
 
 
 def test_the_velocity_trim_through_the_node(link) -> None:
-    raw, shaped = closed_move_velocity(link, 5.0)
+    raw, shaped = closed_move_velocity(link, link.now_ns() / NS_PER_S)
     assert shaped == pytest.approx(raw, rel=1e-9)  # exact, as a fixed shaper's
     link.wait_for(lambda: link.status[-1].velocity_trims >= 1)
     ros = link.ros
@@ -166,6 +170,6 @@ def test_the_velocity_trim_through_the_node(link) -> None:
     assert bad.successful is False and 'BOOL' in bad.reason  # rclpy's type check
     off = [Parameter('schedule_velocity_trim', value=False)]
     assert ros.set_remote('shaper_node', off)[0].successful is True
-    raw, shaped = closed_move_velocity(link, 20.0)
+    raw, shaped = closed_move_velocity(link, link.now_ns() / NS_PER_S)
     assert abs(shaped - raw) >= 1e-3 * raw  # the split's surplus stays
     assert link.proc.popen.poll() is None

@@ -1,4 +1,4 @@
-shaper_node:
+/**:
   ros__parameters:
     # Shaper kind, applied to every mode.
     shaper_type: 'ei2'
@@ -19,7 +19,7 @@ shaper_node:
     # On the schedule, keep the velocity exact: correct the excitation split's surplus and trim what is left once the output settles (flexlink_shaper.velocity_trim); false: less residual, but the velocity is off after a move (0.3 % on the paper's Fig. 7 trapezoid, up to 9 % on hard moves).
     schedule_velocity_trim: true
     # A shaper lasting longer than this is refused. [s]
-    max_delay_s: 5.0
+    # max_delay_s: 5.0  (read-only: set at start-up)
     # Rate of the shaped output while the input is silent (tail). [Hz]
     output_rate_hz: 100.0
     # Larger sample gaps are steps, smaller ones ramps. [s]
@@ -28,5 +28,7 @@ shaper_node:
     qos_depth: 100
     # Rate of the shaper_status messages. [Hz]
     status_rate_hz: 1.0
+    # Commands stamped further than this from the node's clock, ahead or behind, are dropped (another time base, or a fault); 0: no check. [s]
+    stamp_tolerance_s: 1.0
     # rclpy executor that spins the node (see scripts/bench_shaper.py).
-    executor: 'single_threaded'
+    # executor: 'single_threaded'  (read-only: set at start-up)

@@ -74,6 +74,8 @@ _BOUNDS: dict[str, Bounds] = {
     'max_interp_gap_s': Bounds(0.0, 10.0, unit='s'),
     'qos_depth': Bounds(1, 10000, unit='messages'),
     'status_rate_hz': Bounds(0.0, 100.0, low_open=True, unit='Hz'),
+    # 0 switches the check off; an hour is beyond any clock offset that is not a mistake
+    'stamp_tolerance_s': Bounds(0.0, 3600.0, unit='s'),
 }
 
 
@@ -107,31 +109,17 @@ class ShaperConfig:
     max_interp_gap_s: float = 0.05  # 5 periods of a 100 Hz command stream
     qos_depth: int = 100  # 0.1 s of a 1 kHz stream: a scheduling hiccup loses nothing
     status_rate_hz: float = 1.0
+    # a command path delays by milliseconds; a stamp a second off is on another time base
+    # (wall time into sim time, a controller's own epoch) or a fault
+    stamp_tolerance_s: float = 1.0
     executor: str = 'single_threaded'
 
     def __post_init__(self) -> None:
-        """Normalise and validate every field, then the design through the core."""
-        kind = parse_shaper_type(self.shaper_type)
-        freqs = checked_sequence('frequencies_hz', self.frequencies_hz, _BOUNDS['frequencies_hz'])
-        zetas = checked_sequence('damping_ratios', self.damping_ratios, _BOUNDS['damping_ratios'])
-        broadcast('damping_ratios', zetas, 'frequencies_hz', len(freqs))
-        if self.executor not in EXECUTORS:
-            msg = f'executor must be one of {EXECUTORS}, got {self.executor!r}'
-            raise ShaperConfigError(msg)
-        for name in ('enabled', 'schedule', 'schedule_velocity_trim'):
-            if not isinstance(getattr(self, name), bool):
-                msg = f'{name} must be a bool, got {getattr(self, name)!r}'
-                raise ShaperConfigError(msg)
-        values: dict[str, object] = {'shaper_type': kind.value, 'frequencies_hz': freqs,
-                                     'damping_ratios': zetas, 'qos_depth': _checked_int(
-                                         'qos_depth', self.qos_depth, _BOUNDS['qos_depth'])}
-        for name in ('schedule_accelerations_mps2', 'schedule_frequencies_hz'):
-            values[name] = checked_sequence(name, getattr(self, name), _BOUNDS[name])
-        for name in ('vibration_tolerance', 'max_delay_s', 'output_rate_hz',
-                     'max_interp_gap_s', 'status_rate_hz'):
-            values[name] = checked(name, getattr(self, name), _BOUNDS[name])
-        for name, value in values.items():
-            object.__setattr__(self, name, value)
+        """Normalise and check every field on its own, then their combination and design."""
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, check_field(f.name, getattr(self, f.name)))
+        freqs = self.frequencies_hz
+        broadcast('damping_ratios', self.damping_ratios, 'frequencies_hz', len(freqs))
         table = _schedule_of(self.schedule_accelerations_mps2, self.schedule_frequencies_hz)
         if self.schedule and table.n_modes != len(freqs):
             msg = (f'{FREQUENCIES_NAME} must hold len(schedule_accelerations_mps2) x '
@@ -151,6 +139,45 @@ class ShaperConfig:
                    f'{self.shaper_type!r} {where} lasts {shaper.duration_s * stretch:.4g} s, '
                    f'got max_delay_s={self.max_delay_s!r} [s]')
             raise ShaperConfigError(msg)
+
+
+_BOOLS = ('enabled', 'schedule', 'schedule_velocity_trim')
+_SEQUENCES = ('frequencies_hz', 'damping_ratios', 'schedule_accelerations_mps2',
+              'schedule_frequencies_hz')
+
+
+def check_field(name: str, value: object) -> object:
+    """Return one field's value normalised, checked on its own: type, finiteness, bounds.
+
+    What depends on other fields (array lengths, the schedule table's shape, the design and
+    its duration) is checked by `ShaperConfig` itself. A value this refuses is wrong whatever
+    the other parameters are; the node refuses it alone, also inside a larger request.
+
+    Raises
+    ------
+    ShaperConfigError
+        Naming the field, if the value is wrong on its own or `name` is not a field.
+    """
+    if name == 'shaper_type':
+        return parse_shaper_type(value).value
+    if name in _SEQUENCES:
+        return checked_sequence(name, value, _BOUNDS[name])
+    if name in _BOOLS:
+        if not isinstance(value, bool):
+            msg = f'{name} must be a bool, got {value!r}'
+            raise ShaperConfigError(msg)
+        return value
+    if name == 'executor':
+        if value not in EXECUTORS:
+            msg = f'executor must be one of {EXECUTORS}, got {value!r}'
+            raise ShaperConfigError(msg)
+        return value
+    if name == 'qos_depth':
+        return _checked_int(name, value, _BOUNDS[name])
+    if name in _BOUNDS:
+        return checked(name, value, _BOUNDS[name])
+    msg = f'unknown shaper parameter {name!r}; known: {[s.name for s in PARAMS]}'
+    raise ShaperConfigError(msg)
 
 
 def _checked_int(name: str, value: object, bounds: Bounds) -> int:
@@ -297,6 +324,8 @@ PARAMS: tuple[ParamSpec, ...] = (
     _row('max_interp_gap_s', 'Larger sample gaps are steps, smaller ones ramps.'),
     _row('qos_depth', 'Queue depth of the command topics (a change re-creates them).'),
     _row('status_rate_hz', 'Rate of the shaper_status messages.'),
+    _row('stamp_tolerance_s', "Commands stamped further than this from the node's clock, "
+         'ahead or behind, are dropped (another time base, or a fault); 0: no check.'),
     _row('executor', 'rclpy executor that spins the node (see scripts/bench_shaper.py).',
          read_only=True, constraints='one of ' + ', '.join(EXECUTORS)),
 )
@@ -304,13 +333,15 @@ PARAMS: tuple[ParamSpec, ...] = (
 PARAMS_BY_NAME: Mapping[str, ParamSpec] = {spec.name: spec for spec in PARAMS}
 
 
-def params_yaml(config: ShaperConfig, node_name: str = 'shaper_node') -> str:
-    """Render a ``--params-file`` YAML with every parameter of `config` (`PARAMS` order).
+def params_yaml(config: ShaperConfig) -> str:
+    """Render a parameter file with every parameter of `config` (`PARAMS` order).
+
+    It applies to a shaper_node in any namespace, with ``--params-file`` at start-up or live
+    with ``ros2 param load``; see `flexlink_shaper.param_table.to_yaml`.
 
     Raises
     ------
     ShaperConfigError
         Never for a validated `config`.
     """
-    return to_yaml(tuple(dataclasses.replace(spec, default=getattr(config, spec.name))
-                         for spec in PARAMS), node_name)
+    return to_yaml(PARAMS, {spec.name: getattr(config, spec.name) for spec in PARAMS})

@@ -109,13 +109,44 @@ def normalise(table: Sequence[ParamSpec], values: Mapping[str, Any]) -> dict[str
     return out
 
 
-def to_yaml(table: Sequence[ParamSpec], node_name: str) -> str:
-    """Render a ``--params-file`` YAML document with every default (no yaml library needed)."""
-    lines = [f'{node_name}:', '  ros__parameters:']
+#: The key of a parameter file that applies to a node of any name in any namespace. rcl's
+#: ``--params-file`` applies a key only if it is the node's fully qualified name or a wildcard
+#: (``/arm/shaper_node``, ``/**``); a bare ``shaper_node:`` matches only a node at ``/``.
+#: ``ros2 param load`` (rclpy's ``load_parameter_file(..., use_wildcard=True)``) reads it too.
+ANY_NODE_KEY = '/**'
+
+
+def to_yaml(table: Sequence[ParamSpec], values: Mapping[str, ParamValue] | None = None,
+            key: str = ANY_NODE_KEY) -> str:
+    """Render a parameter file for ``--params-file`` and ``ros2 param load``.
+
+    Every parameter of ``table`` is written in table order, with ``values`` where given and
+    the defaults otherwise. A read-only parameter at its default is written as a comment:
+    ``ros2 param load`` sends a file as one non-atomic request in which every read-only entry
+    fails, so a file meant for a running node holds none, and the comment shows the line to
+    uncomment for a start-up file. A read-only parameter that ``values`` sets to another value
+    is written: it takes a (re)start with the file. A node without live parameters takes its
+    file only at start-up, so there every parameter is written.
+    """
+    values = {} if values is None else values
+    live = any(not spec.read_only for spec in table)
+    lines = [f'{key}:', '  ros__parameters:']
     for spec in table:
+        value = values.get(spec.name, spec.default)
         lines.append(f'    # {spec.summary}')
-        lines.append(f'    {spec.name}: {_yaml_value(spec.default)}')
+        line = f'{spec.name}: {_yaml_value(value)}'
+        if live and spec.read_only and _same(value, spec.default):
+            lines.append(f'    # {line}  (read-only: set at start-up)')
+        else:
+            lines.append(f'    {line}')
     return '\n'.join(lines) + '\n'
+
+
+def _same(a: ParamValue, b: ParamValue) -> bool:
+    if isinstance(a, tuple) or isinstance(b, tuple):
+        return isinstance(a, tuple) and isinstance(b, tuple) and \
+            [float(v) for v in a] == [float(v) for v in b]
+    return type(a) is type(b) and a == b
 
 
 def markdown_table(table: Sequence[ParamSpec]) -> str:

@@ -9,7 +9,8 @@ any of them through the read-only ``qos_overrides.<topic>.*`` parameters that
 ``QoSOverridingOptions.with_default_policies()`` declares.
 """
 
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 COMMAND_QOS_DEPTH = 100  # default queue depth of command topics: 0.1 s at 1 kHz [messages]
@@ -35,6 +36,13 @@ CLOCK_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
-def overridable() -> QoSOverridingOptions:
-    """Let users override history, depth and reliability of a topic through parameters."""
-    return QoSOverridingOptions.with_default_policies()
+def overridable(depth: bool = True) -> QoSOverridingOptions:
+    """Let users override history, depth and reliability of a topic through parameters.
+
+    The standard read-only ``qos_overrides.<topic>.<publisher|subscription>.<policy>``
+    parameters (set at start-up); ``depth=False`` leaves the depth out, for a node whose
+    depth is a live parameter of its own.
+    """
+    if depth:
+        return QoSOverridingOptions.with_default_policies()
+    return QoSOverridingOptions([QoSPolicyKind.HISTORY, QoSPolicyKind.RELIABILITY])

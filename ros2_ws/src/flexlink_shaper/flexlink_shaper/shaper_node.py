@@ -14,36 +14,46 @@ samples stamped later than it (the node was stalled longer than that), it is sti
 its own stamp and the tail restarts from it; a consumer that queues commands by stamp, such as
 sim_node, lets a command supersede the queued ones stamped at or after it.
 
-Parameters (:data:`flexlink_shaper.config.PARAMS`) change live, several at once atomically: the
-on-set callback validates the combination through the core and refuses it with the core's
-reason; the post-set callback swaps the new shaper in with the filter's bumpless handover.
-With ``schedule`` the shaper runs on the fork's phase clock (:mod:`flexlink_shaper.scheduled`),
-advanced by every output; commands outside the schedule's table are warned about (throttled).
+Parameters (:data:`flexlink_shaper.config.PARAMS`) change live, with the semantics of the stock
+tools (:class:`flexlink_shaper.ros_params.LiveParameters`): a ``ros2 param load`` request is
+validated as a whole and committed once, an atomic request as a whole, a ``ros2 param set``
+alone; a refusal names the parameter and the old shaper stays. A new shaper goes in with the
+filter's bumpless handover; during silence the handover, and the tail it makes, start at the
+node's current time, so no command is ever stamped before the change. With ``schedule`` the
+shaper runs on the fork's phase clock (:mod:`flexlink_shaper.scheduled`), advanced by every
+output; commands outside the schedule's table are warned about (throttled).
 
-Bad input is never propagated: non-finite components, duplicate or out-of-order stamps are
-dropped, counted and warned about (throttled); an unset (zero) stamp is replaced by the arrival
-time on the clock, with a warning.
+Bad input is never propagated: non-finite components, duplicate or out-of-order stamps, and
+stamps further than ``stamp_tolerance_s`` from the node's clock (another time base: wall time
+into a ``use_sim_time`` node, a controller's own epoch) are dropped, counted and warned about
+(throttled); an unset (zero) stamp is replaced by the arrival time on the clock, with a
+warning. While the node's clock reads zero (``use_sim_time`` and no /clock yet) nothing can be
+timed: commands are dropped with that reason and ``shaper_status`` says so; the status is
+published on the steady clock, so it keeps coming without /clock.
 """
 
 import dataclasses
+from collections.abc import Mapping
+from typing import Any
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rcl_interfaces.msg import SetParametersResult
 
 from flexlink_msgs.msg import ShaperStatus
 from flexlink_shaper import ros_qos as qos
-from flexlink_shaper.config import build_schedule, build_shaper, config_from_params
+from flexlink_shaper.config import build_schedule, build_shaper, check_field, config_from_params
 from flexlink_shaper.config import design_frequencies_hz, PARAMS, ShaperConfig
 from flexlink_shaper.errors import FlexlinkError
 from flexlink_shaper.stream import ShapingStream
 from flexlink_shaper.ros_executor import run_node
-from flexlink_shaper.ros_params import changes, declare_table
+from flexlink_shaper.ros_params import declare_table, LiveParameters
 from geometry_msgs.msg import AccelStamped
 
 NS_PER_S = 1_000_000_000
 N_CHANNELS = 6  # linear x, y, z and angular x, y, z of geometry_msgs/Accel
 WARN_THROTTLE_S = 2.0
+#: Latest stamp a message can carry: builtin_interfaces/Time.sec is an int32 [ns]
+MAX_STAMP_NS = (2**31 - 1) * NS_PER_S
 
 
 def _to_ns(stamp) -> int:
@@ -53,15 +63,20 @@ def _to_ns(stamp) -> int:
 class ShaperNode(Node):
     """Shape every command and keep publishing the shaped tail."""
 
-    def __init__(self) -> None:
-        super().__init__('shaper_node')
+    def __init__(self, **kwargs: Any) -> None:
+        """Build the node; ``kwargs`` are rclpy Node's (``namespace``, ``context``, ...)."""
+        super().__init__('shaper_node', **kwargs)
         self._config = config_from_params(declare_table(self, PARAMS))  # invalid: no start
         self._filter = ShapingStream(build_shaper(self._config), N_CHANNELS,
                                      schedule=build_schedule(self._config),
                                      max_interp_gap_s=self._config.max_interp_gap_s,
                                      velocity_trim=self._config.schedule_velocity_trim)
-        self._accepted = self._rejected = self._rejected_params = self._clamped = 0
+        self._accepted = self._rejected = self._far_stamped = self._clamped = 0
         self._last_rejection = ''
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        # The filter runs on seconds since this origin: float64 seconds since 1970 resolve only
+        # 0.2 us, since the node's start a nanosecond for years.
+        self._origin_ns = self.get_clock().now().nanoseconds // NS_PER_S * NS_PER_S
         self._frame_id = ''
         self._input_ns: int | None = None  # newest input stamp
         self._input_clock_ns = 0  # clock time when it arrived
@@ -72,8 +87,8 @@ class ShaperNode(Node):
         self._pub = self._sub = self._tail_timer = self._status_timer = None
         self._open_topics()
         self._start_timers()
-        self.add_on_set_parameters_callback(self._validate)
-        self.add_post_set_parameters_callback(self._commit)
+        self._params = LiveParameters(self, PARAMS, self._config, _changed, check_field,
+                                      self._commit, on_refusal=self._note_refusal)
         self._publish_status()
 
     @property
@@ -87,9 +102,12 @@ class ShaperNode(Node):
         if self._sub is not None:
             self.destroy_subscription(self._sub)
         profile = qos.command_qos(self._config.qos_depth)
-        self._pub = self.create_publisher(AccelStamped, 'cmd_accel', profile)
+        # the depth is qos_depth's (live); a re-created topic reads the same overrides again
+        self._pub = self.create_publisher(AccelStamped, 'cmd_accel', profile,
+                                          qos_overriding_options=qos.overridable(depth=False))
         self._sub = self.create_subscription(AccelStamped, 'cmd_accel_raw', self._on_command,
-                                             profile)
+                                             profile,
+                                             qos_overriding_options=qos.overridable(depth=False))
 
     def _start_timers(self) -> None:
         for timer in (self._tail_timer, self._status_timer):
@@ -97,20 +115,37 @@ class ShaperNode(Node):
                 self.destroy_timer(timer)
         self._tail_timer = self.create_timer(1.0 / self._config.output_rate_hz, self._on_tail)
         self._status_timer = self.create_timer(1.0 / self._config.status_rate_hz,
-                                               self._publish_status)
+                                               self._publish_status, clock=self._steady)
 
     # ------------------------------------------------------------------ commands
     def _on_command(self, msg: AccelStamped) -> None:
         now_ns = self.get_clock().now().nanoseconds
+        if now_ns == 0:
+            self._reject('dropped command: the node clock reads 0 (use_sim_time is true and no '
+                         '/clock has arrived), so no command can be timed: start the /clock '
+                         'publisher, or run the node with use_sim_time:=false')
+            return
         stamp_ns = _to_ns(msg.header.stamp)
         if stamp_ns == 0:
             stamp_ns = now_ns
-            self.get_logger().warning('command with an unset stamp: using its arrival time',
-                                      throttle_duration_sec=WARN_THROTTLE_S)
+            self.get_logger().warning(
+                'command with an unset (zero) stamp: using its arrival time; stamp commands '
+                'with the clock of the node that computes them (header.stamp = '
+                'get_clock().now()) so that they are shaped at the time they are meant for',
+                throttle_duration_sec=WARN_THROTTLE_S)
+        tolerance_ns = round(self._config.stamp_tolerance_s * NS_PER_S)
+        if tolerance_ns and abs(stamp_ns - now_ns) > tolerance_ns:
+            self._far_stamped += 1
+            self._reject(f'dropped command: stamp {stamp_ns / NS_PER_S:.6f} s is '
+                         f'{(stamp_ns - now_ns) / NS_PER_S:+.3f} s from the node clock '
+                         f'{now_ns / NS_PER_S:.6f} s, beyond stamp_tolerance_s = '
+                         f'{self._config.stamp_tolerance_s} s: is it on another time base '
+                         '(wall time vs. use_sim_time)?')
+            return
         a = msg.accel
         sample = (a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z)
         try:
-            self._filter.push(stamp_ns / NS_PER_S, sample)
+            self._filter.push(self._seconds(stamp_ns), sample)
         except FlexlinkError as err:
             self._reject(f'dropped command: {err}')
             return
@@ -119,22 +154,37 @@ class ShaperNode(Node):
         self._input_ns, self._input_clock_ns = stamp_ns, now_ns
         self._publish(stamp_ns)
 
-    def _on_tail(self) -> None:
+    def _seconds(self, stamp_ns: int) -> float:
+        """A stamp as the filter's time: seconds since the node's origin [s]."""
+        return (stamp_ns - self._origin_ns) / NS_PER_S
+
+    def _silent_now_ns(self) -> int | None:
+        """The current time on the input's time base while the input is silent, else None.
+
+        Silent: no input for ``max_interp_gap_s``, so that the tail, not the next input, comes
+        next. The time is the last input stamp plus the clock time elapsed since it arrived.
+        """
         if self._input_ns is None:
-            return
+            return None
         silent_ns = self.get_clock().now().nanoseconds - self._input_clock_ns
         if silent_ns < self._config.max_interp_gap_s * NS_PER_S:
+            return None
+        return self._input_ns + silent_ns
+
+    def _on_tail(self) -> None:
+        now_ns = self._silent_now_ns()
+        if now_ns is None:
             return
-        now_ns = self._input_ns + silent_ns
         period_ns = round(NS_PER_S / self._config.output_rate_hz)
-        end_ns = self._filter.tail_end_s * NS_PER_S + period_ns
+        end_ns = min(self._origin_ns + self._filter.tail_end_s * NS_PER_S + period_ns,
+                     MAX_STAMP_NS)
         next_ns = self._output_ns + period_ns
         while next_ns <= now_ns and next_ns <= end_ns:
             self._publish(next_ns)
             next_ns += period_ns
 
     def _publish(self, stamp_ns: int) -> None:
-        y = self._filter.output(stamp_ns / NS_PER_S)  # on a schedule this advances the clock
+        y = self._filter.output(self._seconds(stamp_ns))  # on a schedule: advances its clock
         if self._filter.n_clamped > self._clamped:
             self._clamped = self._filter.n_clamped
             self.get_logger().warning(
@@ -155,33 +205,28 @@ class ShaperNode(Node):
                                   throttle_duration_sec=WARN_THROTTLE_S)
 
     # ------------------------------------------------------------------ parameters
-    def _candidate(self, params: list[Parameter]) -> ShaperConfig:
-        return dataclasses.replace(self._config, **changes(PARAMS, params))
+    def _note_refusal(self, reason: str) -> None:
+        self._last_rejection = reason
+        self._publish_status()
 
-    def _validate(self, params: list[Parameter]) -> SetParametersResult:
-        try:
-            self._candidate(params)
-        except FlexlinkError as err:
-            self._rejected_params += 1
-            self._last_rejection = f'parameter change refused: {err}'
-            return SetParametersResult(successful=False, reason=str(err))
-        return SetParametersResult(successful=True)
-
-    def _commit(self, params: list[Parameter]) -> None:
-        old, self._config = self._config, self._candidate(params)
-        if old == self._config:
-            return
-        now_s = max(self._filter.last_stamp_s, self._output_ns / NS_PER_S)
-        self._filter.change(build_shaper(self._config), build_schedule(self._config), now_s)
-        self._filter.max_interp_gap_s = self._config.max_interp_gap_s
-        self._filter.velocity_trim = self._config.schedule_velocity_trim
-        if old.qos_depth != self._config.qos_depth:
+    def _commit(self, old: ShaperConfig, new: ShaperConfig) -> None:
+        """Put a validated configuration in force (the post-set step of `LiveParameters`)."""
+        self._config = new
+        now_s = max(self._filter.last_stamp_s, self._seconds(self._output_ns))
+        silent_ns = self._silent_now_ns()
+        if silent_ns is not None and silent_ns > self._output_ns:
+            # the input is silent: the handover and its tail start now, not at the last output
+            # (which may be seconds old), so no command goes out stamped before the change
+            now_s = max(now_s, self._seconds(silent_ns))
+            self._output_ns = silent_ns
+        self._filter.change(build_shaper(new), build_schedule(new), now_s)
+        self._filter.max_interp_gap_s = new.max_interp_gap_s
+        self._filter.velocity_trim = new.schedule_velocity_trim
+        if old.qos_depth != new.qos_depth:
             self._open_topics()
-        if (old.output_rate_hz, old.status_rate_hz) != (self._config.output_rate_hz,
-                                                        self._config.status_rate_hz):
+        if (old.output_rate_hz, old.status_rate_hz) != (new.output_rate_hz, new.status_rate_hz):
             self._start_timers()
-        self.get_logger().info(f'shaper now {self._config.shaper_type} at '
-                               f'{list(self._config.frequencies_hz)} Hz'
+        self.get_logger().info(f'shaper now {new.shaper_type} at {list(new.frequencies_hz)} Hz'
                                f"{' on the schedule' if self._filter.scheduled else ''}, "
                                f'{self._filter.shaper.duration_s:.3f} s long')
         self._publish_status()
@@ -194,13 +239,20 @@ class ShaperNode(Node):
             damping_ratios=list(c.damping_ratios), vibration_tolerance=c.vibration_tolerance,
             amplitudes=shaper.amplitudes.tolist(), times=shaper.times_s.tolist(),
             duration=shaper.duration_s, accepted_inputs=self._accepted,
-            rejected_inputs=self._rejected, rejected_parameter_changes=self._rejected_params,
-            last_rejection=self._last_rejection, scheduled=self._filter.scheduled,
+            rejected_inputs=self._rejected, rejected_parameter_changes=self._params.refused,
+            last_rejection=self._last_rejection, far_stamped_inputs=self._far_stamped,
+            clock_waiting=self.get_clock().now().nanoseconds == 0,
+            scheduled=self._filter.scheduled,
             scheduled_frequencies=self._filter.frequencies_now_hz.tolist(),
             clamped_commands=self._clamped, velocity_trims=self._filter.n_trims)
         status.header.stamp = self.get_clock().now().to_msg()
         status.header.frame_id = self._frame_id
         self._status_pub.publish(status)
+
+
+def _changed(config: ShaperConfig, changes: Mapping[str, Any]) -> ShaperConfig:
+    """A validated configuration with ``changes`` applied (raises ShaperConfigError)."""
+    return dataclasses.replace(config, **changes)
 
 
 def main(args: list[str] | None = None) -> None:

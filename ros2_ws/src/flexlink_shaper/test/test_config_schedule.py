@@ -83,7 +83,7 @@ def test_max_delay_counts_the_slowest_clock():
 def test_params_yaml_loads_back_into_the_same_config():
     config = ShaperConfig(**TWO_MODES)
     doc = yaml.safe_load(params_yaml(config))
-    params = doc['shaper_node']['ros__parameters']
+    params = doc['/**']['ros__parameters']
     assert params['schedule'] is True
     assert config_from_params({k: tuple(v) if isinstance(v, list) else v
                                for k, v in params.items()}) == config

@@ -1,4 +1,4 @@
-sim_node:
+/**:
   ros__parameters:
     # Fork length L from the clamped base to the free tip. [m]
     length_m: 1.8
@@ -19,26 +19,26 @@ sim_node:
     # Inner end of the payload; must be < length_m if payload_kg > 0. [m]
     payload_start_m: 0.9
     # Number of assumed cantilever modes.
-    num_modes: 2
+    # num_modes: 2  (read-only: set at start-up)
     # Modal damping ratio per mode, or one value for all.
     modal_damping_ratios: [0.01]
     # Extra rigid mass of the carriage moving with the base. [kg]
     base_mass_kg: 0.0
     # Simulation step and link_state publication rate. [Hz]
-    publish_rate_hz: 500.0
+    # publish_rate_hz: 500.0  (read-only: set at start-up)
     # Without a command for this long, the base acceleration is 0. [s]
     command_timeout_s: 0.1
     # The physics runs this far behind the published clock, so that stamped commands arrive before their stamp is simulated. [s]
-    input_delay_s: 0.01
+    # input_delay_s: 0.01  (read-only: set at start-up)
     # Simulated seconds per wall-clock second.
     real_time_factor: 1.0
     # Commands with a larger |acceleration| are dropped as absurd. [m/s^2]
     max_abs_accel_mps2: 50.0
     # Publish simulated time on /clock.
-    publish_clock: false
+    # publish_clock: false  (read-only: set at start-up)
     # With publish_clock: simulate no further than the newest command stamp (waiting for the first one too), so that the run does not depend on the machine speed.
-    lockstep: false
+    # lockstep: false  (read-only: set at start-up)
     # Wall time without a new command after which lockstep lets the simulation run on (the stream has ended). [s]
     lockstep_timeout_s: 0.5
     # Rate of /clock in simulated time with publish_clock; timers on simulated time fire at this resolution. [Hz]
-    clock_rate_hz: 100.0
+    # clock_rate_hz: 100.0  (read-only: set at start-up)

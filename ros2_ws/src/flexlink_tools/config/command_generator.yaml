@@ -1,4 +1,4 @@
-command_generator:
+/**:
   ros__parameters:
     # Acceleration profile.
     profile: 'ramp-hold'

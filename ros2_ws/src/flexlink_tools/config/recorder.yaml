@@ -1,4 +1,4 @@
-recorder:
+/**:
   ros__parameters:
     # Topics to record, separated by spaces or commas; relative names resolve in the node namespace.
     topics: 'cmd_accel_raw cmd_accel link_state shaper_status'

@@ -1,4 +1,4 @@
-replay:
+/**:
   ros__parameters:
     # Bag folder to replay (rosbag2, MCAP storage).
     bag: ''

@@ -21,9 +21,9 @@ duration:
 3. Among the types that cover every mode's range, the one with the shortest duration wins
    (ties: the smaller worst-case residual). If none covers, the smallest worst-case residual.
 
-`params_yaml` renders the result as a ``--params-file`` for shaper_node from
-`flexlink_shaper.config.PARAMS` with the new defaults (one source of truth for the names,
-descriptions and units).
+`params_yaml` renders the result as a parameter file for shaper_node in any namespace
+(``--params-file`` or ``ros2 param load``), through `flexlink_shaper.config.params_yaml` (one
+source of truth for the names, descriptions and units).
 """
 
 import dataclasses
@@ -32,9 +32,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from flexlink_shaper.config import PARAMS, ShaperConfig
+from flexlink_shaper.config import ShaperConfig
+from flexlink_shaper.config import params_yaml as config_params_yaml
 from flexlink_shaper.errors import ShaperConfigError
-from flexlink_shaper.param_table import to_yaml
 from flexlink_shaper.sensitivity import residual_vibration
 from flexlink_shaper.shapers import (
     SHAPER_TABLE,
@@ -400,18 +400,15 @@ def shaper_config(recommendation: Recommendation) -> ShaperConfig:
     return dataclasses.replace(default, **changes)  # type: ignore[arg-type]
 
 
-def params_yaml(recommendation: Recommendation, node_name: str = 'shaper_node') -> str:
-    """Render a ``--params-file`` YAML for shaper_node with the recommended parameters.
+def params_yaml(recommendation: Recommendation) -> str:
+    """Render a parameter file for shaper_node with the recommended parameters.
 
     Every parameter of `flexlink_shaper.config.PARAMS` is written, the recommended ones as
-    their new values, the others at their defaults.
+    their new values, the others at their defaults (`flexlink_shaper.config.params_yaml`).
 
     Raises
     ------
     ShaperConfigError
         If the node's configuration refuses the design.
     """
-    config = shaper_config(recommendation)
-    table = tuple(dataclasses.replace(spec, default=getattr(config, spec.name))
-                  for spec in PARAMS)
-    return to_yaml(table, node_name)
+    return config_params_yaml(shaper_config(recommendation))

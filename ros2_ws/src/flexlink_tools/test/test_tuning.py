@@ -122,8 +122,9 @@ def test_identified_modes_rescale_the_seen_range():
 def test_yaml_is_a_valid_params_file_for_shaper_node(model):
     rec = recommend(model_ranges(model, FIG7.accel_mps2), tolerance=0.001)
     document = yaml.safe_load(params_yaml(rec))
-    params = document['shaper_node']['ros__parameters']
-    assert list(params) == [spec.name for spec in PARAMS]
+    params = document['/**']['ros__parameters']
+    # a file for a running node (ros2 param load): no read-only entry at its default
+    assert list(params) == [spec.name for spec in PARAMS if not spec.read_only]
     config = config_from_params(params)
     assert config == shaper_config(rec)
     assert config.shaper_type == rec.choice.shaper_type.value
@@ -135,7 +136,7 @@ def test_yaml_is_a_valid_params_file_for_shaper_node(model):
 def test_a_long_shaper_raises_max_delay_so_the_node_accepts_it():
     rec = recommend([ModeRange(0.15, 0.3)])  # slow and wide: a long robust shaper
     assert rec.choice.duration_s > 5.0
-    params = yaml.safe_load(params_yaml(rec))['shaper_node']['ros__parameters']
+    params = yaml.safe_load(params_yaml(rec))['/**']['ros__parameters']
     assert params['max_delay_s'] >= rec.choice.duration_s
     assert isinstance(params['max_delay_s'], float)
     config_from_params(params)
