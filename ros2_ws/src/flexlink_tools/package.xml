@@ -8,18 +8,22 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>flexlink_msgs</exec_depend>
   <exec_depend>flexlink_shaper</exec_depend>
   <exec_depend>flexlink_sim</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-  <!-- rosbags and mcap have no rosdep keys: scripts/flexlink setup installs them from PyPI -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- rosdep's key for rosbags installs it from PyPI (pip) -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- no rosdep key installs the mcap library alone: this pip key's package requires mcap,
+       and mcap requires zstandard (bag recovery imports both) -->
+  <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- not imported by the package: the figures of scripts/flexlink (plot, sweep) -->
+  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
