@@ -21,9 +21,23 @@ LINK = 'flexlink_msgs/msg/LinkState'
 STATUS = 'flexlink_msgs/msg/ShaperStatus'
 
 
+RAMP_S = 1.0  # the raw command ramps to its final value in this time [s]
+STATIC_M = 0.02  # the synthetic fork's final static tip deflection [m]
+DECAY_PER_S = 0.3  # decay rate of the synthetic vibration [1/s]
+VIBRATION_HZ = 1.2  # its frequency [Hz]
+RECORD_S = 12.0  # covers the residual window: it ends 1 + 0.4 + 10 s after the motion start
+
+
+def synthetic_tip_m(t_s, amplitude_m: float):
+    """Tip deflection of the synthetic run at `t_s` from the motion start [m]."""
+    return STATIC_M + amplitude_m * np.exp(-DECAY_PER_S * np.maximum(t_s, 0.0)) \
+        * np.sin(2 * np.pi * VIBRATION_HZ * np.asarray(t_s))
+
+
 def write_bag(folder: Path, topics=('cmd_accel_raw', 'cmd_accel', 'link_state',
-                                    'shaper_status'), amplitude_m: float = 1e-3) -> Path:
-    """A 6 s run under /run: ramp to 5 m/s^2 over 1 s, decaying tip vibration at 1.2 Hz."""
+                                    'shaper_status'), amplitude_m: float = 1e-3,
+              record_s: float = RECORD_S) -> Path:
+    """A run under /run: ramp to 5 m/s^2 over 1 s, decaying tip vibration at 1.2 Hz."""
     types = {'cmd_accel_raw': ACCEL, 'cmd_accel': ACCEL, 'link_state': LINK,
              'shaper_status': STATUS}
     store = bag_types.typestore()
@@ -40,16 +54,16 @@ def write_bag(folder: Path, topics=('cmd_accel_raw', 'cmd_accel', 'link_state',
             writer.write(channels[name], ns, store.serialize_cdr(msg, types[name]))
 
     def ramp(t_s: float) -> float:
-        return 5.0 * float(np.clip(t_s, 0.0, 1.0))
+        return 5.0 * float(np.clip(t_s / RAMP_S, 0.0, 1.0))
 
     put('shaper_status', 0.0, shaper_type='zv', duration=DELAY_S)
-    for t_s in np.arange(-0.5, 6.0, 0.01):
+    for t_s in np.arange(-50, round(100 * record_s)) / 100:  # exact at whole 0.01 s
         put('cmd_accel_raw', t_s, accel={'linear': {'x': ramp(t_s)}})
         put('cmd_accel', t_s, accel={'linear': {'x': ramp(t_s - DELAY_S)}})
-    for t_s in np.arange(-0.5, 6.0, 0.002):
+    for t_s in np.arange(-250, round(500 * record_s)) / 500:
         accel = ramp(t_s - DELAY_S)
-        tip = 0.02 + amplitude_m * np.exp(-0.3 * max(t_s, 0.0)) * np.sin(2 * np.pi * 1.2 * t_s)
-        put('link_state', t_s, base_acceleration=accel, tip_deflection=float(tip),
+        put('link_state', t_s, base_acceleration=accel,
+            tip_deflection=float(synthetic_tip_m(t_s, amplitude_m)),
             natural_frequencies=[BASE_HZ * np.sqrt(1.0 - accel / 20.0), 9.15])
     return writer.close()
 
@@ -58,7 +72,8 @@ def write_bag(folder: Path, topics=('cmd_accel_raw', 'cmd_accel', 'link_state',
 def bags(tmp_path_factory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp('plot')
     return {'zv': write_bag(root / 'zv'), 'ei': write_bag(root / 'ei', amplitude_m=1e-4),
-            'no_state': write_bag(root / 'no_state', topics=('cmd_accel_raw', 'cmd_accel'))}
+            'no_state': write_bag(root / 'no_state', topics=('cmd_accel_raw', 'cmd_accel')),
+            'short': write_bag(root / 'short', record_s=6.0)}
 
 
 def run_plot(*args: str) -> subprocess.CompletedProcess[str]:
@@ -77,13 +92,17 @@ def test_plot_overlays_runs_into_a_png(bags, tmp_path) -> None:
     assert len(data) > 20_000  # three panels of curves, not an empty canvas
 
 
-def test_plot_curves_start_at_the_motion(bags) -> None:
+def plot_module():
     sys.path.insert(0, str(ROOT / 'scripts'))
     try:
-        from plot import load_plot_run
+        import plot
     finally:
         sys.path.remove(str(ROOT / 'scripts'))
-    run = load_plot_run(bags['zv'], 'zv')
+    return plot
+
+
+def test_plot_curves_start_at_the_motion(bags) -> None:
+    run = plot_module().load_plot_run(bags['zv'], 'zv')
     assert run.label == 'zv'
     moving = run.raw_t_s[run.raw_mps2 > 0.0]
     assert moving[0] == pytest.approx(0.01, abs=1e-6)  # the ramp's first sample after 0
@@ -91,6 +110,50 @@ def test_plot_curves_start_at_the_motion(bags) -> None:
     assert run.freq_ratio[0] == pytest.approx(1.0)
     assert run.freq_ratio.min() == pytest.approx(np.sqrt(1.0 - 5.0 / 20.0), rel=1e-6)
     assert np.ptp(run.tip_mm) > 1.0  # millimetres
+
+
+def test_log_panel_plots_the_distance_from_the_final_static_after_the_move(bags) -> None:
+    plot = plot_module()
+    runs = [plot.load_plot_run(bags[name], name) for name in ('zv', 'ei')]
+    figure = plot.draw_runs(runs)
+    try:
+        log_ax = figure.axes[2]
+        assert log_ax.get_yscale() == 'log'
+        assert 'final static' in log_ax.get_ylabel()
+        for run, line, amplitude_m in zip(runs, log_ax.get_lines(), (1e-3, 1e-4), strict=True):
+            t_s, plotted_mm = line.get_xdata(), line.get_ydata()
+            # the free decay is fitted exactly (a damped sinusoid about a constant)
+            assert run.settled.final_static_mm == pytest.approx(1e3 * STATIC_M, abs=1e-9)
+            # from the start of the residual window on: raw command end + shaper delay
+            assert t_s[0] == pytest.approx(RAMP_S + DELAY_S, abs=1e-6)
+            assert t_s[-1] == pytest.approx(run.t_s[-1])
+            expected_mm = 1e3 * np.abs(synthetic_tip_m(t_s, amplitude_m) - STATIC_M)
+            np.testing.assert_allclose(plotted_mm, expected_mm, rtol=0.0, atol=1e-9)
+            assert np.max(plotted_mm) > 0.1 * 1e3 * amplitude_m  # not all zero
+            window = t_s <= t_s[0] + 10.0  # the residual window: 10 s [s]
+            residual_mm = float(np.ptp(expected_mm[window] * np.sign(
+                np.sin(2 * np.pi * VIBRATION_HZ * t_s[window]))))
+            assert run.settled.residual_mm == pytest.approx(residual_mm, abs=1e-9)
+        labels = [text.get_text() for text in log_ax.get_legend().get_texts()]
+        assert labels == [f'{run.label}: residual {plot.format_length(run.settled.residual_mm)}'
+                          ' peak-to-peak' for run in runs]
+        assert plot.format_length(0.00826) == '8.26 µm'
+        assert plot.format_length(0.527) == '0.527 mm'
+        # the floor sits below the smaller run's vibration, so that it shows
+        assert log_ax.get_ylim()[0] < 0.5 * runs[1].settled.residual_mm / 2.0
+    finally:
+        from matplotlib import pyplot as plt
+        plt.close(figure)
+
+
+def test_plot_of_a_run_too_short_for_the_window_says_so(bags, tmp_path) -> None:
+    plot = plot_module()
+    run = plot.load_plot_run(bags['short'], 'short')
+    assert isinstance(run.settled, str) and 'does not cover the window' in run.settled
+    out = tmp_path / 'short.png'
+    done = run_plot(str(bags['short']), str(bags['zv']), '-o', str(out))
+    assert done.returncode == 0, done.stderr
+    assert out.read_bytes().startswith(PNG_MAGIC) and out.stat().st_size > 20_000
 
 
 def _truncated(bags, tmp_path) -> Path:
