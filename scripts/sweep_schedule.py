@@ -24,18 +24,20 @@ impulse; a velocity trim's small pulse follows, reported as ``final_s`` in the J
 of issue 6, checked per row: scheduled ZV beats fixed ZV, and reaches within 2x EI2's residual
 at a third of EI2's delay or less (marks +/-), and the same for scheduled ZV1 and ZV1 free.
 The last lines count where it holds and where not. ``--json`` writes every row; ``--plot`` a
-PNG of the residuals.
+PNG of every shaper's residual and delay relative to EI2's (`draw_sweep`).
 """
 
 import argparse
 import dataclasses
 import json
+import math
 import sys
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 from cli_common import OneLineArgumentParser, one_line_errors, save_figure
 from flexlink_shaper.schedule import FrequencySchedule
 from flexlink_shaper.shapers import Shaper, design_multimode
@@ -78,6 +80,22 @@ def fork(payload_fraction: float) -> BeamModel:
     return BeamModel(dataclasses.replace(bare, payload_kg=payload_fraction * bare.beam_mass_kg))
 
 
+def goal_parts(residual_m: dict[str, float], delay_s: dict[str, float],
+               column: str) -> tuple[bool, bool, bool]:
+    """Return the goal's three parts for `column` of a row: beats ZV, near EI2, short.
+
+    Parameters
+    ----------
+    residual_m, delay_s : dict of str to float
+        The row's residual [m] and delay [s] per column (`COLUMNS`).
+    column : str
+        The shaper to judge.
+    """
+    return (bool(residual_m[column] < residual_m['ZV']),
+            bool(residual_m[column] <= RESIDUAL_FACTOR * residual_m['EI2']),
+            bool(delay_s[column] <= DELAY_FRACTION * delay_s['EI2'] + DELAY_TOL_S))
+
+
 def run_case(case: Case) -> dict[str, Any]:
     """Run one row; return its residuals [m], ratios [-], delays [s] and goal checks."""
     model = fork(case.payload_fraction)
@@ -106,10 +124,7 @@ def run_case(case: Case) -> dict[str, Any]:
     ratio = {k: v / residual_m['none'] for k, v in residual_m.items()}
 
     def marks(column: str) -> tuple[bool, bool, bool]:
-        """The goal's three parts for `column`: beats ZV, near EI2, short."""
-        return (bool(ratio[column] < ratio['ZV']),
-                bool(ratio[column] <= RESIDUAL_FACTOR * ratio['EI2']),
-                bool(delay_s[column] <= DELAY_FRACTION * delay_s['EI2'] + DELAY_TOL_S))
+        return goal_parts(residual_m, delay_s, column)
 
     beats_zv, near_ei2, short = marks('sched ZV')
     return {'profile': case.kind.value, 'ramp_s': case.ramp_s,
@@ -182,57 +197,124 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     return '\n'.join(lines)
 
 
+#: Scatter styles of the shapers compared with EI2: colour, marker, legend label.
+SCATTER = {'ZV': ('tab:blue', 'o', 'ZV (fixed)'), 'ZVD': ('tab:cyan', 'v', 'ZVD (fixed)'),
+           'sched ZV': ('tab:red', 's', 'scheduled ZV'),
+           'sched ZVD': ('tab:purple', 'D', 'scheduled ZVD'),
+           'sched ZV1': ('tab:green', '^', 'scheduled ZV1 (mode 1)'),
+           'ZV1 free': ('tab:olive', 'x', 'scheduled ZV1, no velocity trim')}
+#: The shapers of the heat maps, with the row key of their whole goal.
+HEATMAPS = {'sched ZV': 'goal', 'sched ZV1': 'goal_mode1'}
+
+
+def relative_to_ei2(rows: list[dict[str, Any]], column: str) -> tuple[list[float], list[float]]:
+    """Return `column`'s delay and residual per row, each divided by EI2's in that row [-]."""
+    return ([r['delay_s'][column] / r['delay_s']['EI2'] for r in rows],
+            [r['residual_m'][column] / r['residual_m']['EI2'] for r in rows])
+
+
+def ratio_text(ratio: float) -> str:
+    """Return a ratio [-] as a short cell label: '0.36x', '12x', '270x'."""
+    return f'{ratio:.0f}x' if ratio >= 100.0 else f'{ratio:.2g}x'
+
+
+def grid_labels() -> tuple[list[tuple[str, float, float]], list[float]]:
+    """Return the heat maps' rows (profile, payload, acceleration fraction) and ramp times."""
+    return ([(kind.value, payload, accel) for payload in PAYLOAD_FRACTIONS for kind in KINDS
+             for accel in ACCEL_FRACTIONS], list(RAMPS_S))
+
+
 def plot_sweep(rows: list[dict[str, Any]], path: str) -> None:
-    """Write a PNG: residual [% of none] against ramp time, per profile and payload.
+    """Write the PNG of `draw_sweep` to `path`.
 
     Raises
     ------
     OSError
         If the file cannot be written.
     """
+    save_figure(draw_sweep(rows), path, dpi=110, rect=(0.0, 0.0, 1.0, 0.98))
+
+
+def draw_sweep(rows: list[dict[str, Any]]) -> Any:
+    """Return the figure of every shaper's residual and delay relative to EI2's, per row.
+
+    Top: a scatter of residual / EI2's residual (log) against delay / EI2's delay, one point
+    per row and shaper, the goal region (at most 2x EI2's residual at at most a third of its
+    delay) shaded. Bottom: per shaper of `HEATMAPS`, the rows on the grid (moves down, ramp
+    times across), coloured by log10 of that residual ratio, each cell holding both ratios; a
+    frame marks the rows where the whole goal holds (beating fixed ZV too). ``figure.axes``:
+    the scatter (one collection per shaper of `SCATTER`, in order, then EI2's star), the heat
+    maps in `HEATMAPS` order, the colour bar.
+    """
     import matplotlib
 
     matplotlib.use('Agg')
+    from matplotlib import colors
     from matplotlib import pyplot as plt
 
-    # fixed ZVD is in the table; the plot leaves it out to stay readable
-    styles = {'ZV': ('tab:blue', 'ZV (fixed)'), 'EI2': ('tab:orange', 'EI2, V = 0.001 (fixed)'),
-              'sched ZV': ('tab:red', 'scheduled ZV'),
-              'sched ZVD': ('tab:purple', 'scheduled ZVD'),
-              'ZV1 free': ('tab:green', 'scheduled ZV1, no velocity trim')}
-    dashes = dict(zip(ACCEL_FRACTIONS, ('-', '--', ':'), strict=True))
-    figure, grid = plt.subplots(len(KINDS), len(PAYLOAD_FRACTIONS), figsize=(12.0, 8.5),
-                                sharex=True, sharey=True, squeeze=False)
-    for i, kind in enumerate(KINDS):
-        for j, payload in enumerate(PAYLOAD_FRACTIONS):
-            axes = grid[i][j]
-            for column, (color, label) in styles.items():
-                for accel, dash in dashes.items():
-                    part = [r for r in rows if r['profile'] == kind.value
-                            and r['payload_fraction'] == payload
-                            and r['accel_fraction'] == accel]
-                    if not part:
-                        continue
-                    axes.plot([r['ramp_s'] for r in part],
-                              [100 * r['ratio'][column] for r in part], dash, color=color,
-                              marker='o', markersize=3,
-                              label=f'{label}, {accel:g} a_cr' if (i, j) == (0, 0) else None)
-            delays = next((r['delay_s'] for r in rows if r['profile'] == kind.value
-                           and r['payload_fraction'] == payload), None)
-            note = '' if delays is None else (
-                f"; delay ZV {delays['ZV']:.2f} s, EI2 {delays['EI2']:.2f} s, "
-                f"sched ZV {delays['sched ZV']:.2f} s at {rows[0]['accel_fraction']:g} a_cr")
-            axes.set_title(f'{kind.value}, payload {100 * payload:.0f} % of the fork{note}',
-                           fontsize='small')
-            axes.set_yscale('log')
-            axes.grid(True, which='both', alpha=0.3)
-            if j == 0:
-                axes.set_ylabel('residual vibration [% of unshaped]')
-            if i == len(KINDS) - 1:
-                axes.set_xlabel('ramp time [s]')
-    figure.legend(loc='lower center', ncol=5, fontsize='x-small')
-    figure.suptitle('Fixed vs frequency-scheduled shapers (modes 1 + 2, modal damping 0.01)')
-    save_figure(figure, path, dpi=110, rect=(0.0, 0.1, 1.0, 0.97))
+    figure = plt.figure(figsize=(14.0, 13.0))
+    # the heat maps, then a narrow column for their colour bar
+    spec = figure.add_gridspec(2, len(HEATMAPS) + 1, height_ratios=(1.0, 1.15),
+                               width_ratios=(*([1.0] * len(HEATMAPS)), 0.04))
+    scatter = figure.add_subplot(spec[0, :])
+    high, right = 1.0, 1.0
+    for column, (colour, marker, label) in SCATTER.items():
+        delay, residual = relative_to_ei2(rows, column)
+        high, right = max(high, *residual), max(right, *delay)
+        inside = sum(goal_parts(r['residual_m'], r['delay_s'], column)[1:] == (True, True)
+                     for r in rows)
+        scatter.scatter(delay, residual, s=28, color=colour, marker=marker,
+                        facecolors='none' if marker != 'x' else colour,
+                        label=f'{label}: {inside} of {len(rows)} in the goal region')
+    scatter.scatter([1.0], [1.0], s=160, marker='*', color='tab:orange', zorder=3,
+                    label='EI2, V = 0.001 (fixed): the reference')
+    scatter.set_yscale('log')
+    low = scatter.get_ylim()[0]
+    scatter.fill_between([0.0, DELAY_FRACTION], low, RESIDUAL_FACTOR, color='tab:green',
+                         alpha=0.12, zorder=0,
+                         label=f"goal: <= {RESIDUAL_FACTOR:g}x EI2's residual at <= 1/3 of "
+                               'its delay')
+    scatter.set_ylim(low, 1.5 * high)
+    scatter.set_xlim(0.0, right + 0.05)
+    scatter.axhline(1.0, color='grey', linewidth=0.8)
+    scatter.axvline(1.0, color='grey', linewidth=0.8)
+    scatter.set_xlabel("delay / EI2's delay in the same row [-]")
+    scatter.set_ylabel("residual vibration / EI2's residual [-] (log)")
+    scatter.set_title(f'{len(rows)} moves (ramp-hold and trapezoid, ramps 0.25 to 3 s, up to '
+                      'half the critical acceleration, payload 0 and 50 %): each shaper '
+                      'against EI2', fontsize='medium')
+    scatter.grid(True, which='both', alpha=0.3)
+    scatter.legend(fontsize='small', loc='upper right')
+    moves, ramps = grid_labels()
+    norm = colors.TwoSlopeNorm(vcenter=math.log10(RESIDUAL_FACTOR), vmin=-2.0, vmax=2.0)
+    for k, (column, goal_key) in enumerate(HEATMAPS.items()):
+        axes = figure.add_subplot(spec[1, k])
+        cells = np.full((len(moves), len(ramps)), np.nan)
+        for r in rows:
+            i = moves.index((r['profile'], r['payload_fraction'], r['accel_fraction']))
+            j = ramps.index(r['ramp_s'])
+            (delay,), (residual,) = relative_to_ei2([r], column)
+            cells[i, j] = math.log10(residual)
+            axes.text(j, i, f'{ratio_text(residual)}\n{delay:.2f}x', ha='center', va='center',
+                      fontsize='x-small')
+            if r[goal_key]:
+                axes.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1.0, 1.0, fill=False,
+                                             linewidth=2.0, edgecolor='black'))
+        image = axes.imshow(cells, cmap='RdYlGn_r', norm=norm, aspect='auto')
+        axes.set_xticks(range(len(ramps)), [f'{t:g}' for t in ramps])
+        axes.set_yticks(range(len(moves)),
+                        [f'{kind}, {accel:g} a_cr, load {100 * load:.0f} %'
+                         for kind, load, accel in moves] if k == 0 else [])
+        axes.set_xlabel('ramp time [s]')
+        axes.set_title(f'{SCATTER[column][2]}: residual / EI2 (top), delay / EI2 (bottom);\n'
+                       f'framed: the whole goal holds ({sum(r[goal_key] for r in rows)} of '
+                       f'{len(rows)})', fontsize='small')
+    colourbar = figure.colorbar(image, cax=figure.add_subplot(spec[1, -1]))
+    colourbar.set_label("log10(residual / EI2's residual) [-]; the colours turn at the goal's "
+                        f'{RESIDUAL_FACTOR:g}x')
+    figure.suptitle('Fixed vs frequency-scheduled shapers relative to EI2 (modes 1 + 2 unless '
+                    'noted, modal damping 0.01)')
+    return figure
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -246,7 +328,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = OneLineArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='four rows only')
     parser.add_argument('--json', metavar='FILE', help='write every row as JSON')
-    parser.add_argument('--plot', metavar='FILE', help='write a PNG of the residuals')
+    parser.add_argument('--plot', metavar='FILE',
+                        help="write a PNG of the residuals and delays relative to EI2's")
     parser.add_argument('--jobs', type=int, default=None,
                         help='worker processes (default: one per CPU)')
     args: argparse.Namespace = parser.parse_args(argv)
