@@ -139,3 +139,21 @@ def start_executable(tmp_path: Path, ros_domain: int) -> Iterator[Callable[..., 
     finally:
         for proc in started:
             proc.stop()
+
+
+@pytest.fixture(scope='session')
+def script_module() -> Callable[[str], object]:
+    """Return an importer of a module of scripts/ by name (with scripts/ on the path meanwhile).
+
+    The scripts import each other by their bare names, as ``scripts/flexlink`` runs them.
+    """
+    import importlib
+    import sys
+
+    def load(name: str) -> object:
+        sys.path.insert(0, str(ROOT / 'scripts'))
+        try:
+            return importlib.import_module(name)
+        finally:
+            sys.path.remove(str(ROOT / 'scripts'))
+    return load

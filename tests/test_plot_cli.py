@@ -92,17 +92,8 @@ def test_plot_overlays_runs_into_a_png(bags, tmp_path) -> None:
     assert len(data) > 20_000  # three panels of curves, not an empty canvas
 
 
-def plot_module():
-    sys.path.insert(0, str(ROOT / 'scripts'))
-    try:
-        import plot
-    finally:
-        sys.path.remove(str(ROOT / 'scripts'))
-    return plot
-
-
-def test_plot_curves_start_at_the_motion(bags) -> None:
-    run = plot_module().load_plot_run(bags['zv'], 'zv')
+def test_plot_curves_start_at_the_motion(bags, script_module) -> None:
+    run = script_module('plot').load_plot_run(bags['zv'], 'zv')
     assert run.label == 'zv'
     moving = run.raw_t_s[run.raw_mps2 > 0.0]
     assert moving[0] == pytest.approx(0.01, abs=1e-6)  # the ramp's first sample after 0
@@ -112,8 +103,9 @@ def test_plot_curves_start_at_the_motion(bags) -> None:
     assert np.ptp(run.tip_mm) > 1.0  # millimetres
 
 
-def test_log_panel_plots_the_distance_from_the_final_static_after_the_move(bags) -> None:
-    plot = plot_module()
+def test_log_panel_plots_the_distance_from_the_final_static_after_the_move(
+        bags, script_module) -> None:
+    plot = script_module('plot')
     runs = [plot.load_plot_run(bags[name], name) for name in ('zv', 'ei')]
     figure = plot.draw_runs(runs)
     try:
@@ -146,8 +138,8 @@ def test_log_panel_plots_the_distance_from_the_final_static_after_the_move(bags)
         plt.close(figure)
 
 
-def test_plot_of_a_run_too_short_for_the_window_says_so(bags, tmp_path) -> None:
-    plot = plot_module()
+def test_plot_of_a_run_too_short_for_the_window_says_so(bags, tmp_path, script_module) -> None:
+    plot = script_module('plot')
     run = plot.load_plot_run(bags['short'], 'short')
     assert isinstance(run.settled, str) and 'does not cover the window' in run.settled
     out = tmp_path / 'short.png'

@@ -1,24 +1,16 @@
 """The sweep's figure: each shaper's residual and delay relative to EI2, on synthetic rows."""
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
 
 @pytest.fixture(scope='module')
-def sweep():
-    sys.path.insert(0, str(ROOT / 'scripts'))
-    try:
-        import sweep_schedule
-    finally:
-        sys.path.remove(str(ROOT / 'scripts'))
-    return sweep_schedule
+def sweep(script_module):
+    return script_module('sweep_schedule')
 
 
 @pytest.fixture(scope='module')
