@@ -13,8 +13,10 @@ TIMEOUT_S = 30.0
 # Commands stamped ahead of the first state received: (offset [s], base acceleration [m/s^2]).
 COMMANDS = [(0.3, 2.0), (0.6, 6.0), (1.0, -3.0), (1.3, 0.0)]
 END_OFFSET_S = 1.7
+# The tests queue commands up to 1.3 s ahead of the clock: more than the default 1 s
+# stamp_tolerance_s allows a stream.
 SIM_ARGS = ('-p', 'publish_clock:=true', '-p', 'real_time_factor:=2.0',
-            '-p', 'command_timeout_s:=5.0')
+            '-p', 'command_timeout_s:=5.0', '-p', 'stamp_tolerance_s:=5.0')
 
 
 def _accel_msg(stamp_s: float, accel_mps2: float):
@@ -134,3 +136,49 @@ def test_model_change_that_would_buckle_the_held_command_is_refused(sim, ros_nod
     assert 'critical acceleration' in result.reason
     assert ros_node.get_remote('sim_node', ['payload_kg']) == [0.0]
     assert all(s.stable for s in states)
+
+
+def test_a_model_change_is_checked_against_the_queued_commands(start_executable,
+                                                               ros_node) -> None:
+    from flexlink_msgs.msg import LinkState
+    from geometry_msgs.msg import AccelStamped
+
+    # queued far enough ahead (30 s of simulated time) that it is still queued at the change
+    proc = start_executable('flexlink_sim', 'sim_node', *SIM_ARGS,
+                            '-p', 'stamp_tolerance_s:=60.0')  # overrides SIM_ARGS'
+    states: list = []
+    ros_node.node.create_subscription(LinkState, 'link_state', states.append, 100)
+    pub = ros_node.node.create_publisher(AccelStamped, 'cmd_accel', 10)
+    assert ros_node.spin_until(lambda: pub.get_subscription_count() > 0 and bool(states),
+                               TIMEOUT_S), proc.log()
+    queued = 40.0  # [m/s^2], stable at kappa 0.1, beyond the critical one at kappa 0.3
+    assert beam_model_from_config(SimConfig(kappa=0.3)).critical_accel_mps2 < queued
+    pub.publish(_accel_msg(_stamp_ns(states[-1]) / NS_PER_S + 30.0, queued))
+    result = ros_node.set_remote('sim_node', [Parameter('kappa', value=0.3)])[0]
+    assert result.successful is False
+    assert 'queued' in result.reason and 'critical acceleration' in result.reason
+    assert ros_node.get_remote('sim_node', ['kappa']) == [0.1]
+    # a harmless change goes through, and input_delay_s is live
+    assert ros_node.set_remote('sim_node', [Parameter('input_delay_s', value=0.05)])[0] \
+        .successful
+    assert proc.popen.poll() is None
+    assert all(s.stable for s in states)
+
+
+def test_a_wall_time_stamp_into_simulated_time_is_dropped_with_both_times(sim,
+                                                                         ros_node) -> None:
+    import time
+
+    proc, pub, states = sim
+    assert ros_node.spin_until(lambda: bool(states), TIMEOUT_S), proc.log()
+    pub.publish(_accel_msg(time.time(), 3.0))  # ros2 topic pub stamps 'now' with wall time
+    assert ros_node.spin_until(lambda: 'stamp_tolerance_s' in proc.log(), TIMEOUT_S), \
+        proc.log()
+    line = next(x for x in proc.log().splitlines() if 'stamp_tolerance_s' in x)
+    assert 'from the clock' in line and 'dropped command' in line
+    sim_s = _stamp_ns(states[-1]) / NS_PER_S
+    pub.publish(_accel_msg(sim_s + 0.1, 1.5))
+    assert ros_node.spin_until(lambda: states[-1].base_acceleration == 1.5, TIMEOUT_S), \
+        proc.log()
+    assert all(s.base_acceleration != 3.0 for s in states)
+    assert proc.popen.poll() is None

@@ -28,8 +28,8 @@
     # publish_rate_hz: 500.0  (read-only: set at start-up)
     # Without a command for this long, the base acceleration is 0. [s]
     command_timeout_s: 0.1
-    # The physics runs this far behind the published clock, so that stamped commands arrive before their stamp is simulated. [s]
-    # input_delay_s: 0.01  (read-only: set at start-up)
+    # The physics runs this far behind the published clock, so that stamped commands arrive before their stamp is simulated; live (a raise holds the physics, a cut lets it catch up; the published clock never runs back). [s]
+    input_delay_s: 0.01
     # Simulated seconds per wall-clock second.
     real_time_factor: 1.0
     # Commands with a larger |acceleration| are dropped as absurd. [m/s^2]
@@ -42,3 +42,5 @@
     lockstep_timeout_s: 0.5
     # Rate of /clock in simulated time with publish_clock; timers on simulated time fire at this resolution. [Hz]
     # clock_rate_hz: 100.0  (read-only: set at start-up)
+    # Commands stamped further than this from the node's clock, ahead or behind, are dropped (another time base, or a fault); 0: no check. [s]
+    stamp_tolerance_s: 1.0

@@ -125,6 +125,10 @@ class CommandSchedule:
             command = BaseCommand(now_s, command.accel_mps2, command.force_n)
         self._pending.append(command)
 
+    def commands(self) -> list[BaseCommand]:
+        """The command in force (if any) and every queued one, in stamp order."""
+        return ([] if self._current is None else [self._current]) + list(self._pending)
+
     def at(self, t_s: float) -> Applied:
         """Advance to `t_s` [s] (non-decreasing) and return what holds there."""
         while self._pending and self._pending[0].stamp_s <= t_s:

@@ -60,6 +60,9 @@ class SimConfig:
     lockstep: bool = False
     lockstep_timeout_s: float = 0.5
     clock_rate_hz: float = 100.0
+    # a command path delays by milliseconds; a stamp a second off is on another time base
+    # (wall time into a simulator that publishes /clock) or a fault
+    stamp_tolerance_s: float = 1.0
 
     def __post_init__(self) -> None:
         for param in PARAMS:
@@ -137,10 +140,10 @@ PARAMS: tuple[ParamSpec, ...] = (
     _row(
         'input_delay_s',
         'The physics runs this far behind the published clock, so that stamped commands '
-        'arrive before their stamp is simulated.',
+        'arrive before their stamp is simulated; live (a raise holds the physics, a cut lets '
+        'it catch up; the published clock never runs back).',
         's',
         (0.0, 1.0),
-        True,
     ),
     _row('real_time_factor', 'Simulated seconds per wall-clock second.', '', (0.01, 100.0)),
     _row(
@@ -173,9 +176,33 @@ PARAMS: tuple[ParamSpec, ...] = (
         (1.0, 10000.0),
         True,
     ),
+    _row(
+        'stamp_tolerance_s',
+        "Commands stamped further than this from the node's clock, ahead or behind, are "
+        'dropped (another time base, or a fault); 0: no check.',
+        's',
+        (0.0, 3600.0),
+    ),
 )
 
 PARAMS_BY_NAME: Mapping[str, ParamSpec] = {param.name: param for param in PARAMS}
+
+
+def check_field(name: str, value: object) -> ParamValue:
+    """Return one field's value normalised, checked on its own: type, finiteness, bounds.
+
+    What depends on other fields (the beam's consistency) is checked by `SimConfig` itself.
+
+    Raises
+    ------
+    BeamConfigError
+        Naming the field, if the value is wrong on its own or `name` is not a field.
+    """
+    param = PARAMS_BY_NAME.get(name)
+    if param is None:
+        msg = f'unknown simulator parameter {name!r}; known: {list(PARAMS_BY_NAME)}'
+        raise BeamConfigError(msg)
+    return _checked_value(param, value)
 
 
 def _checked_value(param: ParamSpec, value: object) -> ParamValue:

@@ -1,28 +1,40 @@
 """sim_node: the flexible fork under stamped base commands (cmd_accel, base_force -> link_state).
 
-Parameters come from :data:`flexlink_sim.config.PARAMS`. Physical parameters are live: a change
-rebuilds the beam model and keeps the current modal state (same modes, so the coordinates keep
-their meaning); ``num_modes`` and ``publish_rate_hz`` are read-only. With ``publish_clock`` the
-node is the time source: it publishes /clock and runs ``real_time_factor`` times faster than the
-wall clock; otherwise it follows its own clock (wall time, or /clock with ``use_sim_time``).
-The physics runs ``input_delay_s`` behind that clock (see :mod:`flexlink_sim.command_schedule`).
+Parameters come from :data:`flexlink_sim.config.PARAMS` and change live with the stock tools'
+semantics (:class:`flexlink_shaper.ros_params.LiveParameters`: a ``ros2 param load`` request is
+validated as a whole). Physical parameters are live: a change rebuilds the beam model once and
+keeps the current modal state (same modes, so the coordinates keep their meaning); it is
+refused, with the reason, if the command in force or any queued one would be at or beyond the
+new critical acceleration. ``num_modes`` and ``publish_rate_hz`` are read-only. With
+``publish_clock`` the node is the time source: it publishes /clock and runs
+``real_time_factor`` times faster than the wall clock; otherwise it follows its own clock (wall
+time, or /clock with ``use_sim_time``). The physics runs ``input_delay_s`` behind that clock
+(see :mod:`flexlink_sim.command_schedule`).
+
+Nothing a topic or a parameter sends stops the node: a command that is not finite, absurd,
+unstable, or stamped further than ``stamp_tolerance_s`` from the clock (wall time into a node
+that publishes /clock, say) is dropped, counted and warned about (throttled), with both times
+for a stamp; a command that turns out unstable when it applies is dropped the same way and the
+base acceleration is zero instead.
 """
 
 import dataclasses
+from collections.abc import Mapping
+from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.time import Time
-from rcl_interfaces.msg import SetParametersResult
 
 from flexlink_msgs.msg import LinkState
 from flexlink_shaper import ros_qos as qos
 from flexlink_shaper.ros_executor import run_node
-from flexlink_shaper.ros_params import changes, declare_table
+from flexlink_shaper.ros_params import declare_table, LiveParameters
+from flexlink_sim.beam import BeamModel
 from flexlink_sim.command_schedule import BaseCommand, CommandSchedule
-from flexlink_sim.config import beam_model_from_config, config_from_params, PARAMS, SimConfig
-from flexlink_sim.errors import FlexlinkError
+from flexlink_sim.config import beam_model_from_config, check_field, config_from_params
+from flexlink_sim.config import PARAMS, SimConfig
+from flexlink_sim.errors import BeamConfigError, FlexlinkError
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -36,10 +48,12 @@ MAX_TICK_WALL_NS = 100_000_000  # a stalled tick advances at most 0.1 s of wall 
 class SimNode(Node):
     """Integrate the beam core at ``publish_rate_hz`` and publish every state."""
 
-    def __init__(self) -> None:
-        super().__init__('sim_node')
+    def __init__(self, **kwargs: Any) -> None:
+        """Build the node; ``kwargs`` are rclpy Node's (``namespace``, ``context``, ...)."""
+        super().__init__('sim_node', **kwargs)
         self._config = config_from_params(declare_table(self, PARAMS))  # invalid: no start
         self._model = beam_model_from_config(self._config)
+        self._built: tuple[SimConfig, BeamModel] | None = None  # the newest validated change
         self._state = self._model.static_state(0.0)
         self._schedule = CommandSchedule(self._config.command_timeout_s)
         self._dt_ns = round(NS_PER_S / self._config.publish_rate_hz)
@@ -67,8 +81,8 @@ class SimNode(Node):
             self.create_timer(self._dt_ns / NS_PER_S, self._tick)
         self._physics_ns = self._clock_ns - self._delay_ns()
         self._target_ns = self._physics_ns
-        self.add_on_set_parameters_callback(self._validate)
-        self.add_post_set_parameters_callback(self._commit)
+        self._params = LiveParameters(self, PARAMS, self._config, self._changed, check_field,
+                                      self._commit)
 
     def _delay_ns(self) -> int:
         return round(self._config.input_delay_s * NS_PER_S)
@@ -86,14 +100,8 @@ class SimNode(Node):
         stamp_ns = stamp.sec * NS_PER_S + stamp.nanosec
         if stamp_ns == 0:  # an unset header: the command holds from now
             stamp_ns = self._physics_ns
-        reason = ''
-        if not abs(accel_mps2) <= self._config.max_abs_accel_mps2:
-            reason = (f'|accel| {abs(accel_mps2)!r} m/s^2 is not finite or above '
-                      f'max_abs_accel_mps2 = {self._config.max_abs_accel_mps2} m/s^2')
-        elif not self._model.is_stable(accel_mps2):
-            reason = (f'accel {accel_mps2!r} m/s^2 is at or beyond the critical acceleration '
-                      f'{self._model.critical_accel_mps2:.4g} m/s^2 (the fork would buckle)')
-        else:
+        reason = self._refusal(stamp_ns, accel_mps2)
+        if not reason:
             try:
                 self._schedule.push(BaseCommand(stamp_ns / NS_PER_S, accel_mps2, force_n),
                                     now_s=self._physics_ns / NS_PER_S)
@@ -102,6 +110,27 @@ class SimNode(Node):
                 return
             except FlexlinkError as err:
                 reason = str(err)
+        self._drop(reason)
+
+    def _refusal(self, stamp_ns: int, accel_mps2: float) -> str:
+        """Why a command cannot be queued ('' if it can)."""
+        clock_ns = (self._clock_ns if self._config.publish_clock
+                    else self.get_clock().now().nanoseconds)
+        tolerance_ns = round(self._config.stamp_tolerance_s * NS_PER_S)
+        if tolerance_ns and abs(stamp_ns - clock_ns) > tolerance_ns:
+            return (f'stamp {stamp_ns / NS_PER_S:.6f} s is {(stamp_ns - clock_ns) / NS_PER_S:+.3f}'
+                    f' s from the clock {clock_ns / NS_PER_S:.6f} s, beyond stamp_tolerance_s = '
+                    f'{self._config.stamp_tolerance_s} s: is it on another time base (wall time '
+                    'vs. the simulated /clock)?')
+        if not abs(accel_mps2) <= self._config.max_abs_accel_mps2:
+            return (f'|accel| {abs(accel_mps2)!r} m/s^2 is not finite or above '
+                    f'max_abs_accel_mps2 = {self._config.max_abs_accel_mps2} m/s^2')
+        if not self._model.is_stable(accel_mps2):
+            return (f'accel {accel_mps2!r} m/s^2 is at or beyond the critical acceleration '
+                    f'{self._model.critical_accel_mps2:.4g} m/s^2 (the fork would buckle)')
+        return ''
+
+    def _drop(self, reason: str) -> None:
         self._dropped += 1
         self.get_logger().warning(f'dropped command ({self._dropped} so far): {reason}',
                                   throttle_duration_sec=WARN_THROTTLE_S)
@@ -133,7 +162,7 @@ class SimNode(Node):
             self._late_seen = self._schedule.late_count
             self.get_logger().warning(
                 f'{self._late_seen} commands arrived after their stamp and applied late: '
-                f'raise input_delay_s ({self._config.input_delay_s} s)',
+                f'raise input_delay_s (now {self._config.input_delay_s} s; it is live)',
                 throttle_duration_sec=WARN_THROTTLE_S)
 
     def _publish_clock(self, clock_ns: int, wall_ns: int) -> None:
@@ -160,12 +189,19 @@ class SimNode(Node):
         applied = self._schedule.at(self._physics_ns / NS_PER_S)
         if applied.timed_out and not self._timed_out:
             self.get_logger().warning(
-                f'no command for {self._config.command_timeout_s} s: base acceleration 0')
+                f'no command for {self._config.command_timeout_s} s (simulated time): base '
+                'acceleration 0', throttle_duration_sec=WARN_THROTTLE_S)
         self._timed_out = applied.timed_out
-        self._accel_mps2 = applied.accel_mps2
-        self._state = self._model.step(self._state, applied.accel_mps2, self._dt_ns / NS_PER_S)
+        accel_mps2, force_n = applied.accel_mps2, applied.force_n
+        if not self._model.is_stable(accel_mps2):  # checked at push and at model changes
+            self._drop(f'accel {accel_mps2!r} m/s^2 is at or beyond the critical acceleration '
+                       f'{self._model.critical_accel_mps2:.4g} m/s^2 when it applies: base '
+                       'acceleration 0 instead')
+            accel_mps2 = force_n = 0.0
+        self._accel_mps2 = accel_mps2
+        self._state = self._model.step(self._state, accel_mps2, self._dt_ns / NS_PER_S)
         self._physics_ns += self._dt_ns
-        self._link_pub.publish(self._link_state(applied.accel_mps2, applied.force_n))
+        self._link_pub.publish(self._link_state(accel_mps2, force_n))
 
     def _link_state(self, accel_mps2: float, force_n: float) -> LinkState:
         state, model = self._state, self._model
@@ -182,24 +218,33 @@ class SimNode(Node):
         return msg
 
     # ------------------------------------------------------------------ parameters
-    def _candidate(self, params: list[Parameter]) -> SimConfig:
-        return dataclasses.replace(self._config, **changes(PARAMS, params))
+    def _changed(self, config: SimConfig, changes: Mapping[str, Any]) -> SimConfig:
+        """A validated configuration with ``changes``; its beam model is built once, here.
 
-    def _validate(self, params: list[Parameter]) -> SetParametersResult:
-        try:
-            model = beam_model_from_config(self._candidate(params))
-        except FlexlinkError as err:
-            return SetParametersResult(successful=False, reason=str(err))
-        if not model.is_stable(self._accel_mps2):
-            reason = (f'the held command {self._accel_mps2} m/s^2 would be at or beyond the new '
-                      f'critical acceleration {model.critical_accel_mps2:.4g} m/s^2')
-            return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
+        Raises
+        ------
+        BeamConfigError
+            If the configuration is invalid, or the command in force or a queued one would be
+            at or beyond the new model's critical acceleration.
+        """
+        new = dataclasses.replace(config, **changes)
+        model = beam_model_from_config(new)
+        held = [self._accel_mps2] + [c.accel_mps2 for c in self._schedule.commands()]
+        unstable = [a for a in held if not model.is_stable(a)]
+        if unstable:
+            msg = (f'{", ".join(changes)}: the command {unstable[0]} m/s^2, in force or queued, '
+                   f'would be at or beyond the new critical acceleration '
+                   f'{model.critical_accel_mps2:.4g} m/s^2')
+            raise BeamConfigError(msg)
+        self._built = (new, model)
+        return new
 
-    def _commit(self, params: list[Parameter]) -> None:
-        self._config = self._candidate(params)
-        self._model = beam_model_from_config(self._config)
-        self._schedule.timeout_s = self._config.command_timeout_s
+    def _commit(self, old: SimConfig, new: SimConfig) -> None:
+        built, self._built = self._built, None
+        self._config = new
+        self._model = built[1] if built is not None and built[0] == new \
+            else beam_model_from_config(new)
+        self._schedule.timeout_s = new.command_timeout_s
 
 
 def _time_msg(stamp_ns: int):

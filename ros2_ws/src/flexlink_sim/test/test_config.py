@@ -72,10 +72,11 @@ def test_units_follow_name_suffixes(param):
 
 def test_structural_parameters_are_read_only():
     read_only = {p.name for p in PARAMS if p.read_only}
-    # The time base (clock source, its rate, lockstep, physics lag) is fixed at start-up: the
-    # node anchors its simulated time to it.
+    # The time base (clock source, its rate, lockstep) is fixed at start-up: the node anchors
+    # its simulated time to it. The physics lag (input_delay_s) is live: a raise holds the
+    # physics, a cut lets the published clock wait, so time never runs back.
     assert read_only == {'num_modes', 'publish_rate_hz', 'clock_rate_hz', 'publish_clock',
-                         'lockstep', 'input_delay_s'}
+                         'lockstep'}
 
 
 def test_empty_params_give_defaults_and_the_paper_model():

@@ -2,10 +2,17 @@
 
 Samples are stamped on the exact grid ``t_start + k / rate_hz`` of the node's clock (wall time,
 or /clock with ``use_sim_time``) and published as soon as the clock reaches them, so a run is
-reproducible however the timer callbacks happen to fall.
+reproducible however the timer callbacks happen to fall. Once the profile is done and the
+reliable readers have acknowledged the last sample (or ``ACK_TIMEOUT_S`` passed), the process
+exits with status 0, as a finished ``ros2 run`` program does.
 """
 
+from typing import Any
+
+import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.time import Time
 
@@ -16,13 +23,16 @@ from flexlink_tools.generator_config import GeneratorConfig, PARAMS
 from geometry_msgs.msg import AccelStamped
 
 NS_PER_S = 1_000_000_000
+ACK_TIMEOUT_S = 5.0  # longest wait for the readers to acknowledge the last sample [s]
+SPIN_POLL_S = 0.1  # wake-up period of the spin loop, to notice the end [s]
 
 
 class CommandGenerator(Node):
     """Publish the configured profile, then stop."""
 
-    def __init__(self) -> None:
-        super().__init__('command_generator')
+    def __init__(self, **kwargs: Any) -> None:
+        """Build the node; ``kwargs`` are rclpy Node's (``namespace``, ``context``, ...)."""
+        super().__init__('command_generator', **kwargs)
         self._config = GeneratorConfig(**declare_table(self, PARAMS))
         self._profile = self._config.make_profile()
         self._pub = self.create_publisher(AccelStamped, 'cmd_accel_raw', qos.command_qos(),
@@ -55,6 +65,23 @@ class CommandGenerator(Node):
             self.get_logger().info(f'profile done: {self._n_samples} commands published')
             self._timer.cancel()
 
+    @property
+    def done(self) -> bool:
+        """True once every sample of the profile is published."""
+        return self._k >= self._n_samples
+
+    def run(self) -> None:
+        """Spin until the profile is done and acknowledged, or the context shuts down."""
+        executor = SingleThreadedExecutor(context=self.context)
+        executor.add_node(self)
+        try:
+            while rclpy.ok(context=self.context) and not self.done:
+                executor.spin_once(timeout_sec=SPIN_POLL_S)
+            if self.done:
+                self._pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        finally:
+            executor.shutdown()
+
     def _stamp_ns(self, k: int) -> int:
         return self._start_ns + k * self._period_ns
 
@@ -67,4 +94,4 @@ class CommandGenerator(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(CommandGenerator, 'command_generator', args)
+    run_node(CommandGenerator, 'command_generator', args, run=CommandGenerator.run)

@@ -164,6 +164,8 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
 
     def check() -> None:
         for proc in procs:
+            if proc.name == 'flexlink_tools/command_generator' and proc.popen.poll() == 0:
+                continue  # its profile is done
             if not proc.running():
                 tail = '\n'.join(proc.log().splitlines()[-15:])
                 msg = f'{proc.name} in {ns} exited with {proc.popen.returncode}:\n{tail}'
