@@ -255,3 +255,38 @@ def test_use_sim_time_without_clock_is_reported_not_silent(link) -> None:
     link.wait_for(ticking)
     link.stream([100 * NS_PER_S], [(1.0, 0, 0, 0, 0, 0)])
     link.wait_for(lambda: any(_ns(m) == 100 * NS_PER_S for m in link.shaped))
+
+
+def test_huge_inputs_are_dropped_and_nothing_non_finite_goes_out(link) -> None:
+    t0 = link.now_ns()
+    link.stream([t0, t0 + 10_000_000, t0 + 20_000_000],
+                [(1e307, 0, 0, 0, 0, 0), (0, 0, 0, 0, 0, -1e7), (1e6, 0, 0, 0, 0, -1e6)])
+    link.wait_for(lambda: link.status[-1].rejected_inputs == 2)
+    assert 'max_abs_command' in link.status[-1].last_rejection
+    link.wait_for(lambda: bool(link.shaped) and _vector(link.shaped[-1])[0] == 1e6)
+    assert all(all(math.isfinite(v) for v in _vector(m)) for m in link.shaped)
+
+
+# a loaded machine paces the test's stream late: stamps 0.4 s back must stay in tolerance
+@pytest.mark.parametrize('link', [('-p', 'stamp_tolerance_s:=10.0')], indirect=True)
+def test_a_time_base_that_jumps_back_is_taken_over_bumplessly(link) -> None:
+    period_ns = round(NS_PER_S / RATE_HZ)
+    n_first = 150  # a 0.3 s ramp to 1, held until the shaped output has settled there
+    first = link.now_ns() + np.arange(n_first) * period_ns
+    link.stream(first, [(min(k / 30.0, 1.0), 0, 0, 0, 0, 0) for k in range(n_first)])
+    link.wait_for(lambda: set(first) <= {_ns(m) for m in link.shaped})
+    assert _vector(link.shaped[-1])[0] == pytest.approx(1.0, abs=1e-12)
+    # the controller restarts on a time base 0.4 s earlier, holds 1 m/s^2, then steps to 2
+    # (half a period off the first grid: the answers are told apart by their stamps)
+    second = first[-1] - 400_000_000 + period_ns // 2 + np.arange(1, 51) * period_ns
+    link.stream(second, [(1.0 if k < 20 else 2.0, 0, 0, 0, 0, 0) for k in range(50)])
+    count = ShaperConfig().time_base_reset_count
+    link.wait_for(lambda: link.status[-1].accepted_inputs == n_first + 50 - (count - 1))
+    assert link.status[-1].rejected_inputs == count - 1
+    answers = {_ns(m): _vector(m)[0] for m in link.shaped}
+    taken = [answers[s] for s in second[count - 1:]]
+    # no bump at the jump: the output holds 1 until the step, then rises to 2 without a dip
+    assert taken[:20 - (count - 1)] == pytest.approx([1.0] * (20 - (count - 1)), abs=1e-12)
+    assert np.all(np.diff(taken) >= -1e-12) and taken[-1] > 1.0
+    assert 'time base jumped back' in link.proc.log()
+    link.wait_for(lambda: _vector(link.shaped[-1])[0] == pytest.approx(2.0, abs=1e-12))

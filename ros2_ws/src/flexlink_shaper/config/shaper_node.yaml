@@ -30,5 +30,9 @@
     status_rate_hz: 1.0
     # Commands stamped further than this from the node's clock, ahead or behind, are dropped (another time base, or a fault); 0: no check. [s]
     stamp_tolerance_s: 1.0
+    # Commands with a component of larger magnitude are dropped (in the unit of the command), so that no shaped value can overflow.
+    max_abs_command: 1000000.0
+    # After this many consecutive commands stamped before the last accepted one, the stream has a new time base (a controller restart): the node continues on it, bumplessly; 0: never. [messages]
+    time_base_reset_count: 10
     # rclpy executor that spins the node (see scripts/bench_shaper.py).
     # executor: 'single_threaded'  (read-only: set at start-up)

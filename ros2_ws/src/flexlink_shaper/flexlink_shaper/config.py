@@ -76,6 +76,9 @@ _BOUNDS: dict[str, Bounds] = {
     'status_rate_hz': Bounds(0.0, 100.0, low_open=True, unit='Hz'),
     # 0 switches the check off; an hour is beyond any clock offset that is not a mistake
     'stamp_tolerance_s': Bounds(0.0, 3600.0, unit='s'),
+    # inputs below 1e150 keep every impulse sum, handover and trim far from float64's 1.8e308
+    'max_abs_command': Bounds(0.0, 1e150, low_open=True, unit='-'),
+    'time_base_reset_count': Bounds(0, 1_000_000, unit='messages'),
 }
 
 
@@ -112,6 +115,10 @@ class ShaperConfig:
     # a command path delays by milliseconds; a stamp a second off is on another time base
     # (wall time into sim time, a controller's own epoch) or a fault
     stamp_tolerance_s: float = 1.0
+    # far beyond any acceleration [m/s^2] or velocity a fork sees; a guard against garbage
+    max_abs_command: float = 1e6
+    # 10 ms of a 1 kHz stream, 0.1 s at 100 Hz: longer than a reordering, short for a restart
+    time_base_reset_count: int = 10
     executor: str = 'single_threaded'
 
     def __post_init__(self) -> None:
@@ -172,7 +179,7 @@ def check_field(name: str, value: object) -> object:
             msg = f'executor must be one of {EXECUTORS}, got {value!r}'
             raise ShaperConfigError(msg)
         return value
-    if name == 'qos_depth':
+    if name in ('qos_depth', 'time_base_reset_count'):
         return _checked_int(name, value, _BOUNDS[name])
     if name in _BOUNDS:
         return checked(name, value, _BOUNDS[name])
@@ -326,6 +333,11 @@ PARAMS: tuple[ParamSpec, ...] = (
     _row('status_rate_hz', 'Rate of the shaper_status messages.'),
     _row('stamp_tolerance_s', "Commands stamped further than this from the node's clock, "
          'ahead or behind, are dropped (another time base, or a fault); 0: no check.'),
+    _row('max_abs_command', 'Commands with a component of larger magnitude are dropped (in '
+         'the unit of the command), so that no shaped value can overflow.'),
+    _row('time_base_reset_count', 'After this many consecutive commands stamped before the '
+         'last accepted one, the stream has a new time base (a controller restart): the node '
+         'continues on it, bumplessly; 0: never.'),
     _row('executor', 'rclpy executor that spins the node (see scripts/bench_shaper.py).',
          read_only=True, constraints='one of ' + ', '.join(EXECUTORS)),
 )

@@ -23,10 +23,13 @@ node's current time, so no command is ever stamped before the change. With ``sch
 shaper runs on the fork's phase clock (:mod:`flexlink_shaper.scheduled`), advanced by every
 output; commands outside the schedule's table are warned about (throttled).
 
-Bad input is never propagated: non-finite components, duplicate or out-of-order stamps, and
-stamps further than ``stamp_tolerance_s`` from the node's clock (another time base: wall time
-into a ``use_sim_time`` node, a controller's own epoch) are dropped, counted and warned about
-(throttled); an unset (zero) stamp is replaced by the arrival time on the clock, with a
+Bad input is never propagated: components that are not finite or beyond ``max_abs_command``,
+duplicate or out-of-order stamps, and stamps further than ``stamp_tolerance_s`` from the node's
+clock (another time base: wall time into a ``use_sim_time`` node, a controller's own epoch) are
+dropped, counted and warned about (throttled). After ``time_base_reset_count`` commands in a
+row stamped before the last accepted one (a controller restarted on an earlier time base) the
+node continues on the new time base without a jump of the output. Output stamps stay within
+``builtin_interfaces/Time``'s int32 seconds; an unset (zero) stamp is replaced by the arrival time on the clock, with a
 warning. While the node's clock reads zero (``use_sim_time`` and no /clock yet) nothing can be
 timed: commands are dropped with that reason and ``shaper_status`` says so; the status is
 published on the steady clock, so it keeps coming without /clock.
@@ -51,6 +54,7 @@ from geometry_msgs.msg import AccelStamped
 
 NS_PER_S = 1_000_000_000
 N_CHANNELS = 6  # linear x, y, z and angular x, y, z of geometry_msgs/Accel
+_COMPONENTS = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
 WARN_THROTTLE_S = 2.0
 #: Latest stamp a message can carry: builtin_interfaces/Time.sec is an int32 [ns]
 MAX_STAMP_NS = (2**31 - 1) * NS_PER_S
@@ -72,15 +76,19 @@ class ShaperNode(Node):
                                      max_interp_gap_s=self._config.max_interp_gap_s,
                                      velocity_trim=self._config.schedule_velocity_trim)
         self._accepted = self._rejected = self._far_stamped = self._clamped = 0
+        self._earlier = 0  # consecutive commands stamped before the last accepted one
+        # Internal times are stream times: a message stamp plus this offset, which changes
+        # only when the stream's time base jumps back (time_base_reset_count) [ns].
+        self._offset_ns = 0
         self._last_rejection = ''
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         # The filter runs on seconds since this origin: float64 seconds since 1970 resolve only
         # 0.2 us, since the node's start a nanosecond for years.
         self._origin_ns = self.get_clock().now().nanoseconds // NS_PER_S * NS_PER_S
         self._frame_id = ''
-        self._input_ns: int | None = None  # newest input stamp
+        self._input_ns: int | None = None  # newest input, stream time [ns]
         self._input_clock_ns = 0  # clock time when it arrived
-        self._output_ns = 0  # stamp of the last output: the tail continues after it
+        self._output_ns = 0  # stream time of the last output: the tail continues after it
         self._status_pub = self.create_publisher(ShaperStatus, 'shaper_status',
                                                  qos.command_qos())
         self._out = AccelStamped()
@@ -144,22 +152,62 @@ class ShaperNode(Node):
             return
         a = msg.accel
         sample = (a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z)
+        limit = self._config.max_abs_command
+        if not all(abs(v) <= limit for v in sample):  # NaN fails too
+            bad = next(i for i, v in enumerate(sample) if not abs(v) <= limit)
+            self._reject(f'dropped command: {_COMPONENTS[bad]} = {sample[bad]!r} is not finite '
+                         f'or beyond max_abs_command = {limit!r}')
+            return
+        stream_ns = stamp_ns + self._offset_ns
+        if self._input_ns is not None and stream_ns < self._input_ns:
+            if not self._time_base(stamp_ns, now_ns):
+                return
+            stream_ns = stamp_ns + self._offset_ns  # on the new time base
         try:
-            self._filter.push(self._seconds(stamp_ns), sample)
+            self._filter.push(self._seconds(stream_ns), sample)
         except FlexlinkError as err:
             self._reject(f'dropped command: {err}')
             return
         self._accepted += 1
+        self._earlier = 0
         self._frame_id = msg.header.frame_id
-        self._input_ns, self._input_clock_ns = stamp_ns, now_ns
-        self._publish(stamp_ns)
+        self._input_ns, self._input_clock_ns = stream_ns, now_ns
+        self._publish(stream_ns)
 
-    def _seconds(self, stamp_ns: int) -> float:
-        """A stamp as the filter's time: seconds since the node's origin [s]."""
-        return (stamp_ns - self._origin_ns) / NS_PER_S
+    def _time_base(self, stamp_ns: int, now_ns: int) -> bool:
+        """Count a command stamped before the last one; True once it starts a new time base.
+
+        After ``time_base_reset_count`` of them in a row, the stream continues on the new time
+        base: its stamps are mapped to stream time right after the last input (by the clock
+        time since it arrived), so the filter, and the output, go on without a jump.
+        """
+        assert self._input_ns is not None
+        self._earlier += 1
+        count = self._config.time_base_reset_count
+        last_ns = self._input_ns - self._offset_ns
+        if count == 0 or self._earlier < count:
+            self._reject(f'dropped command: stamp {stamp_ns / NS_PER_S:.6f} s is before the '
+                         f'last accepted one, {last_ns / NS_PER_S:.6f} s ({self._earlier} in a '
+                         f'row; {count} start a new time base)' if count else
+                         f'dropped command: stamp {stamp_ns / NS_PER_S:.6f} s is before the last '
+                         f'accepted one, {last_ns / NS_PER_S:.6f} s')
+            return False
+        mapped_ns = max(self._input_ns + max(now_ns - self._input_clock_ns, 1),
+                        self._output_ns + 1)
+        self._offset_ns = mapped_ns - stamp_ns
+        self.get_logger().warning(
+            f'the commands\' time base jumped back by {(last_ns - stamp_ns) / NS_PER_S:.6f} s '
+            f'({self._earlier} commands in a row before the last accepted one; the first '
+            f'{self._earlier - 1} were dropped): continuing on the new time base (a controller '
+            'restart?)')
+        return True
+
+    def _seconds(self, stream_ns: int) -> float:
+        """A stream time as the filter's: seconds since the node's origin [s]."""
+        return (stream_ns - self._origin_ns) / NS_PER_S
 
     def _silent_now_ns(self) -> int | None:
-        """The current time on the input's time base while the input is silent, else None.
+        """The current stream time while the input is silent, else None.
 
         Silent: no input for ``max_interp_gap_s``, so that the tail, not the next input, comes
         next. The time is the last input stamp plus the clock time elapsed since it arrived.
@@ -177,26 +225,27 @@ class ShaperNode(Node):
             return
         period_ns = round(NS_PER_S / self._config.output_rate_hz)
         end_ns = min(self._origin_ns + self._filter.tail_end_s * NS_PER_S + period_ns,
-                     MAX_STAMP_NS)
+                     MAX_STAMP_NS + self._offset_ns)
         next_ns = self._output_ns + period_ns
         while next_ns <= now_ns and next_ns <= end_ns:
             self._publish(next_ns)
             next_ns += period_ns
 
-    def _publish(self, stamp_ns: int) -> None:
-        y = self._filter.output(self._seconds(stamp_ns))  # on a schedule: advances its clock
+    def _publish(self, stream_ns: int) -> None:
+        y = self._filter.output(self._seconds(stream_ns))  # on a schedule: advances its clock
         if self._filter.n_clamped > self._clamped:
             self._clamped = self._filter.n_clamped
             self.get_logger().warning(
                 f'command outside the frequency schedule ({self._clamped} so far): its '
                 'frequencies are held at the table ends', throttle_duration_sec=WARN_THROTTLE_S)
         msg = self._out  # one message, refilled: this runs for every input at up to 1 kHz
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, NS_PER_S)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stream_ns - self._offset_ns,
+                                                                NS_PER_S)
         msg.header.frame_id = self._frame_id
         lin, ang = msg.accel.linear, msg.accel.angular
         lin.x, lin.y, lin.z, ang.x, ang.y, ang.z = y.tolist()
         self._pub.publish(msg)
-        self._output_ns = stamp_ns
+        self._output_ns = stream_ns
 
     def _reject(self, reason: str) -> None:
         self._rejected += 1

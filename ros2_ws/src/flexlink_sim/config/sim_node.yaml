@@ -36,9 +36,9 @@
     max_abs_accel_mps2: 50.0
     # Publish simulated time on /clock.
     # publish_clock: false  (read-only: set at start-up)
-    # With publish_clock: simulate no further than the newest command stamp (waiting for the first one too), so that the run does not depend on the machine speed.
+    # With publish_clock: simulate no further than the newest command stamp (waiting for the first one as long as it takes), so that the run does not depend on the machine speed.
     # lockstep: false  (read-only: set at start-up)
-    # Wall time without a new command after which lockstep lets the simulation run on (the stream has ended). [s]
+    # Wall time without a new command, once commands came, after which lockstep lets the simulation run on (the stream has ended). [s]
     lockstep_timeout_s: 0.5
     # Rate of /clock in simulated time with publish_clock; timers on simulated time fire at this resolution. [Hz]
     # clock_rate_hz: 100.0  (read-only: set at start-up)

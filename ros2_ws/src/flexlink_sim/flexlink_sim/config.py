@@ -156,15 +156,16 @@ PARAMS: tuple[ParamSpec, ...] = (
     _row(
         'lockstep',
         'With publish_clock: simulate no further than the newest command stamp (waiting for '
-        'the first one too), so that the run does not depend on the machine speed.',
+        'the first one as long as it takes), so that the run does not depend on the machine '
+        'speed.',
         '',
         None,
         True,
     ),
     _row(
         'lockstep_timeout_s',
-        'Wall time without a new command after which lockstep lets the simulation run on '
-        '(the stream has ended).',
+        'Wall time without a new command, once commands came, after which lockstep lets the '
+        'simulation run on (the stream has ended).',
         's',
         (0.01, 60.0),
     ),

@@ -174,13 +174,16 @@ class SimNode(Node):
 
         Commands of one stream arrive in stamp order, so once a stamp at or after the physics
         time has arrived, no earlier command can still come: stepping is safe. Time also waits
-        for the first command, so a controller that starts late misses nothing; once no command
-        has come for lockstep_timeout_s (wall time), time runs free (the stream has ended).
+        for the first command, however long it takes, so a controller that starts late (a slow
+        start on a loaded machine) misses nothing; once no command has come for
+        lockstep_timeout_s (wall time), time runs free (the stream has ended).
         """
         if not (self._config.publish_clock and self._config.lockstep):
             return False
         newest_s = self._schedule.newest_stamp_s
-        if newest_s is not None and round(newest_s * NS_PER_S) >= self._physics_ns:
+        if newest_s is None:
+            return True
+        if round(newest_s * NS_PER_S) >= self._physics_ns:
             return False
         silent_ns = self._wall.now().nanoseconds - self._command_wall_ns
         return silent_ns < self._config.lockstep_timeout_s * NS_PER_S

@@ -32,7 +32,7 @@ SIM_START_S = 1.0  # sim_node's first simulated instant [s] (ROS reads 0 as "uns
 CONNECT_TIMEOUT_S = 30.0  # wall time allowed for discovery [s]
 RUN_TIMEOUT_FACTOR = 20.0  # a run may take this many times its ideal wall time [-]
 GENERATOR_START_DELAY_S = 0.0  # lockstep holds time until the first command: start at once
-LOCKSTEP_TIMEOUT_S = 10.0  # wall time sim_node waits for the controller's first command [s]
+LOCKSTEP_TIMEOUT_S = 10.0  # wall time sim_node waits for a late command mid-stream [s]
 # sim_node runs in lockstep with the command stream (it never simulates past the newest command
 # stamp), so a slow or loaded machine slows the run down instead of changing its result. The
 # clock leads the physics by a few command periods: enough for the controller to publish ahead,
