@@ -21,12 +21,11 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.serde import SerdeError
 from rosbags.typesys import TypesysError
 
+from flexlink_tools.bag_check import check_bag
 from flexlink_tools.errors import BagError, FlexlinkError
 
 FloatArray = npt.NDArray[np.float64]
 NS_PER_S = 1_000_000_000
-METADATA_FILE = 'metadata.yaml'
-RECOVER_HINT = 'run scripts/flexlink bag-recover'
 #: What a CLI catches at its boundary (STYLE.md §5): the suite's errors and those of the bag
 #: libraries, should one ever get past the wrapping here.
 CLI_ERRORS = (FlexlinkError, ReaderError, AnyReaderError, McapError)
@@ -80,22 +79,15 @@ def bag_folder(path: str | Path) -> Path:
     Raises
     ------
     BagError
-        If the path does not exist, is not a bag, or is an unfinished recording (an MCAP file
-        without ``metadata.yaml``, as a killed recorder leaves it).
+        If the path does not exist or is not a bag, or if
+        :func:`~flexlink_tools.bag_check.check_bag` finds it incomplete (an unfinished
+        recording, a truncated MCAP file, a corrupt ``metadata.yaml``): then the message says
+        what is broken and to run bag-recover, which repairs exactly that.
     """
-    path = Path(path)
-    if not path.exists():
-        msg = f'{path}: no such bag (folder or file does not exist)'
-        raise BagError(msg)
-    folder = path if path.is_dir() else path.parent
-    if not (folder / METADATA_FILE).is_file():
-        if any(folder.glob('*.mcap')):
-            msg = (f'{folder}: unfinished bag (no {METADATA_FILE}, the recorder did not close '
-                   f'it); {RECOVER_HINT} {folder}')
-        else:
-            msg = f'{path}: not a rosbag2 bag (no {METADATA_FILE} and no .mcap file)'
-        raise BagError(msg)
-    return folder
+    check = check_bag(path)
+    if not check.complete:
+        raise check.error()
+    return check.folder
 
 
 def match_topics(available: Sequence[str], wanted: Sequence[str]) -> list[str]:
@@ -240,14 +232,25 @@ def _scan(path: str | Path, topics: Sequence[str] | None,
     except BagError:
         raise
     except _READ_ERRORS as err:
-        detail = ' '.join(str(err).split()) or type(err).__name__
-        msg = f'{folder}: corrupt or truncated bag ({detail}); if the recorder was killed, ' \
-              f'{RECOVER_HINT} {folder}'
-        raise BagError(msg) from None
+        raise _read_error(folder, err) from None
     first: dict[str, Connection] = {}
     for conn in connections:
         first.setdefault(conn.topic, conn)
     return {name: first[name] for name in names}
+
+
+def _read_error(folder: Path, err: BaseException) -> BagError:
+    """Return the error of a failed read.
+
+    The damage bag-recover repairs if the whole file shows some (the same check it runs), else
+    what the reader said, without a repair to suggest.
+    """
+    check = check_bag(folder, deep=True)
+    if not check.complete:
+        return check.error()
+    detail = ' '.join(str(err).split()) or type(err).__name__
+    return BagError(f'{folder}: cannot read the bag ({detail}); its files are intact, so '
+                    'bag-recover cannot repair it')
 
 
 def _offered_qos(conn: Connection) -> list[dict[str, Any]]:

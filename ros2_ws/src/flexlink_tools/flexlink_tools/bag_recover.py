@@ -1,39 +1,38 @@
-"""Turn an unfinished recording (a killed recorder's MCAP file) into a complete bag (pure).
+"""Complete an incomplete bag: a killed recorder's, a full disk's, a corrupt metadata (pure).
 
-A killed recorder leaves an MCAP file without summary or footer, and no ``metadata.yaml``:
-indexed readers (rosbags, ``mcap``'s seeking reader, Jazzy) refuse it; only a streaming reader
-reads it. This module streams every complete record up to the first damaged one (the
-unflushed or half-written tail) and writes them, with their schemas, channels and times
-unchanged, into a new bag through :class:`~flexlink_tools.bag_writer.BagWriter`. The original
-is never touched unless ``in_place`` is asked for, and even then only replaced once the copy is
-complete.
+What is broken is decided by :func:`~flexlink_tools.bag_check.check_bag`, the check every
+reader runs, so a bag a reader calls incomplete is one this module repairs, and a bag it calls
+complete is left alone. A killed recorder leaves an MCAP file without summary or footer, and no
+``metadata.yaml``: indexed readers (rosbags, ``mcap``'s seeking reader, Jazzy) refuse it; only
+a streaming reader reads it. This module streams every complete record up to the first damaged
+one (the unflushed or half-written tail), or up to the footer of an intact MCAP file whose
+``metadata.yaml`` is corrupt, and writes them, with their schemas, channels and times
+unchanged, into a new bag through :class:`~flexlink_tools.bag_writer.BagWriter`, whose
+``metadata.yaml`` is rebuilt from those records (``custom_data`` taken from the MCAP file's
+``rosbag2`` metadata record when it has one). The original is never touched unless
+``in_place`` is asked for, and even then only replaced once the copy is complete.
 """
 
 import shutil
-import struct
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
-import zstandard
-from mcap.exceptions import McapError
-from mcap.records import Channel, Footer, Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Message, Schema
 
-from flexlink_tools.bag_reader import METADATA_FILE
+from flexlink_tools.bag_check import (
+    METADATA_FILE,
+    StreamResult,
+    check_bag,
+    find_mcap,
+    stream_records,
+)
 from flexlink_tools.bag_types import TypeInfo, type_info_from_msgdef
-from flexlink_tools.bag_writer import BagWriter
+from flexlink_tools.bag_writer import BagWriter, mcap_file_name
 from flexlink_tools.errors import BagError
 
 RECOVERED_SUFFIX = '-recovered'
-MCAP_MAGIC = b'\x89MCAP0\r\n'
-# What a stream reader raises at a truncated or damaged record: end of data (McapError),
-# a CRC mismatch (ValueError), a short header (struct.error), a broken zstd frame; lz4 raises
-# RuntimeError.
-_TAIL_ERRORS = (McapError, ValueError, struct.error, EOFError, zstandard.ZstdError,
-                RuntimeError)
 
 
 @dataclass
@@ -54,6 +53,8 @@ class RecoveryReport:
         Why reading stopped: the damage at the tail, or '' if the file ended with its footer.
     dropped_bytes : int
         Bytes after the last complete record (the lost tail) [bytes].
+    problem : str
+        What :func:`~flexlink_tools.bag_check.check_bag` found broken.
     """
 
     source: Path
@@ -63,6 +64,7 @@ class RecoveryReport:
     last_log_time_ns: int = 0
     stopped_at: str = ''
     dropped_bytes: int = 0
+    problem: str = ''
 
     @property
     def message_count(self) -> int:
@@ -75,47 +77,18 @@ class RecoveryReport:
         tail = (f'; dropped the damaged tail ({self.dropped_bytes} bytes: {self.stopped_at})'
                 if self.stopped_at else '')
         return (f'recovered {self.message_count} messages on {len(self.topic_counts)} topics '
-                f'({span_s:.3f} s) from {self.source} into {self.output}{tail}')
-
-
-def find_mcap(path: str | Path) -> Path:
-    """Return the MCAP file of a bag folder (or the file itself).
-
-    Raises
-    ------
-    BagError
-        If nothing is there, the folder holds no or several MCAP files, or the file is empty.
-    """
-    path = Path(path)
-    if not path.exists():
-        msg = f'{path}: no such bag (folder or file does not exist)'
-        raise BagError(msg)
-    if path.is_dir():
-        files = sorted(path.glob('*.mcap'))
-        if len(files) != 1:
-            what = 'no .mcap file' if not files else f'{len(files)} .mcap files'
-            msg = f'{path}: {what} in the folder; expected one recording'
-            raise BagError(msg)
-        path = files[0]
-    if path.stat().st_size == 0:
-        msg = (f'{path} is empty: the recorder was killed before its first flush; '
-               'nothing to recover')
-        raise BagError(msg)
-    with path.open('rb') as f:
-        if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-            msg = f'{path}: not an MCAP file (bad magic bytes)'
-            raise BagError(msg)
-    return path
+                f'({span_s:.3f} s) from {self.source} into {self.output}{tail} '
+                f'(was: {self.problem})')
 
 
 def recover_bag(path: str | Path, output: str | Path | None = None, *,
                 in_place: bool = False) -> RecoveryReport:
-    """Rewrite an unfinished recording into a complete bag.
+    """Rewrite an incomplete bag into a complete one.
 
     Parameters
     ----------
     path : str or pathlib.Path
-        The unfinished bag folder, or its MCAP file.
+        The incomplete bag folder, or its MCAP file.
     output : str or pathlib.Path, optional
         New bag folder (must not exist); default: ``<folder>-recovered`` next to the input.
     in_place : bool
@@ -128,20 +101,22 @@ def recover_bag(path: str | Path, output: str | Path | None = None, *,
     Raises
     ------
     BagError
-        If the input is missing, empty, not MCAP, or already complete; or the output exists.
+        If the input is missing, empty, not MCAP, or already complete (by the check of
+        :func:`~flexlink_tools.bag_check.check_bag` with ``deep``); or the output exists.
     """
-    source = find_mcap(path)
-    folder = source.parent
-    if (folder / METADATA_FILE).is_file() and _has_footer(source):
-        msg = f'{folder} is already a complete bag ({METADATA_FILE} and summary): nothing to do'
+    check = check_bag(path, deep=True)
+    if check.complete:
+        msg = (f'{check.folder} is already a complete bag ({METADATA_FILE}, summary and every '
+               'record intact): nothing to do')
         raise BagError(msg)
+    source, folder = check.mcap, check.folder
     if in_place and output is not None:
         msg = 'give either an output folder or in_place, not both'
         raise BagError(msg)
     final = folder if in_place else Path(output or f'{folder}{RECOVERED_SUFFIX}')
     target = folder.with_name(f'.{folder.name}.recovering') if in_place else final
-    report = RecoveryReport(source=source, output=final)
-    writer = BagWriter(target, mcap_name=f'{final.name}.mcap')
+    report = RecoveryReport(source=source, output=final, problem=check.problem)
+    writer = BagWriter(target, mcap_name=mcap_file_name(final))
     try:
         _copy_records(source, writer, report)
     except BagError:
@@ -155,40 +130,18 @@ def recover_bag(path: str | Path, output: str | Path | None = None, *,
     return report
 
 
-def stream_records(source: Path, report: RecoveryReport) -> Iterator[Schema | Channel | Message]:
-    """Yield the schemas, channels and messages of an MCAP file in file order.
-
-    Stops at the footer, or at the first truncated or damaged record; then ``report`` gets
-    the reason (``stopped_at``) and the size of the unreadable tail (``dropped_bytes``).
-    """
-    good_end = 0
-    with source.open('rb') as f:
-        try:
-            for record in StreamReader(f, validate_crcs=True).records:
-                if isinstance(record, Footer):
-                    return
-                if isinstance(record, Schema | Channel | Message):
-                    yield record
-                good_end = f.tell()  # records inside a chunk come after the whole chunk
-        except _TAIL_ERRORS as err:
-            report.stopped_at = ' '.join(str(err).split()) or type(err).__name__
-        else:
-            report.stopped_at = 'end of file without footer'
-        report.dropped_bytes = source.stat().st_size - good_end
-
-
 def stream_counts(path: str | Path) -> dict[str, int]:
     """Messages per topic that a streaming reader finds, e.g. in a recording still running.
 
     Raises
     ------
     BagError
-        As :func:`find_mcap`.
+        As :func:`~flexlink_tools.bag_check.find_mcap`.
     """
     source = find_mcap(path)
     topics: dict[int, str] = {}
     report = RecoveryReport(source=source, output=source)
-    for record in stream_records(source, report):
+    for record in stream_records(source, StreamResult()):
         if isinstance(record, Channel):
             topics[record.id] = record.topic
             report.topic_counts.setdefault(record.topic, 0)
@@ -202,7 +155,8 @@ def _copy_records(source: Path, writer: BagWriter, report: RecoveryReport) -> No
     schemas: dict[int, Schema] = {}
     channels: dict[int, int] = {}  # source channel id -> writer channel id
     topics: dict[int, str] = {}
-    for record in stream_records(source, report):
+    stream = StreamResult()
+    for record in stream_records(source, stream):
         if isinstance(record, Schema):
             schemas[record.id] = record
         elif isinstance(record, Channel) and record.id not in channels:
@@ -214,6 +168,18 @@ def _copy_records(source: Path, writer: BagWriter, report: RecoveryReport) -> No
             writer.write(channels[record.channel_id], record.log_time, record.data,
                          record.publish_time)
             _count(report, topics[record.channel_id], record.log_time)
+    report.stopped_at, report.dropped_bytes = stream.stopped_at, stream.dropped_bytes
+    writer.custom_data.update(_custom_data(stream.rosbag2_metadata))
+
+
+def _custom_data(rosbag2_record: dict[str, str]) -> dict[str, str]:
+    """``custom_data`` of the metadata a closed bag embeds in its MCAP file ({} if none)."""
+    try:
+        info = yaml.safe_load(rosbag2_record.get('serialized_metadata', '') or '{}')
+        custom = info.get('custom_data') or {}
+    except (yaml.YAMLError, AttributeError):
+        return {}
+    return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
 
 
 def _count(report: RecoveryReport, topic: str, log_time_ns: int) -> None:
@@ -239,13 +205,3 @@ def _offered_qos(channel: Channel) -> list[dict[str, Any]]:
     except yaml.YAMLError:
         return []
     return qos if isinstance(qos, list) else []
-
-
-def _has_footer(path: Path) -> bool:
-    """Return True if the file ends with the MCAP magic (written after the footer)."""
-    with path.open('rb') as f:
-        f.seek(0, 2)
-        if f.tell() < 2 * len(MCAP_MAGIC):
-            return False
-        f.seek(-len(MCAP_MAGIC), 2)
-        return f.read() == MCAP_MAGIC

@@ -32,7 +32,7 @@ class TypeInfo:
         Type name, e.g. ``'flexlink_msgs/msg/LinkState'``.
     msgdef : str
         ``ros2msg`` schema text: the type's definition, then each dependency after a line of
-        80 ``=`` and ``MSG: pkg/Name`` (rosbag2's MCAP plugin format).
+        80 ``=`` and ``MSG: pkg/Name`` (rosbag2's MCAP plugin format); see :func:`msg_text`.
     rihs01 : str
         Type description hash, ``'RIHS01_<64 hex>'``, as rclpy reports it.
     """
@@ -115,8 +115,66 @@ def type_info(msgtype: str) -> TypeInfo:
         If the type is unknown.
     """
     store = ensure_type(msgtype)
-    msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
-    return TypeInfo(msgtype, msgdef, store.hash_rihs01(msgtype))
+    return TypeInfo(msgtype, msg_text(store, msgtype), store.hash_rihs01(msgtype))
+
+
+def msg_text(store: Typestore, msgtype: str) -> str:
+    """Return the ``ros2msg`` schema of a type as Jazzy's recorder writes it (its .msg files).
+
+    rosbag2 (``rosbag2_cpp::LocalMessageDefinitionSource::get_full_text``) stores each
+    ``.msg`` file as the package installs it, comments and units included (which viewers such
+    as Foxglove show), the root type first, then, depth first, each dependency not yet written,
+    a message's dependencies in name order, each after a newline, 80 ``=`` and
+    ``MSG: pkg/Name``. The dependencies come from ``store``'s field definitions. If any file
+    is not installed (a type known only to rosbags' store), the whole text is rosbags'
+    generated one instead, which has no comments.
+    """
+    seen = {msgtype}
+
+    def section(name: str) -> str:
+        text = _installed_msg(name)
+        if text is None:
+            raise LookupError(name)
+        for dep in sorted(_dependencies(store, name), key=_short_name):
+            if dep not in seen:
+                seen.add(dep)
+                text += f'\n{"=" * 80}\nMSG: {_short_name(dep)}\n{section(dep)}'
+        return text
+
+    try:
+        return section(msgtype)
+    except LookupError:
+        msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
+        return str(msgdef)
+
+
+def _short_name(msgtype: str) -> str:
+    """``pkg/msg/Name`` -> ``pkg/Name``, as the field types of .msg files spell it."""
+    package, _, name = msgtype.rpartition('/msg/')
+    return f'{package}/{name}' if package else msgtype
+
+
+def _dependencies(store: Typestore, msgtype: str) -> set[str]:
+    """Return the message types the fields of ``msgtype`` use directly (arrays included)."""
+    out: set[str] = set()
+    for _, desc in store.fielddefs[msgtype][1]:
+        element: Any = desc[1][0] if desc[0] in (Nodetype.ARRAY, Nodetype.SEQUENCE) else desc
+        if element[0] == Nodetype.NAME:
+            out.add(str(element[1]))
+    return out
+
+
+@functools.cache
+def _installed_msg(msgtype: str) -> str | None:
+    """Return the ``.msg`` file a package installs for ``pkg/msg/Name`` (None if none)."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    package, _, name = msgtype.partition('/msg/')
+    try:
+        path = Path(get_package_share_directory(package)) / 'msg' / f'{name}.msg'
+        return path.read_text()
+    except (PackageNotFoundError, ValueError, OSError):
+        return None
 
 
 def type_info_from_msgdef(msgtype: str, msgdef: str) -> TypeInfo:

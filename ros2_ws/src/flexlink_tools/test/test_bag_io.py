@@ -263,7 +263,7 @@ def test_bag_writer_metadata_yaml(written_bag, records) -> None:
     info = info['rosbag2_bagfile_information']
     assert info['version'] == 9
     assert info['storage_identifier'] == 'mcap'
-    assert info['relative_file_paths'] == ['copy.mcap']
+    assert info['relative_file_paths'] == ['copy_0.mcap']
     assert info['message_count'] == len(records)
     assert info['starting_time']['nanoseconds_since_epoch'] == records[0][2]
     assert info['duration']['nanoseconds'] == records[-1][2] - records[0][2]
@@ -280,7 +280,7 @@ def test_bag_writer_mcap_layout_for_other_readers(written_bag) -> None:
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    with (written_bag / 'copy.mcap').open('rb') as f:
+    with (written_bag / 'copy_0.mcap').open('rb') as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         assert reader.get_header().profile == 'ros2'
         summary = reader.get_summary()
@@ -351,13 +351,13 @@ def killed_bag(tmp_path: Path, records, flushed_chunks: int, unflushed: int) -> 
     killed = tmp_path / 'killed'
     shutil.copytree(writer.folder, killed)
     writer.close()
-    (killed / 'live.mcap').rename(killed / 'killed.mcap')
+    (killed / 'live_0.mcap').rename(killed / 'killed_0.mcap')
     return killed
 
 
 def test_recover_keeps_every_flushed_message(tmp_path, records) -> None:
     killed = killed_bag(tmp_path, records, flushed_chunks=3, unflushed=20)
-    before = (killed / 'killed.mcap').read_bytes()
+    before = (killed / 'killed_0.mcap').read_bytes()
     with pytest.raises(BagError, match='unfinished bag'):
         read_bag(killed)
     report = recover_bag(killed)
@@ -367,14 +367,14 @@ def test_recover_keeps_every_flushed_message(tmp_path, records) -> None:
     assert report.stopped_at
     assert raw_records(report.output) == records[:kept]
     assert len(read_bag(report.output)['/zv/link_state']) == report.topic_counts['/zv/link_state']
-    assert (killed / 'killed.mcap').read_bytes() == before  # original untouched
+    assert (killed / 'killed_0.mcap').read_bytes() == before  # original untouched
     assert not (killed / 'metadata.yaml').exists()
     assert 'recovered' in report.summary()
 
 
 def test_recover_drops_a_half_written_chunk(tmp_path, records) -> None:
     killed = killed_bag(tmp_path, records, flushed_chunks=2, unflushed=0)
-    mcap_file = killed / 'killed.mcap'
+    mcap_file = killed / 'killed_0.mcap'
     data = mcap_file.read_bytes()
     first_chunk_end = len(data) // 2  # roughly inside the second chunk
     mcap_file.write_bytes(data[:first_chunk_end + len(data) // 4])
@@ -388,7 +388,7 @@ def test_recover_in_place(tmp_path, records) -> None:
     killed = killed_bag(tmp_path, records, flushed_chunks=1, unflushed=5)
     report = recover_bag(killed, in_place=True)
     assert report.output == killed
-    assert sorted(p.name for p in killed.iterdir()) == ['killed.mcap', 'metadata.yaml']
+    assert sorted(p.name for p in killed.iterdir()) == ['killed_0.mcap', 'metadata.yaml']
     assert len(raw_records(killed)) == len(records) - 5
     assert not list(tmp_path.glob('.killed*'))
 
