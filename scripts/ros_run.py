@@ -1,8 +1,10 @@
 """Run an installed ROS executable in the foreground of a CLI, as ``ros2 run`` would.
 
 The child gets its own process group (a node started from a non-interactive shell ignores
-SIGINT, and the venv's Python re-executes itself once: ROS_ENV.md), keeps this terminal for its
-output, and Ctrl-C / SIGTERM reach it as SIGINT, so the recorder closes its bag.
+SIGINT, and the venv's Python re-executes itself once), keeps this terminal for its output,
+and Ctrl-C, SIGTERM and SIGHUP (the terminal closed) reach it as SIGINT, so the recorder closes
+its bag. If this CLI dies without a chance to forward anything (SIGKILL), the kernel sends the
+child SIGINT (:func:`flexlink_tools.processes.die_with_parent`): no node is left orphaned.
 """
 
 import contextlib
@@ -11,7 +13,7 @@ import signal
 import subprocess
 from collections.abc import Sequence
 
-from flexlink_tools.processes import executable_path
+from flexlink_tools.processes import die_with_parent, executable_path
 
 STOP_TIMEOUT_S = 20.0  # after a forwarded SIGINT, the child may take this long to exit [s]
 
@@ -25,13 +27,15 @@ def run_foreground(package: str, executable: str, ros_args: Sequence[str]) -> in
         If the executable is not installed.
     """
     argv = [str(executable_path(package, executable)), '--ros-args', *ros_args]
-    child = subprocess.Popen(argv, start_new_session=True)
+    child = subprocess.Popen(argv, start_new_session=True,
+                             preexec_fn=die_with_parent())
 
     def forward(_signum: int, _frame: object) -> None:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(child.pid, signal.SIGINT)
 
-    previous = {s: signal.signal(s, forward) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {s: signal.signal(s, forward)
+                for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     try:
         child.wait()
     finally:

@@ -21,6 +21,11 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.serde import SerdeError
 from rosbags.typesys import TypesysError
 
+try:  # the zstd module rosbags decompresses with: a backport before Python 3.14
+    from backports.zstd import ZstdError
+except ImportError:  # pragma: no cover
+    from compression.zstd import ZstdError  # type: ignore[no-redef,unused-ignore]
+
 from flexlink_tools.bag_check import check_bag
 from flexlink_tools.errors import BagError, FlexlinkError
 
@@ -29,9 +34,10 @@ NS_PER_S = 1_000_000_000
 #: What a CLI catches at its boundary (STYLE.md §5): the suite's errors and those of the bag
 #: libraries, should one ever get past the wrapping here.
 CLI_ERRORS = (FlexlinkError, ReaderError, AnyReaderError, McapError)
-# What rosbags raises for a bag it cannot parse (besides OSError for unreadable files).
+# What rosbags raises for a bag it cannot parse (besides OSError for unreadable files): its
+# zstd decompressor's error for a damaged chunk, lz4's RuntimeError.
 _READ_ERRORS = (AnyReaderError, ReaderError, SerdeError, TypesysError, KeyError, ValueError,
-                AssertionError, OSError)
+                AssertionError, OSError, ZstdError, RuntimeError)
 
 
 @dataclass(frozen=True)

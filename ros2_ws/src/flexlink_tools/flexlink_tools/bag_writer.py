@@ -205,8 +205,8 @@ class BagWriter:
             yield
         except OSError as err:
             self._failure = (f'{self.mcap_path}: cannot write ({err.strerror or err}) while '
-                             f'{doing}; {self._flushed_count} of {self.message_count} messages '
-                             'are on disk')
+                             f'{doing}; at least {self._flushed_count} of {self.message_count} '
+                             'messages are on disk')
             self._closed = True
             if hasattr(self, '_file'):
                 with contextlib.suppress(OSError):

@@ -3,14 +3,25 @@
 An executable is resolved through the ament index exactly as ``ros2 run PKG EXE`` does
 (``<prefix>/lib/<pkg>/<exe>``) and started in its own process group: a node started in the
 background of a non-interactive shell ignores SIGINT, and the venv's Python re-executes itself
-once at start-up (ROS_ENV.md), so only signalling the whole group reaches the node. Stopping
-is SIGINT (a clean shutdown: the recorder closes its bag), then SIGKILL after a deadline.
+once at start-up (``execve``, same process), so only signalling the whole group reaches the
+node. Stopping is SIGINT (a clean shutdown: the recorder closes its bag), then SIGKILL after a
+deadline.
+
+A child never outlives the process that started it: :func:`die_with_parent` (the ``preexec_fn``
+of every child started here) asks the kernel for SIGINT when the parent dies, however it dies
+(SIGKILL, a closed terminal's SIGHUP), through Linux's ``prctl(PR_SET_PDEATHSIG)``; it survives
+``execve``. It also restores SIGINT's default disposition, which a background shell's
+``SIG_IGN`` would otherwise pass on and make the node deaf to it.
 """
 
 import contextlib
+import ctypes
+import ctypes.util
 import os
 import signal
 import subprocess
+import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
@@ -18,6 +29,32 @@ from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 from flexlink_tools.errors import FlexlinkError
 
 DEFAULT_STOP_TIMEOUT_S = 10.0
+#: ``PR_SET_PDEATHSIG`` of Linux's prctl(2) (``<linux/prctl.h>``).
+PR_SET_PDEATHSIG = 1
+#: What a child gets when its parent dies: SIGINT, the clean shutdown (bags are closed).
+PARENT_DEATH_SIGNAL = signal.SIGINT
+
+
+def die_with_parent(signum: int = PARENT_DEATH_SIGNAL) -> Callable[[], None]:
+    """Return a ``preexec_fn`` that makes the child receive ``signum`` when this process dies.
+
+    On systems without ``prctl`` (not Linux) the child only gets SIGINT's default back.
+    """
+    parent_pid = os.getpid()
+    # Loaded here, not in the child: between fork and exec only async-signal-safe work is
+    # sound in a multithreaded parent (an rclpy process), and dlopen is not.
+    libc = ctypes.CDLL(ctypes.util.find_library('c')) if sys.platform.startswith('linux') \
+        else None
+
+    def preexec() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        if libc is None:
+            return
+        libc.prctl(PR_SET_PDEATHSIG, int(signum), 0, 0, 0)
+        if os.getppid() != parent_pid:  # the parent died before prctl: no signal will come
+            os.kill(os.getpid(), signum)
+
+    return preexec
 
 
 class ExecutableError(FlexlinkError, FileNotFoundError):
@@ -71,6 +108,7 @@ class RosProcess:
         try:
             self.popen = subprocess.Popen(self.argv, stdout=self._log, stderr=subprocess.STDOUT,
                                           start_new_session=True,
+                                          preexec_fn=die_with_parent(),
                                           env=dict(os.environ if env is None else env))
         except OSError:
             self._log.close()

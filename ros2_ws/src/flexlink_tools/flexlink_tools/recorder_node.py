@@ -3,9 +3,23 @@
 Each topic is subscribed when a publisher of it appears in the graph, with the type and QoS that
 publishers offer: reliable when they all are (flexlink's link_state and commands are), so the
 recorder loses nothing a reliable writer can resend. Callbacks get the CDR bytes that rclpy
-received, which go into the bag unchanged, logged at the receive time on the node's clock (with
-``use_sim_time`` the bag is on simulated time). :class:`~flexlink_tools.bag_writer.BagWriter`
+received, which go into the bag unchanged, logged at the receive time on the node's clock. With
+``use_sim_time`` that clock moves in /clock steps; the log time is then the node's clock
+extrapolated between the steps along the steady clock and kept monotonic
+(:class:`~flexlink_tools.log_clock.LogClock` has the rule), so that a 500 Hz topic on a 50 Hz
+/clock is not logged as a staircase of equal times. :class:`~flexlink_tools.bag_writer.BagWriter`
 flushes at least every ``flush_period_s``; SIGINT/SIGTERM close the bag with its summary.
+
+Loss is counted: every subscription has a ``message_lost`` event callback (rmw's
+``RMW_EVENT_MESSAGE_LOST``), whose ``total_count`` is what the middleware knows it never
+delivered to the recorder (Fast DDS: the sequence-number gaps of a best-effort topic; samples a
+full KEEP_LAST queue overwrote are not reported by it). The totals are in the one-line summary
+logged at the end and in ``metadata.yaml``: ``custom_data`` ``messages_lost`` (all topics) and
+``messages_lost_by_topic`` (a JSON object of topic name to count).
+
+A write that fails (a full disk) ends the recorder at once with exit status 1 and one line
+naming the file, the cause, what is on disk and ``bag-recover``, which completes the bag with
+every message flushed before the failure.
 
 Executor choice (``executor``), measured with scripts/bench_recorder.py: two command_generator
 processes publishing AccelStamped, 20 s per run, 2 cores shared by all three processes:
@@ -20,16 +34,24 @@ Both keep up with the required 2 x 1 kHz; the default executor drops silently fr
 (rclpy 7.1.6 runs it in a spin_once loop, see flexlink_shaper.ros_executor).
 """
 
+import json
+import time
+from typing import Any
+
 from flexlink_shaper.ros_executor import run_node
 from flexlink_shaper.ros_params import declare_table
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
+from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from flexlink_tools import bag_types
+from flexlink_tools.bag_check import RECOVER_HINT
 from flexlink_tools.bag_writer import BagWriter
-from flexlink_tools.errors import FlexlinkError
+from flexlink_tools.errors import BagError, FlexlinkError
+from flexlink_tools.log_clock import LogClock
 from flexlink_tools.recorder_config import PARAMS, RecorderConfig
 from flexlink_tools.ros_bag import message_class, offered_qos, subscription_qos
 
@@ -49,6 +71,14 @@ class Recorder(Node):
         self._writer: BagWriter | None = BagWriter(self._config.output_dir,
                                                    flush_period_s=self._config.flush_period_s)
         self._pending: list[tuple[int, bytes]] = []  # received before the first clock reading
+        self._lost: dict[str, int | None] = {}  # per topic; None: the rmw cannot report it
+        self.failed = False  # a write failed: the bag is left for bag-recover
+        self._log_clock = LogClock()
+        # Every /clock step, at the moment the node's clock takes it (see _log_time_ns).
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=Duration(nanoseconds=1),
+                          min_backward=Duration(nanoseconds=-1), on_clock_change=False),
+            post_callback=self._on_clock_step)
         wall = Clock(clock_type=ClockType.STEADY_TIME)  # sim time may stall: flush on wall time
         self._wall = wall
         self._start_ns = wall.now().nanoseconds
@@ -91,36 +121,106 @@ class Recorder(Node):
             self.get_logger().error(f'{topic}: not recorded: {err}')
             return
         qos = subscription_qos([i.qos_profile for i in infos], self._config.queue_depth)
-        channel = self._writer.add_topic(topic, type_info,
-                                         [offered_qos(i.qos_profile) for i in infos])
-        self.create_subscription(msg_class, topic,
-                                 lambda data, c=channel: self._on_raw(c, data), qos, raw=True)
+        writer = self._live_writer()
+        try:
+            channel = writer.add_topic(topic, type_info,
+                                       [offered_qos(i.qos_profile) for i in infos])
+        except BagError as err:
+            self._fail(err)
+            return
+
+        def on_raw(data: bytes) -> None:
+            self._on_raw(channel, data)
+
+        def on_lost(info: Any) -> None:
+            self._lost[topic] = max(self._lost.get(topic) or 0, int(info.total_count))
+
+        try:
+            self.create_subscription(msg_class, topic, on_raw, qos, raw=True,
+                                     event_callbacks=SubscriptionEventCallbacks(
+                                         message_lost=on_lost))
+            self._lost[topic] = 0
+        except UnsupportedEventTypeError:
+            self.create_subscription(msg_class, topic, on_raw, qos, raw=True)
+            self._lost[topic] = None
+            self.get_logger().warning(f'{topic}: this rmw does not report lost messages')
         self.get_logger().info(f'{topic}: {msgtype}, {qos.reliability.name.lower()}')
 
     def _elapsed_s(self) -> float:
         return (self._wall.now().nanoseconds - self._start_ns) / 1e9
 
     # ------------------------------------------------------------------ recording
+    def _on_clock_step(self, _jump: TimeJump) -> None:
+        clock = self.get_clock()
+        if clock.ros_time_is_active:
+            self._log_clock.step(clock.now().nanoseconds, time.monotonic_ns())
+
+    def _log_time_ns(self) -> int:
+        """Return the receive time [ns]: the node clock, between /clock steps as LogClock says."""
+        clock = self.get_clock()
+        now_ns = clock.now().nanoseconds
+        if not clock.ros_time_is_active or now_ns == 0:
+            return now_ns  # the system clock, or no /clock yet
+        return self._log_clock.stamp(now_ns, time.monotonic_ns())
+
     def _on_raw(self, channel: int, data: bytes) -> None:
         # A single-argument callback: EventsExecutor (rclpy 7.1.6) fails on two-argument ones.
-        now_ns = self.get_clock().now().nanoseconds
+        writer = self._writer
+        if writer is None:
+            return  # failed: shutting down
+        now_ns = self._log_time_ns()
         if now_ns == 0:  # use_sim_time before the first /clock: hold, keep the order
             self._pending.append((channel, data))
             return
-        if self._pending:
-            self._write_pending(now_ns)
-        self._writer.write(channel, now_ns, data)
+        try:
+            if self._pending:
+                self._write_pending(writer, now_ns)
+            writer.write(channel, now_ns, data)
+        except BagError as err:
+            self._fail(err)
 
-    def _write_pending(self, log_time_ns: int) -> None:
+    def _write_pending(self, writer: BagWriter, log_time_ns: int) -> None:
         for channel, data in self._pending:
-            self._writer.write(channel, log_time_ns, data)
+            writer.write(channel, log_time_ns, data)
         get_logger(BAG_LOGGER).warning(f'{len(self._pending)} messages arrived before the '
                                        f'first /clock: logged at {log_time_ns} ns')
         self._pending.clear()
 
     def _flush(self) -> None:
         if self._writer is not None:
-            self._writer.flush_if_due()
+            try:
+                self._writer.flush_if_due()
+            except BagError as err:
+                self._fail(err)
+
+    def _live_writer(self) -> BagWriter:
+        if self._writer is None:
+            msg = 'the bag is closed'
+            raise BagError(msg)
+        return self._writer
+
+    def _fail(self, err: BagError) -> None:
+        """End the recorder on a failed write: one line, then shut down (main exits 1).
+
+        Raising from the callback instead would make the executor log a traceback.
+        """
+        writer = self._live_writer()
+        self._writer = None  # closed as a killed recorder's: bag-recover completes it
+        writer.close()
+        self.failed = True
+        get_logger(BAG_LOGGER).fatal(f'{err}; recording stopped; {RECOVER_HINT} '
+                                     f'{writer.folder} {self._lost_text()}')
+        self.context.try_shutdown()
+
+    def _lost_text(self) -> str:
+        """Say what the middleware reported lost, for the summary line."""
+        known = {t: n for t, n in self._lost.items() if n is not None}
+        total = sum(known.values())
+        unknown = sorted(t for t, n in self._lost.items() if n is None)
+        text = (f'({total} lost before reaching the recorder: '
+                + ', '.join(f'{t} {n}' for t, n in known.items()) + ')') if total else \
+            '(none reported lost before reaching the recorder)'
+        return text + (f'; loss not reported for {", ".join(unknown)}' if unknown else '')
 
     def destroy_node(self) -> None:
         """Close the bag before the node goes (run_node calls this on every exit)."""
@@ -132,14 +232,36 @@ class Recorder(Node):
         if self._writer is None:
             return
         writer, self._writer = self._writer, None
-        if self._pending:
-            self._write_pending(0)
-        writer.close()
+        known = {t: n for t, n in self._lost.items() if n is not None}
+        writer.custom_data['messages_lost'] = str(sum(known.values()))
+        writer.custom_data['messages_lost_by_topic'] = json.dumps(known)
+        try:
+            if self._pending:
+                self._write_pending(writer, 0)
+            writer.close()
+        except BagError as err:
+            msg = f'{err}; {RECOVER_HINT} {writer.folder} {self._lost_text()}'
+            get_logger(BAG_LOGGER).fatal(msg)
+            return
         counts = ', '.join(f'{t.name} {t.message_count}' for t in writer.topics) or 'no topics'
         get_logger(BAG_LOGGER).info(f'closed {writer.folder}: {writer.message_count} messages '
-                                    f'({counts})')
+                                    f'({counts}) {self._lost_text()}')
 
 
 def main(args: list[str] | None = None) -> None:
-    """Run the recorder until SIGINT/SIGTERM, then close the bag (exit 1 on bad parameters)."""
-    run_node(Recorder, 'recorder', args)
+    """Run the recorder until SIGINT/SIGTERM, then close the bag.
+
+    Raises
+    ------
+    SystemExit
+        With status 1 on bad parameters or a failed write (a full disk).
+    """
+    nodes: list[Recorder] = []
+
+    def make() -> Recorder:
+        nodes.append(Recorder())
+        return nodes[-1]
+
+    run_node(make, 'recorder', args)
+    if nodes and nodes[-1].failed:
+        raise SystemExit(1)

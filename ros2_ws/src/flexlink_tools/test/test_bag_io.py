@@ -412,3 +412,103 @@ def test_recover_bad_input(tmp_path, records, written_bag) -> None:
     with pytest.raises(BagError, match='exists already'):
         recover_bag(killed, taken)
     assert not list(taken.iterdir())
+
+
+# ---------------------------------------------------------------- what rosbag2 writes
+
+def test_mcap_file_is_named_as_rosbag2_names_it(tmp_path) -> None:
+    writer = BagWriter(tmp_path / 'fork1')
+    assert writer.close() == tmp_path / 'fork1'
+    assert sorted(p.name for p in (tmp_path / 'fork1').iterdir()) == ['fork1_0.mcap',
+                                                                     'metadata.yaml']
+
+
+def test_infinite_qos_durations_are_jazzys(written_bag) -> None:
+    info = yaml.safe_load((written_bag / 'metadata.yaml').read_text())
+    topic = info['rosbag2_bagfile_information']['topics_with_message_count'][0]
+    qos = topic['topic_metadata']['offered_qos_profiles'][0]
+    for key in ('deadline', 'lifespan', 'liveliness_lease_duration'):
+        # RMW_DURATION_INFINITE of Jazzy's rmw: INT64_MAX ns.
+        assert qos[key] == {'sec': 9223372036, 'nsec': 854775807}, key
+        assert qos[key]['sec'] * 10**9 + qos[key]['nsec'] == 2**63 - 1
+
+
+def test_schemas_embed_the_msg_files_with_comments(written_bag) -> None:
+    from mcap.reader import make_reader
+
+    share = Path(bag_types.package_msg_files('flexlink_msgs')[0]).parent
+    link_msg = (share / 'LinkState.msg').read_text()
+    with (written_bag / 'copy_0.mcap').open('rb') as f:
+        schemas = {s.name: s.data.decode() for s in make_reader(f).get_summary().schemas.values()}
+    text = schemas[LINK]
+    assert text.startswith(link_msg)  # the file as installed, comments and units included
+    assert 'float64 tip_deflection          # lateral tip deflection' in text
+    assert '\n' + '=' * 80 + '\nMSG: std_msgs/Header\n# Standard metadata' in text
+    assert '\nMSG: builtin_interfaces/Time\n' in text
+    assert text.count('MSG: ') == 2  # each dependency once
+    accel = schemas[ACCEL]
+    assert '\nMSG: geometry_msgs/Accel\n' in accel and '\nMSG: geometry_msgs/Vector3\n' in accel
+    # The hash is that of the type, not of the text: comments do not change it.
+    assert bag_types.type_info_from_msgdef(LINK, text).rihs01 == \
+        bag_types.type_info(LINK).rihs01
+
+
+def test_custom_data_goes_into_metadata_and_survives_a_repair(tmp_path, records) -> None:
+    writer, channels = start_writer(tmp_path / 'lossy', records)
+    write_all(writer, channels, records)
+    writer.custom_data['messages_lost'] = '7'
+    writer.close()
+    info = yaml.safe_load((tmp_path / 'lossy' / 'metadata.yaml').read_text())
+    assert info['rosbag2_bagfile_information']['custom_data'] == {'messages_lost': '7'}
+    (tmp_path / 'lossy' / 'metadata.yaml').write_text('rosbag2_bagfile_information: [')
+    report = recover_bag(tmp_path / 'lossy')
+    info = yaml.safe_load((report.output / 'metadata.yaml').read_text())
+    assert info['rosbag2_bagfile_information']['custom_data'] == {'messages_lost': '7'}
+
+
+# ---------------------------------------------------------------- one check, one verdict
+
+@pytest.mark.parametrize('damage', ['unparsable', 'not_a_mapping', 'wrong_file', 'no_topics'])
+def test_corrupt_metadata_is_named_alike_and_repaired(tmp_path, written_bag, records,
+                                                      damage) -> None:
+    bag = tmp_path / 'copy'
+    shutil.copytree(written_bag, bag)
+    metadata = bag / 'metadata.yaml'
+    text = metadata.read_text()
+    metadata.write_text({
+        'unparsable': text[: len(text) // 2] + ': [',
+        'not_a_mapping': '- just a list\n',
+        'wrong_file': text.replace('copy_0.mcap', 'other_0.mcap'),
+        'no_topics': text.replace('topics_with_message_count', 'topics_renamed'),
+    }[damage])
+    with pytest.raises(BagError, match=r'corrupt metadata\.yaml .*run scripts/flexlink '
+                                       r'bag-recover') as err:
+        read_bag(bag)
+    problem = _one_line(err).split(': ', 1)[1].split('; run ')[0]
+    report = recover_bag(bag)
+    assert report.problem == problem  # bag-recover names what the reader named
+    assert report.stopped_at == ''  # the MCAP file was intact: read to its footer
+    assert raw_records(report.output) == records  # nothing lost
+    assert read_bag(report.output)['/zv/link_state'].stamp_s.size == N
+    with pytest.raises(BagError, match='already a complete bag'):
+        recover_bag(report.output)
+
+
+def test_damage_the_summary_hides_is_found_by_both(tmp_path, written_bag, records) -> None:
+    """A chunk broken in the middle of an otherwise complete file (footer intact)."""
+    from mcap.reader import make_reader
+
+    bag = tmp_path / 'copy'
+    shutil.copytree(written_bag, bag)
+    mcap_file = bag / 'copy_0.mcap'
+    with mcap_file.open('rb') as f:
+        chunk = make_reader(f).get_summary().chunk_indexes[0]
+    data = bytearray(mcap_file.read_bytes())
+    middle = chunk.chunk_start_offset + chunk.chunk_length // 2
+    data[middle:middle + 16] = bytes(16)  # inside the zstd data: the chunk's CRC fails
+    mcap_file.write_bytes(bytes(data))
+    with pytest.raises(BagError, match=r'damaged record.*run scripts/flexlink bag-recover'):
+        read_bag(bag)
+    report = recover_bag(bag)
+    assert 'damaged record' in report.problem
+    assert report.stopped_at
