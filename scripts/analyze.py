@@ -33,6 +33,7 @@ import numpy as np
 from beam_args import OneLineArgumentParser
 from flexlink_tools.analysis import RunAnalysis, RunRecord, analyze_run, command_end_s
 from flexlink_tools.bag_reader import (
+    CLI_ERRORS,
     TopicSeries,
     accel_arrays,
     last_message,
@@ -40,7 +41,7 @@ from flexlink_tools.bag_reader import (
     match_topics,
     read_bag,
 )
-from flexlink_tools.errors import BagError, FlexlinkError
+from flexlink_tools.errors import BagError
 from simulate import metrics_json, metrics_lines
 
 PROG = 'flexlink analyze'
@@ -203,7 +204,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     Raises
     ------
     SystemExit
-        With a one-line message for a bad bag or a record the analysis cannot use.
+        With a one-line message for a bad bag (what is broken, and bag-recover where that
+        repairs it) or a record the analysis cannot use.
     """
     parser = OneLineArgumentParser(prog=PROG, description='Analyse a recorded flexlink run.')
     add_bag_arguments(parser)
@@ -211,7 +213,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         run, analysis = analyze_bag(args)
-    except FlexlinkError as err:
+    except CLI_ERRORS as err:
         msg = f'{PROG}: error: {err}'
         raise SystemExit(msg) from None
     result = analysis_json(run, analysis)

@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from flexlink_tools.bag_reader import accel_arrays, link_state_arrays, read_bag
 from flexlink_tools.bag_recover import stream_counts
 from flexlink_tools.errors import BagError
@@ -254,3 +256,151 @@ def test_use_sim_time_logs_on_the_simulated_clock(tmp_path, start_executable, ro
     assert states.log_time_s.max() < 1e6  # simulated seconds, not the wall clock's epoch
     behind_s = states.log_time_s - states.stamp_s  # receive time on /clock minus the stamp
     assert np.all(behind_s > -0.1) and np.median(behind_s) < 0.5, behind_s
+
+
+def test_sim_time_log_times_are_not_a_staircase(tmp_path, start_executable, ros_node) -> None:
+    """A 500 Hz topic on a 50 Hz /clock: log times advance between the ticks."""
+    bag = tmp_path / 'smooth'
+    clock_hz = 50.0
+    rec = start_executable('flexlink_tools', 'recorder', '-r', '__ns:=/smooth',
+                           '-p', f'output_dir:={bag}', '-p', 'topics:=link_state',
+                           '-p', 'use_sim_time:=true')
+    sim = start_executable('flexlink_sim', 'sim_node', '-r', '__ns:=/smooth',
+                           '-p', 'publish_clock:=true', '-p', f'clock_rate_hz:={clock_hz}')
+
+    def enough() -> bool:
+        try:
+            return stream_counts(bag).get('/smooth/link_state', 0) >= 1500
+        except BagError:
+            return False
+    assert ros_node.spin_until(enough, TIMEOUT_S), rec.log() + sim.log()
+    sim.stop()
+    assert rec.stop() == 0
+    states = read_bag(bag)['/smooth/link_state']
+    log_s, stamp_s = states.log_time_s[200:], states.stamp_s[200:]  # past the start-up
+    assert np.all(np.diff(log_s) >= 0)
+    # The node's clock alone repeats each /clock reading for ~10 messages (90 % repeats).
+    repeats = np.mean(np.diff(log_s) == 0)
+    assert repeats < 0.2, repeats
+    # sim_node publishes link_state in bursts of wall-clock ticks, so log minus stamp varies
+    # with its bursts, not with the /clock ticks; it stays within a tick or so of the clock.
+    behind_s = log_s - stamp_s
+    print(f'repeated log times {repeats:.3f}, log - stamp median '
+          f'{1e3 * np.median(behind_s):.2f} ms, p1 {1e3 * np.percentile(behind_s, 1):.2f} ms, '
+          f'p99 {1e3 * np.percentile(behind_s, 99):.2f} ms')
+    assert np.percentile(behind_s, 1) > -0.5 / clock_hz, behind_s.min()
+    assert np.median(behind_s) < 1.0 / clock_hz, np.median(behind_s)
+
+
+def test_lost_messages_are_counted(tmp_path, start_executable, ros_node) -> None:
+    """A best-effort burst of large messages the middleware drops: the loss is reported."""
+    from flexlink_msgs.msg import LinkState
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    bag = tmp_path / 'lossy'
+    proc = start_recorder(start_executable, bag)
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    pub = ros_node.node.create_publisher(LinkState, f'{NS}/link_state', qos)
+    assert ros_node.spin_until(lambda: pub.get_subscription_count() > 0, TIMEOUT_S), proc.log()
+    big = LinkState(natural_frequencies=[1.0] * 4000)  # 32 kB: fragments, overflows buffers
+    sent = 0
+    for _ in range(3):  # bursts: Fast DDS reports the gaps it sees between them
+        for _ in range(2000):
+            pub.publish(big)
+            sent += 1
+        ros_node.spin_until(lambda: False, 0.3)
+    assert ros_node.spin_until(lambda: sum(stream_counts(bag).values()) > 0, TIMEOUT_S)
+    assert proc.stop() == 0
+    summary = [line for line in proc.log().splitlines() if 'closed' in line][-1]
+    match = re.search(r'\((\d+) lost before reaching the recorder: (\S+) (\d+)\)', summary)
+    assert match, summary
+    lost = int(match.group(1))
+    assert match.group(2) == f'{NS}/link_state' and int(match.group(3)) == lost
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['custom_data']['messages_lost'] == str(lost)
+    assert json.loads(info['custom_data']['messages_lost_by_topic']) == {
+        f'{NS}/link_state': lost}
+    recorded = info['message_count']
+    print(f'sent {sent}, recorded {recorded}, reported lost {lost}')
+    assert 0 < lost and recorded + lost <= sent
+
+
+def recorder_pid(cli_pid: int, timeout_s: float = TIMEOUT_S) -> int:
+    """The recorder started by the record CLI (its only child)."""
+    deadline = time.monotonic() + timeout_s
+    path = Path(f'/proc/{cli_pid}/task/{cli_pid}/children')
+    while time.monotonic() < deadline:
+        children = path.read_text().split()
+        if children:
+            return int(children[0])
+        time.sleep(0.05)
+    msg = f'record CLI {cli_pid} started no recorder in {timeout_s} s'
+    raise AssertionError(msg)
+
+
+def gone(pid: int) -> bool:
+    """True once ``pid`` has exited (a zombie waiting for its new parent counts as gone)."""
+    try:
+        status = Path(f'/proc/{pid}/status').read_text()
+    except FileNotFoundError:
+        return True
+    return '\nState:\tZ' in status
+
+
+@pytest.mark.parametrize('signum', [signal.SIGKILL, signal.SIGHUP])
+def test_the_recorder_dies_with_its_wrapper(tmp_path, ros_node, signum) -> None:
+    bag = tmp_path / 'orphan'
+    cli = RecordCli(tmp_path, '-o', str(bag), '--namespace', NS,
+                    '--topics', 'link_state', 'cmd_accel')
+    child = recorder_pid(cli.popen.pid)
+    try:
+        pubs = Publishers(ros_node)
+        pubs.wait_for_recorder(cli)
+        pubs.send(200)
+        wait_streamed(ros_node, bag, 200, cli)
+        os.kill(cli.popen.pid, signum)  # the wrapper alone: the recorder is in its own session
+        cli.popen.wait(TIMEOUT_S)
+        assert ros_node.spin_until(lambda: gone(child), TIMEOUT_S), cli.log()
+    finally:
+        if not gone(child):
+            os.kill(child, signal.SIGKILL)
+    # The recorder got SIGINT (from the kernel, or forwarded): a complete bag, nothing lost.
+    run = read_bag(bag)
+    link = link_state_arrays(run[f'{NS}/link_state'])
+    assert link['tip_deflection_m'].tolist() == [float(k) for k in range(200)], cli.log()
+
+
+def test_analyze_and_bag_recover_agree_on_a_corrupt_metadata_yaml(tmp_path) -> None:
+    from flexlink_tools import bag_types
+    from flexlink_tools.bag_writer import BagWriter, qos_dict
+
+    bag = tmp_path / 'meta'
+    writer = BagWriter(bag)
+    channel = writer.add_topic(f'{NS}/cmd_accel', bag_types.type_info('geometry_msgs/msg/'
+                                                                      'AccelStamped'),
+                               [qos_dict()])
+    store = bag_types.typestore()
+    for k in range(50):
+        msg = bag_types.new_message('geometry_msgs/msg/AccelStamped',
+                                    accel={'linear': {'x': float(k)}})
+        writer.write(channel, 10**9 + k, bytes(store.serialize_cdr(
+            msg, 'geometry_msgs/msg/AccelStamped')))
+    writer.close()
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: 9}\n')
+
+    analyzed = run_cli('analyze.py', str(bag))
+    assert analyzed.returncode != 0 and 'Traceback' not in analyzed.stderr
+    line = analyzed.stderr.strip()
+    assert '\n' not in line and 'corrupt metadata.yaml' in line, line
+    assert f'run scripts/flexlink bag-recover {bag}' in line
+    problem = line.split(f'{bag}: ', 1)[1].split('; run ')[0]
+
+    repaired = run_cli('bag_recover.py', str(bag), '--in-place')
+    assert repaired.returncode == 0, repaired.stderr
+    assert f'(was: {problem})' in repaired.stdout
+    values = accel_arrays(read_bag(bag)[f'{NS}/cmd_accel'])['accel_mps2'][:, 0]
+    assert values.tolist() == [float(k) for k in range(50)]  # nothing lost
+    again = run_cli('bag_recover.py', str(bag))
+    assert again.returncode != 0 and 'nothing to do' in again.stderr
+    analyzed = run_cli('analyze.py', str(bag))  # now a bag error of content, not of files
+    assert "unknown topic 'cmd_accel_raw'" in analyzed.stderr, analyzed.stderr

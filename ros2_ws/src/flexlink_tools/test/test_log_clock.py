@@ -75,5 +75,5 @@ def test_a_backward_jump_restarts() -> None:
 
 
 def test_window_must_be_positive() -> None:
-    with pytest.raises(ValueError, match='^window_steps'):
+    with pytest.raises(ValueError, match=r'^window_steps'):
         LogClock(window_steps=0)
