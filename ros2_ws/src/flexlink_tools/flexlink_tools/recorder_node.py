@@ -11,11 +11,10 @@ extrapolated between the steps along the steady clock and kept monotonic
 flushes at least every ``flush_period_s``; SIGINT/SIGTERM close the bag with its summary.
 
 Loss is counted: every subscription has a ``message_lost`` event callback (rmw's
-``RMW_EVENT_MESSAGE_LOST``), whose ``total_count`` is what the middleware knows it never
-delivered to the recorder (Fast DDS: the sequence-number gaps of a best-effort topic; samples a
-full KEEP_LAST queue overwrote are not reported by it). The totals are in the one-line summary
-logged at the end and in ``metadata.yaml``: ``custom_data`` ``messages_lost`` (all topics) and
-``messages_lost_by_topic`` (a JSON object of topic name to count).
+``RMW_EVENT_MESSAGE_LOST``; :class:`~flexlink_tools.loss_tally.LossTally` says what it covers).
+The totals are in the one-line summary logged at the end and in ``metadata.yaml``:
+``custom_data`` ``messages_lost`` (all topics) and ``messages_lost_by_topic`` (a JSON object of
+topic name to count).
 
 A write that fails (a full disk) ends the recorder at once with exit status 1 and one line
 naming the file, the cause, what is on disk and ``bag-recover``, which completes the bag with
@@ -34,7 +33,6 @@ Both keep up with the required 2 x 1 kHz; the default executor drops silently fr
 (rclpy 7.1.6 runs it in a spin_once loop, see flexlink_shaper.ros_executor).
 """
 
-import json
 import time
 from typing import Any
 
@@ -52,6 +50,7 @@ from flexlink_tools.bag_check import RECOVER_HINT
 from flexlink_tools.bag_writer import BagWriter
 from flexlink_tools.errors import BagError, FlexlinkError
 from flexlink_tools.log_clock import LogClock
+from flexlink_tools.loss_tally import LossTally
 from flexlink_tools.recorder_config import PARAMS, RecorderConfig
 from flexlink_tools.ros_bag import message_class, offered_qos, subscription_qos
 
@@ -71,7 +70,7 @@ class Recorder(Node):
         self._writer: BagWriter | None = BagWriter(self._config.output_dir,
                                                    flush_period_s=self._config.flush_period_s)
         self._pending: list[tuple[int, bytes]] = []  # received before the first clock reading
-        self._lost: dict[str, int | None] = {}  # per topic; None: the rmw cannot report it
+        self._lost = LossTally()
         self.failed = False  # a write failed: the bag is left for bag-recover
         self._log_clock = LogClock()
         # Every /clock step, at the moment the node's clock takes it (see _log_time_ns).
@@ -121,7 +120,8 @@ class Recorder(Node):
             self.get_logger().error(f'{topic}: not recorded: {err}')
             return
         qos = subscription_qos([i.qos_profile for i in infos], self._config.queue_depth)
-        writer = self._live_writer()
+        if (writer := self._writer) is None:
+            return
         try:
             channel = writer.add_topic(topic, type_info,
                                        [offered_qos(i.qos_profile) for i in infos])
@@ -133,16 +133,16 @@ class Recorder(Node):
             self._on_raw(channel, data)
 
         def on_lost(info: Any) -> None:
-            self._lost[topic] = max(self._lost.get(topic) or 0, int(info.total_count))
+            self._lost.update(topic, info.total_count)
 
         try:
             self.create_subscription(msg_class, topic, on_raw, qos, raw=True,
                                      event_callbacks=SubscriptionEventCallbacks(
                                          message_lost=on_lost))
-            self._lost[topic] = 0
+            self._lost.add_topic(topic, reported=True)
         except UnsupportedEventTypeError:
             self.create_subscription(msg_class, topic, on_raw, qos, raw=True)
-            self._lost[topic] = None
+            self._lost.add_topic(topic, reported=False)
             self.get_logger().warning(f'{topic}: this rmw does not report lost messages')
         self.get_logger().info(f'{topic}: {msgtype}, {qos.reliability.name.lower()}')
 
@@ -193,34 +193,18 @@ class Recorder(Node):
             except BagError as err:
                 self._fail(err)
 
-    def _live_writer(self) -> BagWriter:
-        if self._writer is None:
-            msg = 'the bag is closed'
-            raise BagError(msg)
-        return self._writer
-
-    def _fail(self, err: BagError) -> None:
+    def _fail(self, err: BagError, doing: str = 'recording stopped') -> None:
         """End the recorder on a failed write: one line, then shut down (main exits 1).
 
-        Raising from the callback instead would make the executor log a traceback.
+        Raising from the callback instead would make the executor log a traceback. The
+        writer is dead: its bag stays as a killed recorder's, which bag-recover completes.
         """
-        writer = self._live_writer()
-        self._writer = None  # closed as a killed recorder's: bag-recover completes it
-        writer.close()
+        folder = self._config.output_dir
+        self._writer = None
         self.failed = True
-        get_logger(BAG_LOGGER).fatal(f'{err}; recording stopped; {RECOVER_HINT} '
-                                     f'{writer.folder} {self._lost_text()}')
+        get_logger(BAG_LOGGER).fatal(f'{err}; {doing}; {RECOVER_HINT} {folder} '
+                                     f'{self._lost.summary()}')
         self.context.try_shutdown()
-
-    def _lost_text(self) -> str:
-        """Say what the middleware reported lost, for the summary line."""
-        known = {t: n for t, n in self._lost.items() if n is not None}
-        total = sum(known.values())
-        unknown = sorted(t for t, n in self._lost.items() if n is None)
-        text = (f'({total} lost before reaching the recorder: '
-                + ', '.join(f'{t} {n}' for t, n in known.items()) + ')') if total else \
-            '(none reported lost before reaching the recorder)'
-        return text + (f'; loss not reported for {", ".join(unknown)}' if unknown else '')
 
     def destroy_node(self) -> None:
         """Close the bag before the node goes (run_node calls this on every exit)."""
@@ -231,21 +215,19 @@ class Recorder(Node):
         """Close the bag (summary, metadata.yaml) and log what it holds."""
         if self._writer is None:
             return
-        writer, self._writer = self._writer, None
-        known = {t: n for t, n in self._lost.items() if n is not None}
-        writer.custom_data['messages_lost'] = str(sum(known.values()))
-        writer.custom_data['messages_lost_by_topic'] = json.dumps(known)
+        writer = self._writer
+        writer.custom_data.update(self._lost.custom_data())
         try:
             if self._pending:
                 self._write_pending(writer, 0)
             writer.close()
         except BagError as err:
-            msg = f'{err}; {RECOVER_HINT} {writer.folder} {self._lost_text()}'
-            get_logger(BAG_LOGGER).fatal(msg)
+            self._fail(err, 'the bag is not closed')
             return
+        self._writer = None
         counts = ', '.join(f'{t.name} {t.message_count}' for t in writer.topics) or 'no topics'
         get_logger(BAG_LOGGER).info(f'closed {writer.folder}: {writer.message_count} messages '
-                                    f'({counts}) {self._lost_text()}')
+                                    f'({counts}) {self._lost.summary()}')
 
 
 def main(args: list[str] | None = None) -> None:
