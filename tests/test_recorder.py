@@ -235,24 +235,31 @@ def test_cli_bad_input_is_one_line(tmp_path) -> None:
     assert not (tmp_path / 'empty-recovered').exists()
 
 
-def test_use_sim_time_logs_on_the_simulated_clock(tmp_path, start_executable, ros_node) -> None:
-    bag = tmp_path / 'sim'
-    rec = start_executable('flexlink_tools', 'recorder', '-r', '__ns:=/simrec',
+def record_on_sim_time(tmp_path, start_executable, ros_node, ns: str, count: int,
+                       *sim_params: str):
+    """Record ``count`` link_state messages of sim_node, the time source, on its /clock."""
+    bag = tmp_path / ns.strip('/')
+    rec = start_executable('flexlink_tools', 'recorder', '-r', f'__ns:={ns}',
                            '-p', f'output_dir:={bag}', '-p', 'topics:=link_state',
                            '-p', 'use_sim_time:=true')
-    # sim_node as the time source, 5x faster than the wall clock; /clock starts at 1 s.
-    sim = start_executable('flexlink_sim', 'sim_node', '-r', '__ns:=/simrec',
-                           '-p', 'publish_clock:=true', '-p', 'real_time_factor:=5.0')
+    sim = start_executable('flexlink_sim', 'sim_node', '-r', f'__ns:={ns}',
+                           '-p', 'publish_clock:=true', *sim_params)
 
     def enough() -> bool:
         try:
-            return stream_counts(bag).get('/simrec/link_state', 0) >= 500
+            return stream_counts(bag).get(f'{ns}/link_state', 0) >= count
         except BagError:
             return False
     assert ros_node.spin_until(enough, TIMEOUT_S), rec.log() + sim.log()
     sim.stop()
     assert rec.stop() == 0
-    states = read_bag(bag)['/simrec/link_state']
+    return read_bag(bag)[f'{ns}/link_state']
+
+
+def test_use_sim_time_logs_on_the_simulated_clock(tmp_path, start_executable, ros_node) -> None:
+    # sim_node as the time source, 5x faster than the wall clock; /clock starts at 1 s.
+    states = record_on_sim_time(tmp_path, start_executable, ros_node, '/simrec', 500,
+                                '-p', 'real_time_factor:=5.0')
     assert states.log_time_s.max() < 1e6  # simulated seconds, not the wall clock's epoch
     behind_s = states.log_time_s - states.stamp_s  # receive time on /clock minus the stamp
     assert np.all(behind_s > -0.1) and np.median(behind_s) < 0.5, behind_s
@@ -260,23 +267,9 @@ def test_use_sim_time_logs_on_the_simulated_clock(tmp_path, start_executable, ro
 
 def test_sim_time_log_times_are_not_a_staircase(tmp_path, start_executable, ros_node) -> None:
     """A 500 Hz topic on a 50 Hz /clock: log times advance between the ticks."""
-    bag = tmp_path / 'smooth'
     clock_hz = 50.0
-    rec = start_executable('flexlink_tools', 'recorder', '-r', '__ns:=/smooth',
-                           '-p', f'output_dir:={bag}', '-p', 'topics:=link_state',
-                           '-p', 'use_sim_time:=true')
-    sim = start_executable('flexlink_sim', 'sim_node', '-r', '__ns:=/smooth',
-                           '-p', 'publish_clock:=true', '-p', f'clock_rate_hz:={clock_hz}')
-
-    def enough() -> bool:
-        try:
-            return stream_counts(bag).get('/smooth/link_state', 0) >= 1500
-        except BagError:
-            return False
-    assert ros_node.spin_until(enough, TIMEOUT_S), rec.log() + sim.log()
-    sim.stop()
-    assert rec.stop() == 0
-    states = read_bag(bag)['/smooth/link_state']
+    states = record_on_sim_time(tmp_path, start_executable, ros_node, '/smooth', 1500,
+                                '-p', f'clock_rate_hz:={clock_hz}')
     log_s, stamp_s = states.log_time_s[200:], states.stamp_s[200:]  # past the start-up
     assert np.all(np.diff(log_s) >= 0)
     # The node's clock alone repeats each /clock reading for ~10 messages (90 % repeats).
