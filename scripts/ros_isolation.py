@@ -1,0 +1,92 @@
+"""The environment that keeps flexlink's ROS processes to themselves on this host.
+
+Two things, used by ``scripts/flexlink`` (for every command, and ``env``) and by the test
+harness (``conftest.py``):
+
+- :func:`loopback_env`: discovery and data on the loopback interface only. When the range asked
+  for is ``LOCALHOST`` (the default here) and the RMW is Fast DDS, the processes get the
+  profile ``config/fastdds_localhost.xml`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``: with
+  ``LOCALHOST``, Jazzy's rmw_fastrtps adds a UDPv4 transport of its own, without an interface
+  whitelist, that binds sockets on 0.0.0.0 and on every interface; ``SUBNET`` leaves the
+  participant to the profile, which discovers by unicast to 127.0.0.1 only (the profile's
+  comment has the details). Another range (``SUBNET`` for two hosts), another RMW, or a
+  profile of the user's own is left alone.
+- :func:`run_in_own_domain` (this file's command line): run a command with a ``ROS_DOMAIN_ID``
+  of its own, reserved with ``domain_coordinator`` for as long as the command runs (the
+  mechanism ament_cmake_ros and the test harness use), so that a demo never sees another run.
+
+Stdlib only (``domain_coordinator`` is imported when a domain is reserved): scripts/flexlink
+imports this file before any venv exists.
+"""
+
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+PROFILE = Path(__file__).resolve().parent.parent / 'config' / 'fastdds_localhost.xml'
+RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
+# Fast DDS 2.x (Jazzy's 2.14) reads the first name, 3.x the second.
+PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+FAST_DDS_RMWS = ('', 'rmw_fastrtps_cpp', 'rmw_fastrtps_dynamic_cpp')
+STOP_TIMEOUT_S = 20.0  # a command still running this long after SIGINT is killed [s]
+
+
+def loopback_env(env: Mapping[str, str]) -> dict[str, str]:
+    """Return ``env`` with discovery kept on the loopback interface (see the module docstring).
+
+    Idempotent: an environment that already carries the profile is returned unchanged.
+    """
+    out = dict(env)
+    out.setdefault(RANGE, 'LOCALHOST')
+    if out.get(PROFILE_VARS[0]) == str(PROFILE):
+        return out
+    user_profile = any(out.get(var) for var in PROFILE_VARS)
+    fast_dds = out.get('RMW_IMPLEMENTATION', '') in FAST_DDS_RMWS
+    if out[RANGE] == 'LOCALHOST' and fast_dds and not user_profile:
+        for var in PROFILE_VARS:
+            out[var] = str(PROFILE)
+        out[RANGE] = 'SUBNET'
+    return out
+
+
+def run_in_own_domain(argv: Sequence[str]) -> int:
+    """Run ``argv`` with a ROS_DOMAIN_ID reserved for it; return its exit status.
+
+    Ctrl-C reaches the command from the terminal (same process group); a SIGTERM to this
+    process is passed on to it as SIGINT.
+    """
+    import domain_coordinator
+
+    with domain_coordinator.domain_id() as domain:
+        env = loopback_env(os.environ)
+        env['ROS_DOMAIN_ID'] = str(domain)
+        child = subprocess.Popen(list(argv), env=env)
+
+        def forward(_signum: int, _frame: object) -> None:
+            with contextlib.suppress(ProcessLookupError):
+                child.send_signal(signal.SIGINT)
+
+        # A terminal's Ctrl-C reaches the child itself; a second SIGINT would cut its cleanup.
+        signal.signal(signal.SIGINT, lambda _signum, _frame: None)
+        signal.signal(signal.SIGTERM, forward)
+        try:
+            return child.wait()
+        finally:
+            if child.poll() is None:
+                forward(signal.SIGINT, None)
+                try:
+                    child.wait(timeout=STOP_TIMEOUT_S)
+                except subprocess.TimeoutExpired:
+                    child.kill()
+                    child.wait()
+
+
+if __name__ == '__main__':
+    if len(sys.argv) < 2:
+        usage = 'usage: ros_isolation.py COMMAND [ARG...]'
+        raise SystemExit(usage)
+    sys.exit(run_in_own_domain(sys.argv[1:]))
