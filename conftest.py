@@ -1,16 +1,31 @@
 """Test harness shared by every test of the repository (launch-free ROS 2 integration tests).
 
-- The whole run gets its own ROS_DOMAIN_ID (reserved with domain_coordinator, the mechanism
-  ament_cmake_ros uses) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, so nothing leaves the
-  loopback and parallel runs never see each other.
+- A test that needs ROS is marked ``ros`` by the rules below; it gets the run's own
+  ROS_DOMAIN_ID (reserved with domain_coordinator, the mechanism ament_cmake_ros uses) and an
+  environment whose discovery and data stay on the loopback interface
+  (scripts/ros_isolation.py), so that parallel runs never see each other.
+- ``--no-ros`` (the stock-libs lane, ``scripts/flexlink test --stock-libs``) runs only the
+  tests that need no ROS: the others are deselected by those rules, never skipped, and the run
+  ends with how many of each there were. domain_coordinator and rclpy are imported only by the
+  ROS fixtures, so this file loads without ROS.
 - ``ros_context`` gives a test its own rclpy Context; ``ros_node`` a node with an executor.
 - ``start_executable`` starts an installed executable, resolved through the ament index exactly
   as ``ros2 run PKG EXE`` does, in its own process group, and always reaps it
   (:class:`flexlink_tools.processes.RosProcess`).
 - ``wait_until`` spins an executor until a condition holds or a deadline passes (no fixed sleeps).
+
+A test needs ROS when (the rules, in this order):
+1. it uses a ROS fixture: every one of them depends on ``ros_domain``;
+2. its module imports a ROS package at module level (rclpy, the ament index, launch, any
+   ``*_msgs`` / ``*_interfaces`` package, domain_coordinator) or a ROS-side flexlink module
+   (``*_node``, ``ros_*``) — such a module cannot even be imported without ROS;
+3. it is listed in ``ROS_THROUGH_SUBPROCESS``: it starts nodes through a script.
 """
 
+import ast
+import importlib.util
 import os
+import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -18,17 +33,168 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent
+ROS_FIXTURE = 'ros_domain'
+ROS_PACKAGES = frozenset({'rclpy', 'ament_index_python', 'launch', 'launch_ros',
+                          'launch_testing', 'rosidl_runtime_py', 'rosbag2_py',
+                          'domain_coordinator'})
+ROS_THROUGH_SUBPROCESS = {
+    'tests/test_demo.py': 'scripts/demo.py starts the nodes',
+}
+# Tests that need no ROS but whose verdict does not carry over to the --no-ros lane's libraries.
+NOT_ON_STOCK_LIBS = {
+    'tests/test_lint.py::test_mypy_strict_clean':
+        "mypy --strict checks the code against the stubs of the pinned numpy 2, the main lane's",
+}
+NO_ROS = '--no-ros'
 
 
-@pytest.fixture(scope='session', autouse=True)
+def _load_isolation() -> object:
+    spec = importlib.util.spec_from_file_location('ros_isolation',
+                                                  ROOT / 'scripts' / 'ros_isolation.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+ros_isolation = _load_isolation()
+
+
+def is_ros_module(name: str) -> bool:
+    """True if importing module ``name`` needs a ROS install."""
+    parts = name.split('.')
+    if parts[0] in ROS_PACKAGES or parts[0].endswith(('_msgs', '_interfaces')):
+        return True
+    return parts[0].startswith('flexlink_') and len(parts) > 1 \
+        and (parts[-1].endswith('_node') or parts[-1].startswith('ros_'))
+
+
+def module_level_imports(path: Path) -> Iterator[str]:
+    """Names imported by the statements that run when ``path`` is imported (not in functions)."""
+    pending = list(ast.parse(path.read_text(), str(path)).body)
+    while pending:
+        node = pending.pop()
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            yield node.module
+            yield from (f'{node.module}.{alias.name}' for alias in node.names)
+        elif isinstance(node, (ast.If, ast.Try, ast.With)):
+            for field in ('body', 'orelse', 'finalbody', 'handlers'):
+                pending.extend(getattr(node, field, []))
+        elif isinstance(node, ast.ExceptHandler):
+            pending.extend(node.body)
+
+
+_module_verdicts: dict[Path, str | None] = {}
+
+
+def module_needs_ros(path: Path) -> str | None:
+    """The reason the test module at ``path`` needs ROS as a whole (rules 2 and 3), or None."""
+    path = Path(path).resolve()
+    if path not in _module_verdicts:
+        rel = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
+        reason = ROS_THROUGH_SUBPROCESS.get(rel)
+        if reason is None:
+            ros = sorted({n.split('.')[0] if not n.startswith('flexlink_') else n
+                          for n in module_level_imports(path) if is_ros_module(n)})
+            reason = f'imports {", ".join(ros)}' if ros else None
+        _module_verdicts[path] = reason
+    return _module_verdicts[path]
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(NO_ROS, action='store_true',
+                     help='run only the tests that need no ROS (the rules of conftest.py)')
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line('markers', 'ros: the test needs ROS (set by conftest.py)')
+    config.stash[_ignored] = {}
+    config.stash[_deselected] = []
+    config.stash[_other] = []
+    if config.getoption(NO_ROS):
+        sys.modules['rclpy'] = None  # a test that needs ROS but escaped the rules fails loudly
+
+
+_ignored = pytest.StashKey[dict]()
+_deselected = pytest.StashKey[list]()
+_other = pytest.StashKey[list]()
+
+
+def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
+    """With --no-ros, modules that need ROS as a whole are not imported (rules 2 and 3)."""
+    if not config.getoption(NO_ROS) or collection_path.suffix != '.py' \
+            or not collection_path.name.startswith('test_'):
+        return None
+    reason = module_needs_ros(collection_path)
+    if reason is None:
+        return None
+    config.stash[_ignored][Path(collection_path)] = reason
+    return True
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    keep, drop, other = [], [], []
+    for item in items:
+        if ROS_FIXTURE in getattr(item, 'fixturenames', ()) or module_needs_ros(item.path):
+            item.add_marker(pytest.mark.ros)
+            drop.append(item)
+        elif item.nodeid in NOT_ON_STOCK_LIBS:
+            other.append(item)
+        else:
+            keep.append(item)
+    if config.getoption(NO_ROS) and (drop or other):
+        config.hook.pytest_deselected(items=drop + other)
+        config.stash[_deselected].extend(drop)
+        config.stash[_other].extend(other)
+        items[:] = keep
+
+
+def pytest_terminal_summary(terminalreporter: object, config: pytest.Config) -> None:
+    if not config.getoption(NO_ROS):
+        return
+    import importlib.metadata as md
+
+    stats = terminalreporter.stats
+    ran = sum(len(stats.get(k, [])) for k in ('passed', 'failed', 'error', 'xfailed',
+                                                'xpassed', 'skipped'))
+    libs = ', '.join(f'{name} {md.version(name)}'
+                     for name in ('numpy', 'scipy', 'matplotlib', 'PyYAML'))
+    write = terminalreporter.write_line
+    write(f'no-ROS lane: {ran} tests ran on Python {sys.version.split()[0]}, {libs}')
+    write(f'no-ROS lane: deselected as needing ROS: {len(config.stash[_deselected])} tests '
+          f'(a ROS fixture), {len(config.stash[_ignored])} modules not imported:')
+    for path, reason in sorted(config.stash[_ignored].items()):
+        write(f'  {Path(path).relative_to(ROOT)}: {reason}')
+    for item in config.stash[_other]:
+        write(f'no-ROS lane: deselected, main lane only: {item.nodeid}: '
+              f'{NOT_ON_STOCK_LIBS[item.nodeid]}')
+
+
+@pytest.fixture(autouse=True)
+def _ros_environment(request: pytest.FixtureRequest) -> None:
+    """Give ros_domain to every test marked ``ros`` (rule 3's start nodes through a script)."""
+    if request.node.get_closest_marker('ros') is not None:
+        request.getfixturevalue(ROS_FIXTURE)
+
+
+@pytest.fixture(scope='session')
 def ros_domain() -> Iterator[int]:
     """Reserve a ROS domain for the whole run and keep discovery on the loopback."""
     import domain_coordinator
 
+    keys = ('ROS_DOMAIN_ID', ros_isolation.RANGE, *ros_isolation.PROFILE_VARS)
     with domain_coordinator.domain_id() as domain:
-        saved = {k: os.environ.get(k) for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')}
-        os.environ['ROS_DOMAIN_ID'] = str(domain)
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        saved = {k: os.environ.get(k) for k in keys}
+        base = {k: v for k, v in os.environ.items() if k not in keys}
+        base[ros_isolation.RANGE] = 'LOCALHOST'
+        isolated = ros_isolation.loopback_env(base)
+        isolated['ROS_DOMAIN_ID'] = str(domain)
+        for key in keys:
+            if key in isolated:
+                os.environ[key] = isolated[key]
+            else:
+                os.environ.pop(key, None)
         try:
             yield int(domain)
         finally:

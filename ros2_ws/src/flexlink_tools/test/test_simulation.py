@@ -25,6 +25,9 @@ from flexlink_tools.simulation import (
 FIG7 = Profile(ProfileKind.RAMP_HOLD, 10.576, ramp_s=1.0)
 FIG7_RATIO_MIN = 0.9436  # "the natural frequency ... varies between 0.9436 and 1 times"
 EI2_TOLERANCE = 0.001  # the paper's V
+# Results of two computations that are the same up to rounding: a few ulps apart, which
+# differs between numpy/scipy builds [-].
+EXACT = 1e-12
 
 
 @pytest.fixture(scope='module')
@@ -55,8 +58,8 @@ def test_fig7_ei2_leaves_under_a_tenth_and_beats_zv(fig7):
 def test_fig7_frequency_ratio_range_matches_the_paper(fig7):
     for run in fig7.values():
         assert run.metrics.freq_ratio_min == pytest.approx(FIG7_RATIO_MIN, abs=5e-4)
-        assert run.metrics.freq_ratio_max == 1.0
-        assert run.freq_ratio.min() == run.metrics.freq_ratio_min
+        assert run.metrics.freq_ratio_max == pytest.approx(1.0, rel=EXACT)
+        assert run.freq_ratio.min() == pytest.approx(run.metrics.freq_ratio_min, rel=EXACT)
 
 
 def test_window_starts_a_shaper_duration_after_the_raw_command_ends(fig7, model):
@@ -64,7 +67,8 @@ def test_window_starts_a_shaper_duration_after_the_raw_command_ends(fig7, model)
         assert run.metrics.command_end_s == pytest.approx(FIG7.ramp_s, abs=1e-12)
         assert run.metrics.window_start_s == pytest.approx(
             FIG7.ramp_s + run.shaper.duration_s, abs=1e-12)
-        assert run.metrics.final_static_tip_m == model.static_tip_deflection_m(FIG7.accel_mps2)
+        assert run.metrics.final_static_tip_m == pytest.approx(
+            model.static_tip_deflection_m(FIG7.accel_mps2), rel=EXACT)
         # the shaped command has reached its final value where the window starts
         after = run.command_time_s >= run.metrics.window_start_s
         np.testing.assert_allclose(run.shaped_accel_mps2[after], FIG7.accel_mps2, rtol=1e-12)
@@ -99,7 +103,7 @@ def test_beam_stage_is_sim_node_stepping_with_its_command_schedule(model):
     step_ns = NS_PER_S // 500
     for j in range(run.applied_accel_mps2.size):
         accel = schedule.at(j * step_ns / NS_PER_S).accel_mps2
-        assert accel == run.applied_accel_mps2[j]
+        assert accel == pytest.approx(run.applied_accel_mps2[j], rel=EXACT, abs=EXACT)
         state = model.step(state, accel, step_ns / NS_PER_S)
         tips.append(model.tip_deflection_m(state.q_m))
     np.testing.assert_allclose(run.tip_deflection_m, tips, rtol=0, atol=1e-12)
@@ -129,8 +133,9 @@ def test_a_shaper_reduces_the_residual_of_a_trapezoid(model):
     none = run_pipeline(model, move)
     zvd = run_pipeline(model, move, design_multimode('zvd', model.base_frequencies_hz))
     assert zvd.residual_p2p_m < 0.05 * none.residual_p2p_m
-    assert zvd.metrics.final_static_tip_m == model.static_tip_deflection_m(0.0)
-    assert zvd.metrics.freq_ratio_max == 1.0
+    assert zvd.metrics.final_static_tip_m == pytest.approx(model.static_tip_deflection_m(0.0),
+                                                           rel=EXACT, abs=EXACT)
+    assert zvd.metrics.freq_ratio_max == pytest.approx(1.0, rel=EXACT)
 
 
 def test_a_custom_shaping_stage_replaces_the_shaper(model):
@@ -138,7 +143,7 @@ def test_a_custom_shaping_stage_replaces_the_shaper(model):
     by_shaper = run_pipeline(model, FIG7, shaper)
     by_stage = run_pipeline(model, FIG7, shaper,
                             shape=lambda t, x: shape_commands(t, x, shaper))
-    assert by_stage.residual_p2p_m == by_shaper.residual_p2p_m
+    assert by_stage.residual_p2p_m == pytest.approx(by_shaper.residual_p2p_m, rel=EXACT)
 
 
 def test_default_duration_covers_the_window_on_an_off_grid_ramp(model):
