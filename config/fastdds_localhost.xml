@@ -50,16 +50,11 @@ participant to this profile, which does what LOCALHOST means, and no more:
             </locator>
           </initialPeersList>
         </builtin>
-        <defaultUnicastLocatorList>
-          <locator>
-            <udpv4>
-              <address>127.0.0.1</address>
-            </udpv4>
-          </locator>
-        </defaultUnicastLocatorList>
+        <!-- Shared memory first, as in Fast DDS's built-in set and rmw_fastrtps's LOCALHOST
+             set: the first transport that can reach a peer carries the data. -->
         <userTransports>
-          <transport_id>flexlink_udp_loopback</transport_id>
           <transport_id>flexlink_shm</transport_id>
+          <transport_id>flexlink_udp_loopback</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
       </rtps>

@@ -74,8 +74,15 @@ def bound_sockets(pid: int) -> list[tuple[str, ipaddress._BaseAddress, int]]:
     return found
 
 
+def loopback() -> dict[str, str]:
+    """This environment, asking for LOCALHOST and the loopback profile."""
+    return ros_isolation.loopback_env({**os.environ, ros_isolation.SWITCH: '1',
+                                       'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+
+
 def test_localhost_discovery_gets_the_loopback_profile() -> None:
-    env = ros_isolation.loopback_env({})
+    assert 'FASTRTPS_DEFAULT_PROFILES_FILE' not in ros_isolation.loopback_env({})  # opt-in
+    env = ros_isolation.loopback_env({ros_isolation.SWITCH: '1'})
     assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
     for var in ros_isolation.PROFILE_VARS:
         assert env[var] == str(ROOT / 'config' / 'fastdds_localhost.xml')
@@ -83,12 +90,13 @@ def test_localhost_discovery_gets_the_loopback_profile() -> None:
 
 
 def test_other_ranges_rmws_and_user_profiles_are_left_alone() -> None:
-    two_hosts = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_STATIC_PEERS': '10.0.0.2'}
+    two_hosts = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_STATIC_PEERS': '10.0.0.2',
+                 ros_isolation.SWITCH: '1'}
     assert ros_isolation.loopback_env(two_hosts) == two_hosts
-    cyclone = {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}
+    cyclone = {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp', ros_isolation.SWITCH: '1'}
     assert ros_isolation.loopback_env(cyclone) == {**cyclone,
                                                    'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
-    own = {'FASTRTPS_DEFAULT_PROFILES_FILE': '/etc/my_profile.xml'}
+    own = {'FASTRTPS_DEFAULT_PROFILES_FILE': '/etc/my_profile.xml', ros_isolation.SWITCH: '1'}
     assert ros_isolation.loopback_env(own) == {**own, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
 
 
@@ -106,17 +114,23 @@ def test_profile_names_only_the_loopback() -> None:
     assert addresses == {'127.0.0.1'}
 
 
-def test_node_binds_no_socket_beyond_the_loopback(start_executable, ros_node) -> None:
-    assert os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(ros_isolation.PROFILE)
-    proc = start_executable('flexlink_shaper', 'shaper_node')
-    assert ros_node.spin_until(lambda: 'shaper_node' in ros_node.node.get_node_names(),
-                               DISCOVERY_TIMEOUT_S), proc.log()
-    sockets = [s for pid in group_pids(proc.popen.pid) for s in bound_sockets(pid)]
-    udp = [s for s in sockets if s[0] in UDP_TABLES]
-    assert udp, f'no UDP socket found for the node: {sockets}'  # the check looks at something
-    beyond = [s for s in sockets if not s[1].is_loopback]
-    assert not beyond, f'sockets beyond 127.0.0.1: {beyond}'
-    assert proc.popen.poll() is None, proc.log()
+def test_node_binds_no_socket_beyond_the_loopback(ros_node, tmp_path) -> None:
+    from flexlink_tools.processes import RosProcess
+
+    env = loopback()
+    assert env['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(ros_isolation.PROFILE)
+    proc = RosProcess('flexlink_shaper', 'shaper_node', [], tmp_path / 'shaper.log', env=env)
+    try:
+        assert ros_node.spin_until(lambda: 'shaper_node' in ros_node.node.get_node_names(),
+                                   DISCOVERY_TIMEOUT_S), proc.log()
+        sockets = [s for pid in group_pids(proc.popen.pid) for s in bound_sockets(pid)]
+        udp = [s for s in sockets if s[0] in UDP_TABLES]
+        assert udp, f'no UDP socket found for the node: {sockets}'  # the check sees something
+        beyond = [s for s in sockets if not s[1].is_loopback]
+        assert not beyond, f'sockets beyond 127.0.0.1: {beyond}'
+        assert proc.popen.poll() is None, proc.log()
+    finally:
+        proc.stop()
 
 
 PUBLISHER = """
@@ -153,7 +167,8 @@ def test_large_messages_cross_processes_on_the_loopback(ros_node, tmp_path) -> N
     log = (tmp_path / 'publisher.log').open('w')
     pub = subprocess.Popen([sys.executable, '-c', PUBLISHER, str(LARGE_MESSAGE_BYTES),
                             str(count), str(3 * DISCOVERY_TIMEOUT_S)],
-                           stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                           stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                           env=loopback())
     try:
         assert ros_node.spin_until(lambda: len(got) >= count, 3 * DISCOVERY_TIMEOUT_S), \
             (len(got), (tmp_path / 'publisher.log').read_text())
@@ -170,7 +185,7 @@ def test_demo_runs_in_a_domain_of_its_own(ros_domain) -> None:
              'os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"])')
     out = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'ros_isolation.py'),
                           sys.executable, '-c', probe], capture_output=True, text=True,
-                         timeout=60, check=False)
+                         timeout=60, check=False, env=loopback())
     assert out.returncode == 0, out.stderr
     domain, profile = out.stdout.split()
     assert 1 <= int(domain) <= 100
