@@ -76,7 +76,7 @@ def test_shaper_node_answers_on_cmd_accel_and_status(start_executable, ros_node)
     pub = ros_node.node.create_publisher(AccelStamped, 'cmd_accel_raw', 10)
     assert ros_node.spin_until(lambda: pub.get_subscription_count() > 0, DISCOVERY_TIMEOUT_S)
     command = AccelStamped()
-    command.header.stamp.sec = 1
+    command.header.stamp = ros_node.node.get_clock().now().to_msg()  # near the node's clock
     command.accel.linear.x = 1.0  # [m/s^2]
     pub.publish(command)
     assert ros_node.spin_until(lambda: bool(shaped) and bool(status), DISCOVERY_TIMEOUT_S), \

@@ -43,6 +43,8 @@ THIRD_PARTY = {
     'mcap': 'mcap-ros2-support',
     'mcap_ros2': 'mcap-ros2-support',
     'zstandard': 'mcap-ros2-support',
+    # rosbags requires backports.zstd (its zstd before Python 3.14): its key brings it
+    'backports': 'python3-rosbags-pip',
 }
 #: Provided by the build type, needing no declaration.
 BUILD_TYPE_PROVIDES = {'setuptools'}

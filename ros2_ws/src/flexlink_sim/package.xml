@@ -10,7 +10,6 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>flexlink_msgs</exec_depend>
   <!-- shared parameter-table and QoS helpers of the node wrappers -->
   <exec_depend>flexlink_shaper</exec_depend>

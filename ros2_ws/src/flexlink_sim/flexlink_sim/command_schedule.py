@@ -126,7 +126,7 @@ class CommandSchedule:
         self._pending.append(command)
 
     def commands(self) -> list[BaseCommand]:
-        """The command in force (if any) and every queued one, in stamp order."""
+        """Return the command in force (if any) and every queued one, in stamp order."""
         return ([] if self._current is None else [self._current]) + list(self._pending)
 
     def at(self, t_s: float) -> Applied:
