@@ -1,4 +1,4 @@
-"""flexlink sweep: fixed against frequency-scheduled shapers over many moves (issue 6).
+"""flexlink sweep: fixed against frequency-scheduled shapers over many moves.
 
 Examples
 --------
@@ -21,8 +21,9 @@ acceleration; payloads 0 and 50 % of the fork's mass on its outer half.
 Residuals are in % of the unshaped one, over the window that starts at the delay (trims
 included); delays are from the raw command's end until the shaped move is final [s] (its last
 impulse; a velocity trim's small pulse follows, reported as ``final_s`` in the JSON). The goal
-of issue 6, checked per row: scheduled ZV beats fixed ZV, and reaches within 2x EI2's residual
-at a third of EI2's delay or less (marks +/-), and the same for scheduled ZV1 and ZV1 free.
+of frequency-scheduled shaping, checked per row: scheduled ZV beats fixed ZV, and reaches
+within 2x EI2's residual at a third of EI2's delay or less (marks +/-), and the same for
+scheduled ZV1 and ZV1 free.
 The last lines count where it holds and where not. ``--json`` writes every row; ``--plot`` a
 PNG of every shaper's residual and delay relative to EI2's (`draw_sweep`).
 """
@@ -54,7 +55,7 @@ ACCEL_FRACTIONS = (0.11, 0.25, 0.5)
 PAYLOAD_FRACTIONS = (0.0, 0.5)  # of the fork's own mass [-]
 TRAPEZOID_HOLD_S = 1.0
 EI2_TOLERANCE = 0.001  # the paper's V (Shin & Rhim 2015, sec. 5)
-#: The goal's factors (issue 6): within 2x of EI2's residual at a third of its delay.
+#: The goal's factors: within 2x of EI2's residual at a third of its delay.
 RESIDUAL_FACTOR = 2.0
 DELAY_FRACTION = 1.0 / 3.0
 #: Delays agree within this much (float rounding of the clock sum) [s].

@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 ROOT = Path(__file__).resolve().parents[1]
-AGREEMENT = 0.02  # ROS pipeline vs pure-core simulate on the same scenario (issue 5) [-]
+AGREEMENT = 0.02  # ROS pipeline vs pure-core simulate on the same scenario [-]
 
 
 def test_demo_reproduces_the_papers_claims(tmp_path: Path) -> None:

@@ -1,4 +1,4 @@
-"""Static checks of the pure cores, as STYLE.md asks: ruff and mypy --strict."""
+"""Static checks of the pure cores: ruff and mypy --strict."""
 
 from pathlib import Path
 import subprocess

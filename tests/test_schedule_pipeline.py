@@ -1,7 +1,7 @@
 """Frequency-scheduled shaping through the nodes (sim_node + shaper_node over DDS) and the CLIs.
 
 One closed-loop run of the paper's Fig. 7 with shaper_node on the fork's schedule: its residual
-must be simulate's within 2 % (issue 6), and ``tune --schedule`` on its bag must fit the fork's
+must be simulate's within 2 %, and ``tune --schedule`` on its bag must fit the fork's
 schedule back. The ``modes --schedule-yaml`` file must be what shaper_node loads.
 """
 
@@ -28,7 +28,7 @@ from flexlink_tools.ros_pipeline import RunSpec, run_closed_loop
 from flexlink_tools.simulation import longest_delay_s, model_schedule, run_pipeline
 
 ROOT = Path(__file__).resolve().parents[1]
-AGREEMENT = 0.02  # ROS pipeline vs pure-core simulate on the same scenario (issue 6) [-]
+AGREEMENT = 0.02  # ROS pipeline vs pure-core simulate on the same scenario [-]
 MARGIN_S = 0.5  # recorded beyond the residual window [s]
 
 

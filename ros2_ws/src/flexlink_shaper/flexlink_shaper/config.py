@@ -1,7 +1,7 @@
 """Shaper node configuration: one `ShaperConfig` and the `PARAMS` table the ROS node declares.
 
 `ShaperConfig` holds the defaults; `PARAMS` holds, for every field and in the same order, the
-description, unit, bounds and read-only flag (STYLE.md §4), built from the same `Bounds`
+description, unit, bounds and read-only flag (one table per node), built from the same `Bounds`
 records the validation uses. Descriptor bounds are inclusive (rclpy's ``FloatingPointRange``);
 where the allowed interval is open (``vibration_tolerance`` in (0, 1), rates > 0) the endpoint
 passes the descriptor and the core rejects it; for the arrays they bound each element and only
@@ -306,7 +306,7 @@ def _row(name: str, description: str, read_only: bool = False, constraints: str 
 
 _TYPES = ', '.join(t.value for t in ShaperType)
 
-#: The shaper node's parameters, in `ShaperConfig` field order (STYLE.md §4).
+#: The shaper node's parameters, in `ShaperConfig` field order: the one source of their names.
 PARAMS: tuple[ParamSpec, ...] = (
     _row('shaper_type', 'Shaper kind, applied to every mode.', constraints=f'one of {_TYPES}'),
     _row('frequencies_hz', 'Natural frequency of each mode to cancel.'),

@@ -1,4 +1,4 @@
-"""One table per node describes its parameters (STYLE.md §4): the single source of truth.
+"""One table per node describes its parameters: the single source of truth.
 
 Declarations, descriptors, the ``config/*.yaml`` defaults and the README tables all derive from
 a tuple of :class:`ParamSpec`. Pure: no rclpy here; the ROS side is ``ros_params``.

@@ -1,8 +1,8 @@
 """The executors a flexlink node can spin with, by their ``executor`` parameter name.
 
 ``rclpy.experimental.EventsExecutor`` dispatches with less Python overhead than the default
-``SingleThreadedExecutor`` (ROS_ENV.md: it kept up with about 7 k msg/s where the default
-dropped above about 3 k); scripts/bench_shaper.py measures both on shaper_node.
+``SingleThreadedExecutor`` (on a 2-core machine it kept up with about 7 k msg/s where the
+default dropped above about 3 k); scripts/bench_shaper.py measures both on shaper_node.
 """
 
 from collections.abc import Callable

@@ -1,4 +1,4 @@
-"""The QoS profiles of every flexlink topic, in one place (STYLE.md §4).
+"""The QoS profiles of every flexlink topic, in one place.
 
 Commands are reliable, keep-last: a lost acceleration command is a wrong motion. High-rate state
 (link_state) is published reliable too, with a deeper queue, which deviates from the usual

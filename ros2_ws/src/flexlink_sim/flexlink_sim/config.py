@@ -1,7 +1,7 @@
 """Simulator configuration: one `SimConfig` and the `PARAMS` table the ROS node declares.
 
 `SimConfig` holds the defaults; `PARAMS` holds, for every field and in the same order, the
-description, unit, bounds and read-only flag (STYLE.md §4). Bounds are inclusive so that the
+description, unit, bounds and read-only flag (one table per node). Bounds are inclusive so that the
 node can pass them unchanged to ``FloatingPointRange`` / ``IntegerRange``; for
 `modal_damping_ratios` (a double array) they bound each element. Validation runs once, in
 ``SimConfig.__post_init__``: the table's bounds first, then the beam model's own checks

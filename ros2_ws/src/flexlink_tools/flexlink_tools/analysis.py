@@ -11,7 +11,7 @@ Definitions (time from the same clock as the record, e.g. header stamps [s]):
   the rest level 0), see `motion_start_s`.
 - Command end: the stamp from which the raw command holds its final value, `command_end_s`.
 - Residual window: the `RESIDUAL_WINDOW_S` = 10 s that start when the *shaped* command has
-  reached its final value, i.e. command end + shaper duration (issue 5).
+  reached its final value, i.e. command end + shaper duration.
 - Residual vibration `residual_p2p_m`: the peak-to-peak of the tip deflection minus its final
   quasi-static value over that window.
 - Settling time `settling_time_s`: from the motion start to the instant after which
@@ -47,7 +47,7 @@ from flexlink_tools.errors import AnalysisError
 FloatArray = npt.NDArray[np.float64]
 ComplexArray = npt.NDArray[np.complex128]
 
-#: Length of the residual-vibration window (issue 5's definition) [s].
+#: Length of the residual-vibration window: the 10 s after the shaped command is final [s].
 RESIDUAL_WINDOW_S = 10.0
 #: Settling band, as a fraction of the peak excursion from the final static deflection [-].
 SETTLING_BAND_FRACTION = 0.05
@@ -187,8 +187,8 @@ def residual_p2p_m(
 ) -> float:
     """Return the residual vibration: peak-to-peak of tip - final static over the window [m].
 
-    Issue 5's definition, shared by ``simulate`` and ``analyze``. Inside the window the shaped
-    command holds its final value, so the quasi-static deflection is one constant and only
+    The project's one definition, shared by ``simulate`` and ``analyze``. Inside the window the
+    shaped command holds its final value, so the quasi-static deflection is one constant and only
     shifts the signal: it is subtracted for the definition's sake, the peak-to-peak does not
     depend on it.
 

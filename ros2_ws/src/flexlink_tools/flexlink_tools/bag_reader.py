@@ -31,8 +31,8 @@ from flexlink_tools.errors import BagError, FlexlinkError
 
 FloatArray = npt.NDArray[np.float64]
 NS_PER_S = 1_000_000_000
-#: What a CLI catches at its boundary (STYLE.md §5): the suite's errors and those of the bag
-#: libraries, should one ever get past the wrapping here.
+#: What a CLI catches at its boundary (one line, no traceback): the suite's errors and those
+#: of the bag libraries, should one ever get past the wrapping here.
 CLI_ERRORS = (FlexlinkError, ReaderError, AnyReaderError, McapError)
 # What rosbags raises for a bag it cannot parse (besides OSError for unreadable files): its
 # zstd decompressor's error for a damaged chunk, lz4's RuntimeError.

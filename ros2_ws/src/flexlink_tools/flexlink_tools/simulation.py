@@ -1,7 +1,7 @@
 """Pure-core twin of the ROS pipeline command_generator -> shaper_node -> sim_node.
 
 ``scripts/flexlink simulate`` runs a move here, without ROS, and must agree with the nodes on
-the residual vibration of the same scenario (issue 5: within 2 %). So each stage does what its
+the residual vibration of the same scenario (within 2 %). So each stage does what its
 node does, with the node's own core function:
 
 1. Controller (`flexlink_tools.command_generator_node`): samples the `Profile` at

@@ -21,7 +21,7 @@ from flexlink_tools.errors import AnalysisError
 from flexlink_tools.profiles import Profile, ProfileKind
 from flexlink_tools.simulation import run_pipeline
 
-# issue 5: a known frequency within 0.5 % and damping within 10 %
+# the identification's goal: a known frequency within 0.5 % and damping within 10 %
 FREQ_RTOL = 0.005
 DAMPING_RTOL = 0.10
 # kappa giving a first mode of about 1 Hz: f1 is proportional to 1/sqrt(kappa), 1.46 Hz at 0.10

@@ -52,7 +52,7 @@ def test_fig7_ei2_leaves_under_a_tenth_and_beats_zv(fig7):
           f'EI2 {ei2:.6g} m ({ei2 / none:.4%})')
     assert ei2 <= 0.10 * none  # the paper's claim
     assert ei2 < zv < none
-    assert zv <= 0.10 * none  # ZV also works, but less well (about 5 %, issue 6)
+    assert zv <= 0.10 * none  # ZV also works, but less well (about 5 %, the paper's Fig. 7)
 
 
 def test_fig7_frequency_ratio_range_matches_the_paper(fig7):

@@ -1,4 +1,4 @@
-"""Frequency-scheduled shaping in the pipeline twin: issue 6's Fig. 7 claims and what holds."""
+"""Frequency-scheduled shaping in the pipeline twin: the Fig. 7 claims and what holds."""
 
 import numpy as np
 import pytest
@@ -66,7 +66,7 @@ def test_fig7_scheduled_zv_leaves_ei_level_vibration_at_zv_delay(model, fig7):
     delay = {k: run.delay_s / period_s for k, run in fig7.items()}
     print('Fig. 7, residual / unshaped and delay / base period: '
           + ', '.join(f'{k} {ratio[k]:.3%} {delay[k]:.3f}' for k in fig7))
-    assert ratio['zv'] >= 0.04  # fixed ZV: about 5 % (issue 6)
+    assert ratio['zv'] >= 0.04  # fixed ZV: about 5 % (the paper's Fig. 7)
     for name in ('sched zv', 'sched zv mode 1', 'free zv', 'free zv mode 1'):
         assert ratio[name] <= 0.005
     # the velocity trim costs residual (the settle trim's sag moves the tip): mode 1 alone
