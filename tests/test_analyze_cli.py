@@ -77,7 +77,7 @@ def write_run(writer, store, ns: str, run: SimulationRun, model: BeamModel, shap
         vibration_tolerance=0.05, amplitudes=np.array(shaper.amplitudes),
         times=np.array(shaper.times_s), duration=shaper.duration_s, accepted_inputs=0,
         rejected_inputs=0, rejected_parameter_changes=0, last_rejection='',
-        far_stamped_inputs=0, clock_waiting=False, scheduled=False,
+        far_stamped_inputs=0, clock_waiting=False, lost_inputs=0, scheduled=False,
         scheduled_frequencies=np.zeros(0), clamped_commands=0, velocity_trims=0))
     beam = run.beam
     applied = np.concatenate([[0.0], beam.applied_accel_mps2])

@@ -19,6 +19,7 @@ uint64 rejected_parameter_changes  # parameter changes refused since start [-]
 string last_rejection           # reason of the most recent rejection, empty if none
 uint64 far_stamped_inputs       # of rejected_inputs: stamped further from the node's clock than its stamp_tolerance_s [-]
 bool clock_waiting              # true while the node's clock reads 0 (use_sim_time and no /clock yet): commands are dropped
+uint64 lost_inputs              # input commands the middleware reported lost before the node read them (a best-effort gap) [-]
 
 # Frequency-scheduled shaping (parameter schedule): impulses timed by the fork's phase clock.
 bool scheduled                  # true when new commands are shaped on the frequency schedule

@@ -9,6 +9,9 @@ any of them through the read-only ``qos_overrides.<topic>.*`` parameters that
 ``QoSOverridingOptions.with_default_policies()`` declares.
 """
 
+from collections.abc import Callable
+
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -46,3 +49,13 @@ def overridable(depth: bool = True) -> QoSOverridingOptions:
     if depth:
         return QoSOverridingOptions.with_default_policies()
     return QoSOverridingOptions([QoSPolicyKind.HISTORY, QoSPolicyKind.RELIABILITY])
+
+
+def lost_counter(on_lost: Callable[[int], None]) -> SubscriptionEventCallbacks:
+    """Event callbacks that report a subscription's lost messages as their running total.
+
+    rmw's message-lost event fires when the middleware knows a message was lost before the
+    node's callback could take it (Fast DDS: a gap in a best-effort stream); ``on_lost`` gets
+    the total count since the subscription was created.
+    """
+    return SubscriptionEventCallbacks(message_lost=lambda info: on_lost(int(info.total_count)))

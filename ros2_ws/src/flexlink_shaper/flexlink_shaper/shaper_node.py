@@ -77,6 +77,7 @@ class ShaperNode(Node):
                                      velocity_trim=self._config.schedule_velocity_trim)
         self._accepted = self._rejected = self._far_stamped = self._clamped = 0
         self._earlier = 0  # consecutive commands stamped before the last accepted one
+        self._lost = self._lost_before = 0  # lost by the middleware: now, and by old topics
         # Internal times are stream times: a message stamp plus this offset, which changes
         # only when the stream's time base jumps back (time_base_reset_count) [ns].
         self._offset_ns = 0
@@ -109,13 +110,15 @@ class ShaperNode(Node):
             self.destroy_publisher(self._pub)
         if self._sub is not None:
             self.destroy_subscription(self._sub)
+            self._lost_before = self._lost
         profile = qos.command_qos(self._config.qos_depth)
         # the depth is qos_depth's (live); a re-created topic reads the same overrides again
         self._pub = self.create_publisher(AccelStamped, 'cmd_accel', profile,
                                           qos_overriding_options=qos.overridable(depth=False))
         self._sub = self.create_subscription(AccelStamped, 'cmd_accel_raw', self._on_command,
                                              profile,
-                                             qos_overriding_options=qos.overridable(depth=False))
+                                             qos_overriding_options=qos.overridable(depth=False),
+                                             event_callbacks=qos.lost_counter(self._on_lost))
 
     def _start_timers(self) -> None:
         for timer in (self._tail_timer, self._status_timer):
@@ -173,6 +176,12 @@ class ShaperNode(Node):
         self._frame_id = msg.header.frame_id
         self._input_ns, self._input_clock_ns = stream_ns, now_ns
         self._publish(stream_ns)
+
+    def _on_lost(self, total: int) -> None:
+        self._lost = self._lost_before + total
+        self.get_logger().warning(f'{self._lost} input commands lost before the node could read '
+                                  'them (reported by the middleware)',
+                                  throttle_duration_sec=WARN_THROTTLE_S)
 
     def _time_base(self, stamp_ns: int, now_ns: int) -> bool:
         """Count a command stamped before the last one; True once it starts a new time base.
@@ -290,7 +299,7 @@ class ShaperNode(Node):
             duration=shaper.duration_s, accepted_inputs=self._accepted,
             rejected_inputs=self._rejected, rejected_parameter_changes=self._params.refused,
             last_rejection=self._last_rejection, far_stamped_inputs=self._far_stamped,
-            clock_waiting=self.get_clock().now().nanoseconds == 0,
+            clock_waiting=self.get_clock().now().nanoseconds == 0, lost_inputs=self._lost,
             scheduled=self._filter.scheduled,
             scheduled_frequencies=self._filter.frequencies_now_hz.tolist(),
             clamped_commands=self._clamped, velocity_trims=self._filter.n_trims)

@@ -65,10 +65,15 @@ class SimNode(Node):
         self._link_pub = self.create_publisher(LinkState, 'link_state', qos.STATE_QOS,
                                                qos_overriding_options=qos.overridable())
         depth = qos.command_qos()
+        self._lost = {'cmd_accel': 0, 'base_force': 0}  # reported by the middleware
         self.create_subscription(AccelStamped, 'cmd_accel', self._on_accel, depth,
-                                 qos_overriding_options=qos.overridable())
+                                 qos_overriding_options=qos.overridable(),
+                                 event_callbacks=qos.lost_counter(
+                                     lambda n: self._on_lost('cmd_accel', n)))
         self.create_subscription(WrenchStamped, 'base_force', self._on_force, depth,
-                                 qos_overriding_options=qos.overridable())
+                                 qos_overriding_options=qos.overridable(),
+                                 event_callbacks=qos.lost_counter(
+                                     lambda n: self._on_lost('base_force', n)))
         if self._config.publish_clock:
             self._clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK_QOS)
             self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -129,6 +134,12 @@ class SimNode(Node):
             return (f'accel {accel_mps2!r} m/s^2 is at or beyond the critical acceleration '
                     f'{self._model.critical_accel_mps2:.4g} m/s^2 (the fork would buckle)')
         return ''
+
+    def _on_lost(self, topic: str, total: int) -> None:
+        self._lost[topic] = total
+        self.get_logger().warning(f'{total} {topic} commands lost before the node could read '
+                                  'them (reported by the middleware)',
+                                  throttle_duration_sec=WARN_THROTTLE_S)
 
     def _drop(self, reason: str) -> None:
         self._dropped += 1
