@@ -34,8 +34,19 @@ from flexlink_shaper.validation import Bounds, broadcast, checked, checked_seque
 
 FloatArray = npt.NDArray[np.float64]
 
+#: Highest natural frequency a shaper is designed for [Hz]. Rule: every impulse of a
+#: single-mode design must stay resolvable at the fastest output rate, i.e. its closest
+#: impulses at least one sample apart at 10 kHz (the upper bound of shaper_node's
+#: ``output_rate_hz``, and of sim_node's and the command generator's rates): a shaped stream
+#: cannot represent impulses closer than its sample period (Nyquist-Shannon). The closest
+#: pair is 0.12 of the design period for EI at its widest tolerance and damping (MZV 3/8, the
+#: ZV family 1/2; tests/test_shapers.py checks every type against this rule), so the rule allows
+#: 0.12 x 10 kHz = 1.2 kHz; 1 kHz rounds it down. It is four times the 8th mode of the paper's
+#: fork (231 Hz, ``scripts/flexlink modes --modes 8``). Above it, e.g. at 1e12 Hz, the impulses
+#: would fall within `MERGE_TOL_S` of each other and merge into an identity.
+MAX_FREQUENCY_HZ = 1000.0
 #: Natural frequency of a mode to cancel [Hz].
-FREQUENCY_BOUNDS_HZ = Bounds(0.0, math.inf, low_open=True, unit='Hz')
+FREQUENCY_BOUNDS_HZ = Bounds(0.0, MAX_FREQUENCY_HZ, low_open=True, unit='Hz')
 #: Damping ratio of a mode [-]; ζ = 1 is critically damped, which no shaper needs.
 DAMPING_RATIO_BOUNDS = Bounds(0.0, 1.0, high_open=True)
 #: Residual-vibration tolerance V of the EI family [-].
@@ -298,7 +309,7 @@ def design_shaper(
     shaper_type : ShaperType or str
         Kind of shaper, e.g. ``'ei2'``.
     frequency_hz : float
-        Natural frequency of the mode to cancel [Hz], > 0.
+        Natural frequency of the mode to cancel [Hz], 0 < f <= `MAX_FREQUENCY_HZ`.
     damping_ratio : float, optional
         Damping ratio of the mode [-], 0 <= ζ < 1 and at most the table's limit for the
         type; default 0.0.
@@ -401,7 +412,8 @@ def design_multimode(
     shaper_types : ShaperType, str or sequence of them
         One type for all modes, or one per mode.
     frequencies_hz : sequence of float
-        Natural frequencies of the modes [Hz], each > 0, shape (m,), m >= 1.
+        Natural frequencies of the modes [Hz], each in (0, `MAX_FREQUENCY_HZ`], shape (m,),
+        m >= 1.
     damping_ratios : sequence of float, optional
         Damping ratios [-], one for all modes or one per mode, each 0 <= ζ < 1 and within the
         table's limit for its type; default (0.0,).

@@ -71,7 +71,7 @@ def test_bounds_come_from_the_core():
     ({'shaper_type': 'foo'}, r"^shaper_type must be one of \('none', 'zv', 'zvd'"),
     ({'shaper_type': 3}, '^shaper_type must be one of'),
     ({'frequencies_hz': ()}, '^frequencies_hz must have at least one entry'),
-    ({'frequencies_hz': (1.46, 0.0)}, r'^frequencies_hz\[1\] must be in \(0.0, inf\) \[Hz\]'),
+    ({'frequencies_hz': (1.46, 0.0)}, r'^frequencies_hz\[1\] must be in \(0.0, 1000.0\] \[Hz\]'),
     ({'frequencies_hz': (-1.0,)}, r'^frequencies_hz\[0\] must be in'),
     ({'frequencies_hz': (math.nan,)}, r'^frequencies_hz\[0\] must be finite'),
     ({'frequencies_hz': ('a',)}, r'^frequencies_hz\[0\] must be a number'),

@@ -5,10 +5,11 @@ import time
 
 import numpy as np
 import pytest
-from flexlink_shaper import ei
+from flexlink_shaper import config, ei
 from flexlink_shaper.errors import ShaperConfigError
 from flexlink_shaper.sensitivity import insensitivity_range, residual_vibration, vibration_phasor
 from flexlink_shaper.shapers import (
+    MAX_FREQUENCY_HZ,
     SHAPER_TABLE,
     Shaper,
     ShaperType,
@@ -188,6 +189,9 @@ def test_design_is_fast():
     ({'frequency_hz': 0.0}, '^frequency_hz must be in'),
     ({'frequency_hz': -1.0}, '^frequency_hz must be in'),
     ({'frequency_hz': math.nan}, '^frequency_hz must be finite'),
+    ({'frequency_hz': math.inf}, '^frequency_hz must be finite'),
+    # 1e12 Hz used to pass and collapse every impulse into one (an identity shaper)
+    ({'frequency_hz': 1e12}, r'^frequency_hz must be in \(0.0, 1000.0\] \[Hz\], got 1'),
     ({'damping_ratio': 1.0}, '^damping_ratio must be in'),
     ({'damping_ratio': -0.1}, '^damping_ratio must be in'),
     ({'vibration_tolerance': 0.0}, '^vibration_tolerance must be in'),
@@ -199,6 +203,42 @@ def test_design_rejects_bad_values(kwargs, match):
             'vibration_tolerance': 0.05, **kwargs}
     with pytest.raises(ShaperConfigError, match=match):
         design_shaper(**args)
+
+
+@pytest.mark.parametrize('kind', [k for k in ShaperType if k is not ShaperType.NONE])
+def test_frequency_bound_keeps_every_impulse_resolvable(kind):
+    """At MAX_FREQUENCY_HZ the closest impulses are >= one sample of the fastest output rate.
+
+    Over the whole (ζ, V) range the table accepts, so raising the bound or shaper_node's
+    output_rate_hz limit without the other fails here; no impulse merges at the bound either.
+    """
+    spec = SHAPER_TABLE[kind]
+    sample_s = 1.0 / config.PARAMS_BY_NAME['output_rate_hz'].max_value
+    zetas = np.linspace(0.0, min(spec.max_damping_ratio, 0.99), 9)
+    tolerances = ((0.05,) if spec.tolerance_range is None
+                  else np.geomspace(*spec.tolerance_range, 5))
+    for zeta in zetas:
+        for v_tol in tolerances:
+            at_bound = design_shaper(kind, MAX_FREQUENCY_HZ, zeta, v_tol)
+            assert np.min(np.diff(at_bound.times_s)) >= sample_s, (zeta, v_tol)
+            at_1_hz = design_shaper(kind, 1.0, zeta, v_tol)
+            assert at_bound.amplitudes.size == at_1_hz.amplitudes.size
+    with pytest.raises(ShaperConfigError, match=r'^frequency_hz must be in \(0.0, 1000.0\]'):
+        design_shaper(kind, np.nextafter(MAX_FREQUENCY_HZ, math.inf))
+
+
+def test_node_config_shares_the_frequency_bound():
+    """shaper_node's parameters take the design's bound: descriptors, table and validation."""
+    for name in ('frequencies_hz', 'schedule_frequencies_hz'):
+        assert config.PARAMS_BY_NAME[name].max_value == MAX_FREQUENCY_HZ
+    config.ShaperConfig(frequencies_hz=(MAX_FREQUENCY_HZ,), shaper_type='zv')
+    with pytest.raises(ShaperConfigError, match=r'^frequencies_hz\[0\] must be in \(0.0, 1000.0'):
+        config.ShaperConfig(frequencies_hz=(1e12,))
+    with pytest.raises(ShaperConfigError, match=r'^schedule_frequencies_hz\[4\] must be in'):
+        config.ShaperConfig(schedule_frequencies_hz=(1.787, 1.632, 1.461, 1.266, 2e3))
+    # the paper's fork with 8 modes (scripts/flexlink modes --modes 8): its 8th is 231 Hz
+    config.ShaperConfig(shaper_type='zv', frequencies_hz=(1.46, 9.15, 25.6, 50.2, 83.0, 124.0,
+                                                          173.2, 230.6))
 
 
 @pytest.mark.parametrize('kinds', (['zv'], ['zvd'], ['ei2'], ['ei2', 'zv'], ['mzv', 'zvdd']))
@@ -228,7 +268,9 @@ def test_multimode_merges_equal_times():
      r'^damping_ratios must have 1 or len\(frequencies_hz\)=2 entries, got 3'),
     ({'shaper_types': ['zv', 'zv', 'zv']},
      r'^shaper_type must have 1 or len\(frequencies_hz\)=2 entries, got 3'),
-    ({'frequencies_hz': [1.0, -2.0]}, r'^frequencies_hz\[1\] must be in \(0.0, inf\) \[Hz\]'),
+    ({'frequencies_hz': [1.0, -2.0]},
+     r'^frequencies_hz\[1\] must be in \(0.0, 1000.0\] \[Hz\]'),
+    ({'frequencies_hz': [1.0, 1e12]}, r'^frequencies_hz\[1\] must be in \(0.0, 1000.0\]'),
     ({'frequencies_hz': []}, '^frequencies_hz must have at least one entry'),
     ({'damping_ratios': [0.0, 0.5], 'shaper_types': 'ei3'},
      r'^damping_ratios\[1\] must be <= 0.2'),
