@@ -1,13 +1,16 @@
 """Command-line options that describe a fork, shared by the flexlink CLIs (modes, simulate).
 
-Defaults are the model's (`flexlink_sim.beam_spec`, i.e. the paper's values); validation is the
-model's too: `beam_spec_from_args` only maps options to a `BeamSpec`, which checks them.
+Defaults are the model's (`flexlink_sim.beam_spec`, i.e. the paper's values). Validation is
+sim_node's: `beam_spec_from_args` builds the node's `SimConfig` from the options, so each value
+is held to the range of its row in sim_node's ``PARAMS`` table (``kappa`` in [0.001, 0.3], ...)
+and then to the model's own checks; the help shows the same rows. Errors name the option.
 """
 
 import argparse
 
-from cli_common import OneLineArgumentParser  # noqa: F401 (re-exported)
+from cli_common import OneLineArgumentParser, option_flag, options_named, row_range  # noqa: F401
 from flexlink_sim.beam import BeamSpec
+from flexlink_sim.config import PARAMS_BY_NAME, SimConfig, beam_spec_from_config
 from flexlink_sim.validation import checked_range
 
 _DEFAULTS = BeamSpec()
@@ -24,36 +27,59 @@ _FLOAT_OPTIONS = (
     ),
     ('payload_start_m', 'inner end of the payload [m] (default: half the default length)'),
 )
+#: sim_node parameter -> the option that sets it.
+OPTION_OF = {
+    **{field: option_flag(field) for field, _ in _FLOAT_OPTIONS},
+    'kappa': '--kappa',
+    'height_m': '--height-m',
+    'num_modes': '--modes',
+    'modal_damping_ratios': '--modal-damping',
+}
 
 
-def add_beam_arguments(parser: argparse.ArgumentParser) -> None:
+def _range(name: str) -> str:
+    """Return the range of sim_node's parameter `name` for a help text."""
+    return row_range(PARAMS_BY_NAME[name])
+
+
+def add_beam_arguments(parser: argparse.ArgumentParser, modal_damping: bool = False) -> None:
     """Add the fork's geometry, material, payload and mode-count options to `parser`.
 
     Parameters
     ----------
     parser : argparse.ArgumentParser
         Parser to extend; `beam_spec_from_args` reads the options back.
+    modal_damping : bool, optional
+        Also add ``--modal-damping`` (the modes' damping ratios); default False (the model's).
     """
     section = parser.add_mutually_exclusive_group()
     section.add_argument(
         '--kappa',
         type=float,
         help=(
-            'deflection ratio [-]: static self-weight tip sag / length; sets the height '
-            f'(default {_DEFAULTS.kappa})'
+            'deflection ratio [-]: static self-weight tip sag / length; sets the height, in '
+            f"{_range('kappa')} (default {_DEFAULTS.kappa})"
         ),
     )
-    section.add_argument('--height-m', type=float, help='section height [m], > 0')
+    section.add_argument('--height-m', type=float,
+                         help=f"section height [m], > 0 and <= "
+                              f"{PARAMS_BY_NAME['height_m'].max_value:g}")
     for field, help_text in _FLOAT_OPTIONS:
-        flag = '--' + field.replace('_', '-')
-        parser.add_argument(flag, type=float, default=getattr(_DEFAULTS, field), help=help_text)
+        parser.add_argument(option_flag(field), type=float, default=getattr(_DEFAULTS, field),
+                            help=f'{help_text}, in {_range(field)}')
     parser.add_argument(
         '--modes',
         dest='num_modes',
         type=int,
         default=_DEFAULTS.num_modes,
-        help='number of assumed cantilever modes',
+        help=f"number of assumed cantilever modes, in {_range('num_modes')}",
     )
+    if modal_damping:
+        parser.add_argument('--modal-damping', type=float, nargs='+',
+                            default=list(_DEFAULTS.modal_damping_ratios), metavar='Z',
+                            help='damping ratio of each mode [-], one or one per mode, in '
+                                 f"{_range('modal_damping_ratios')} "
+                                 f'(default {_DEFAULTS.modal_damping_ratios[0]})')
 
 
 def beam_spec_from_args(args: argparse.Namespace) -> BeamSpec:
@@ -72,15 +98,18 @@ def beam_spec_from_args(args: argparse.Namespace) -> BeamSpec:
     Raises
     ------
     flexlink_sim.errors.BeamConfigError
-        If an option is out of range (the message starts with the field name).
+        If an option is outside its sim_node parameter range or the model refuses it; the
+        message starts with the option, then the parameter, e.g.
+        ``--kappa: kappa must be >= 0.001 and <= 0.3, got 5.0``.
     """
-    height_m = 0.0
-    if args.height_m is not None:
-        # 0.0 means "derive from kappa" in BeamSpec; on the command line it is an error.
-        height_m = checked_range('height_m', args.height_m, 'm', above=0.0)
-    return BeamSpec(
-        height_m=height_m,
-        kappa=_DEFAULTS.kappa if args.kappa is None else args.kappa,
-        num_modes=args.num_modes,
-        **{field: getattr(args, field) for field, _ in _FLOAT_OPTIONS},
-    )
+    fields: dict[str, object] = {field: getattr(args, field) for field, _ in _FLOAT_OPTIONS}
+    fields['num_modes'] = args.num_modes
+    if args.kappa is not None:
+        fields['kappa'] = args.kappa
+    if getattr(args, 'modal_damping', None) is not None:
+        fields['modal_damping_ratios'] = tuple(args.modal_damping)
+    with options_named(OPTION_OF):
+        if args.height_m is not None:
+            # 0.0 means "derive from kappa" in sim_node; on the command line it is an error.
+            fields['height_m'] = checked_range('height_m', args.height_m, 'm', above=0.0)
+        return beam_spec_from_config(SimConfig(**fields))

@@ -1,14 +1,16 @@
-"""Pieces every flexlink CLI shares: one-line errors and figure files."""
+"""Pieces every flexlink CLI shares: one-line errors that name the option, and figure files."""
 
 import argparse
 import os
-from collections.abc import Iterator
+import re
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
 from flexlink_shaper.errors import FlexlinkError
+from flexlink_shaper.param_table import ParamSpec
 
 
 class OneLineArgumentParser(argparse.ArgumentParser):
@@ -44,6 +46,45 @@ def one_line_errors(
     except OSError as err:
         msg = f'{prog}: error: cannot write {target.path}: {err}'
         raise SystemExit(msg) from None
+
+
+#: The parameter a core message starts with (``frequencies_hz`` of ``frequencies_hz[1] must ...``).
+_PARAMETER = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+
+
+def row_range(row: ParamSpec) -> str:
+    """Return the inclusive range of a node parameter row for a help text, e.g. ``[0.05, 20]``."""
+    return f'[{row.min_value:g}, {row.max_value:g}]'
+
+
+def option_flag(name: str) -> str:
+    """Return the option spelling of a parameter name: ``length_m`` -> ``--length-m``."""
+    return '--' + name.replace('_', '-')
+
+
+@contextmanager
+def options_named(option_of: Mapping[str, str]) -> Iterator[None]:
+    """Start the message of a FlexlinkError with the option that set the parameter it names.
+
+    The cores validate and their messages start with the parameter name, e.g.
+    ``kappa must be >= 0.001 and <= 0.3, got 5.0``; inside this block that error becomes the
+    same class with ``--kappa: kappa must be ...`` when `option_of` maps ``kappa`` to
+    ``--kappa``. Errors about other names pass unchanged.
+
+    Raises
+    ------
+    FlexlinkError
+        The error raised in the block, its message prefixed with the option if it has one.
+    """
+    try:
+        yield
+    except FlexlinkError as err:
+        name = _PARAMETER.match(str(err))
+        option = option_of.get(name.group(0)) if name else None
+        if option is None:
+            raise
+        msg = f'{option}: {err}'
+        raise type(err)(msg) from None
 
 
 def save_figure(figure: Any, path: str | os.PathLike[str], dpi: int = 120,

@@ -19,6 +19,10 @@ frequency schedule (``schedule: true``, `flexlink_shaper.scheduled`): its modes 
 critical acceleration (`flexlink_tools.simulation.model_schedule`); ``shaper_type`` ZV,
 ``frequencies_hz`` the frequencies at rest and ``damping_ratios`` the fork's modal damping.
 Every other parameter keeps its default. An existing file is kept unless ``--force``.
+
+The fork options are held to the ranges of sim_node's parameters of the same names (``--help``
+shows them; `beam_args`); a value outside ends the command with one line naming the option and
+the range, and exit status 1.
 """
 
 import argparse
@@ -30,8 +34,8 @@ from pathlib import Path
 from typing import TypedDict
 
 import numpy as np
-from beam_args import OneLineArgumentParser, add_beam_arguments, beam_spec_from_args
-from cli_common import one_line_errors, save_figure
+from beam_args import add_beam_arguments, beam_spec_from_args
+from cli_common import OneLineArgumentParser, one_line_errors, save_figure
 from flexlink_shaper.config import ShaperConfig, params_yaml
 from flexlink_shaper.schedule import FrequencySchedule
 from flexlink_shaper.shapers import ShaperType

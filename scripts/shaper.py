@@ -20,15 +20,10 @@ from collections.abc import Sequence
 from typing import TypedDict
 
 import numpy as np
-from cli_common import one_line_errors, save_figure
+from cli_common import OneLineArgumentParser, one_line_errors, save_figure
 from flexlink_shaper.sensitivity import residual_vibration
 from flexlink_shaper.shapers import insensitivity_band_hz
-from shaper_args import (
-    OneLineArgumentParser,
-    ShaperOptions,
-    add_shaper_arguments,
-    shaper_from_args,
-)
+from shaper_args import ShaperOptions, add_shaper_arguments, shaper_from_args
 
 #: The plot spans f / f_design from 0 to this factor times the highest design ratio, and at
 #: least to _PLOT_MIN_RATIO, past the first lobe above a single-mode band [-].

@@ -9,10 +9,16 @@ through the core, which does all the validation. Its errors name the option and 
 import argparse
 from dataclasses import dataclass
 
-from cli_common import OneLineArgumentParser  # noqa: F401 (re-exported)
+from cli_common import OneLineArgumentParser, options_named  # noqa: F401 (re-exported)
 from flexlink_shaper.config import ShaperConfig
-from flexlink_shaper.errors import ShaperConfigError
-from flexlink_shaper.shapers import Shaper, ShaperType, design_multimode
+from flexlink_shaper.shapers import (
+    DAMPING_RATIO_BOUNDS,
+    FREQUENCY_BOUNDS_HZ,
+    VIBRATION_TOLERANCE_BOUNDS,
+    Shaper,
+    ShaperType,
+    design_multimode,
+)
 
 _DEFAULTS = ShaperConfig()
 #: core parameter name -> option, to point an error message at what the user typed
@@ -64,15 +70,15 @@ def add_shaper_arguments(parser: argparse.ArgumentParser) -> None:
                              f'(default {_DEFAULTS.shaper_type})')
     parser.add_argument('--frequency-hz', type=float, nargs='+',
                         default=list(_DEFAULTS.frequencies_hz), metavar='F',
-                        help='design frequency of each mode [Hz], > 0 (default: '
-                             f"{_DEFAULTS.frequencies_hz[0]}, the paper's fork)")
+                        help=f'design frequency of each mode, in {FREQUENCY_BOUNDS_HZ} '
+                             f"(default: {_DEFAULTS.frequencies_hz[0]}, the paper's fork)")
     parser.add_argument('--damping', type=float, nargs='+',
                         default=list(_DEFAULTS.damping_ratios), metavar='D',
-                        help='damping ratio [-], 0 <= D < 1, one or one per frequency '
-                             f'(default {_DEFAULTS.damping_ratios[0]})')
+                        help=f'damping ratio, in {DAMPING_RATIO_BOUNDS}, one or one per '
+                             f'frequency (default {_DEFAULTS.damping_ratios[0]})')
     parser.add_argument('--tolerance', type=float, default=_DEFAULTS.vibration_tolerance,
                         metavar='V',
-                        help='EI-family vibration tolerance [-], 0 < V < 1 '
+                        help=f'EI-family vibration tolerance, in {VIBRATION_TOLERANCE_BOUNDS} '
                              f'(default {_DEFAULTS.vibration_tolerance})')
 
 
@@ -95,13 +101,8 @@ def shaper_from_args(args: argparse.Namespace) -> ShaperOptions:
         If the core refuses a value; the message starts with the option, then the core's
         message, e.g. ``--damping: damping_ratios[0] must be in [0.0, 1.0) [-], got 1.0``.
     """
-    try:
+    with options_named(_OPTION_OF):
         shaper = design_multimode(args.type, args.frequency_hz, args.damping, args.tolerance)
-    except ShaperConfigError as err:
-        name = str(err).split(' ', 1)[0].split('[', 1)[0]
-        option = _OPTION_OF.get(name)
-        msg = f'{option}: {err}' if option else str(err)
-        raise ShaperConfigError(msg) from None
     n = len(args.frequency_hz)
     return ShaperOptions(
         types=tuple(args.type) * (n if len(args.type) == 1 else 1),

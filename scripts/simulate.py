@@ -22,10 +22,17 @@ shaper_node -> sim_node. The shaper options are those of ``flexlink shaper`` exc
 ``--type`` defaults to ``none`` (no shaper); the fork options are those of ``flexlink modes``,
 plus ``--modal-damping`` for the modes' damping ratios (``--damping`` is the shaper's).
 
+Each option is held to the range of the node parameter it stands for: the move and
+``--command-rate-hz`` to the command generator's table, the fork and ``--sim-rate-hz`` to
+sim_node's, the shaper to the shaper core's bounds. A run holds at most
+`flexlink_tools.simulation.MAX_RUN_SAMPLES` samples of its faster stream (memory), which bounds
+``--duration-s`` (10000 s at the default rates). An option out of range ends the command with
+one line that names it and its range, and exit status 1.
+
 With ``--json`` one object is printed; its keys carry their units: ``residual_p2p_m``
 (peak-to-peak of tip - final static over the 10 s after the shaped move has reached its
-final value, a velocity trim included), ``final_static_tip_m``, ``shaper_duration_s``, ``freq_ratio_min`` and
-``freq_ratio_max`` (of ω₁(a)/ω₁,b over the run), ``peak_tip_deflection_m``,
+final value, a velocity trim included), ``final_static_tip_m``, ``shaper_duration_s``,
+``freq_ratio_min`` and ``freq_ratio_max`` (of ω₁(a)/ω₁,b over the run), ``peak_tip_deflection_m``,
 ``peak_excursion_m``, ``settling_time_s`` (null if not settled within the run),
 ``settling_band_m``, ``window_start_s``, ``window_end_s``, ``command_end_s``, ``duration_s``,
 ``shaper_type``, ``design_frequencies_hz``, ``base_frequencies_hz``, ``frequency_range_hz``,
@@ -43,20 +50,29 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from beam_args import OneLineArgumentParser, add_beam_arguments, beam_spec_from_args
-from cli_common import one_line_errors, save_figure
-from flexlink_shaper.errors import FlexlinkError, ShaperConfigError
+from beam_args import add_beam_arguments, beam_spec_from_args
+from cli_common import (
+    OneLineArgumentParser,
+    one_line_errors,
+    options_named,
+    row_range,
+    save_figure,
+)
+from flexlink_shaper.errors import ShaperConfigError
 from flexlink_shaper.schedule import FREQUENCIES_NAME, FrequencySchedule
 from flexlink_shaper.shapers import design_multimode
 from flexlink_sim.beam import BeamModel
-from flexlink_sim.beam_spec import BeamSpec
+from flexlink_sim.config import PARAMS_BY_NAME as SIM_ROWS
 from flexlink_tools.analysis import RunMetrics
+from flexlink_tools.generator_config import PARAMS as GENERATOR_PARAMS
 from flexlink_tools.generator_config import GeneratorConfig
 from flexlink_tools.profiles import Profile, ProfileKind
 from flexlink_tools.simulation import (
     DEFAULT_COMMAND_RATE_HZ,
     DEFAULT_SIM_RATE_HZ,
     SimulationRun,
+    check_rates,
+    max_duration_s,
     model_schedule,
     run_pipeline,
 )
@@ -64,6 +80,25 @@ from shaper_args import ShaperOptions, add_shaper_arguments, shaper_from_args
 
 PROG = 'flexlink simulate'
 _GENERATOR = GeneratorConfig()  # the command generator's defaults: the paper's Fig. 7 ramp
+#: the parameter rows whose ranges the move and run options take (help texts)
+_ROWS = {**{row.name: row for row in GENERATOR_PARAMS},
+         'publish_rate_hz': SIM_ROWS['publish_rate_hz']}
+#: command generator parameter or `run_pipeline` argument -> the option that sets it
+_OPTION_OF = {
+    'profile': '--profile',
+    'accel_mps2': '--accel-mps2',
+    'ramp_s': '--ramp-s',
+    'hold_s': '--hold-s',
+    'rate_hz': '--command-rate-hz',
+    'command_rate_hz': '--command-rate-hz',
+    'sim_rate_hz': '--sim-rate-hz',
+    'duration_s': '--duration-s',
+}
+
+
+def _range(name: str) -> str:
+    """Return the range of a command generator or sim_node parameter, for a help text."""
+    return row_range(_ROWS[name])
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -74,12 +109,15 @@ def build_parser() -> argparse.ArgumentParser:
     move.add_argument('--profile', choices=[k.value for k in ProfileKind],
                       default=_GENERATOR.profile, help=f'default {_GENERATOR.profile}')
     move.add_argument('--accel-mps2', type=float, default=_GENERATOR.accel_mps2, metavar='A',
-                      help='plateau acceleration [m/s^2], > 0 toward the tip '
-                           f'(default {_GENERATOR.accel_mps2}, about 1.08 g)')
+                      help='plateau acceleration [m/s^2], > 0 toward the tip, in '
+                           f"{_range('accel_mps2')} (default {_GENERATOR.accel_mps2}, about "
+                           '1.08 g)')
     move.add_argument('--ramp-s', type=float, default=_GENERATOR.ramp_s,
-                      help=f'ramp duration [s], 0 for steps (default {_GENERATOR.ramp_s})')
+                      help=f"ramp duration [s], 0 for steps, in {_range('ramp_s')} "
+                           f'(default {_GENERATOR.ramp_s})')
     move.add_argument('--hold-s', type=float, default=_GENERATOR.hold_s,
-                      help=f'plateau duration of the trapezoid [s] (default {_GENERATOR.hold_s})')
+                      help=f"plateau duration of the trapezoid [s], in {_range('hold_s')} "
+                           f'(default {_GENERATOR.hold_s})')
     shaper = parser.add_argument_group(
         'shaper (as flexlink shaper, but --type defaults to none: no shaper)')
     add_shaper_arguments(shaper)
@@ -97,39 +135,38 @@ def build_parser() -> argparse.ArgumentParser:
                        help='schedule_velocity_trim false: no velocity trim (shortest tail, '
                             'velocity off after the move)')
     beam = parser.add_argument_group('fork (as flexlink modes)')
-    add_beam_arguments(beam)
-    beam.add_argument('--modal-damping', type=float, nargs='+',
-                      default=list(BeamSpec().modal_damping_ratios), metavar='Z',
-                      help='damping ratio of each mode [-], one or one per mode '
-                           f'(default {BeamSpec().modal_damping_ratios[0]})')
+    add_beam_arguments(beam, modal_damping=True)
     run = parser.add_argument_group('run')
+    longest_s = max_duration_s(DEFAULT_COMMAND_RATE_HZ, DEFAULT_SIM_RATE_HZ)
     run.add_argument('--duration-s', type=float,
-                     help='length of the run [s] (default: to the end of the residual window)')
+                     help=f'length of the run [s], > 0 and at most {longest_s:g} s at the '
+                          'default rates (a run holds every sample in memory; default: to the '
+                          'end of the residual window)')
     run.add_argument('--command-rate-hz', type=float, default=DEFAULT_COMMAND_RATE_HZ,
-                     help=f'controller sample rate [Hz] (default {DEFAULT_COMMAND_RATE_HZ})')
+                     help="controller sample rate [Hz], the command generator's rate_hz: > 0 "
+                          f"and <= {_ROWS['rate_hz'].max_value:g} "
+                          f'(default {DEFAULT_COMMAND_RATE_HZ})')
     run.add_argument('--sim-rate-hz', type=float, default=DEFAULT_SIM_RATE_HZ,
-                     help=f'simulator step rate [Hz] (default {DEFAULT_SIM_RATE_HZ})')
+                     help="simulator step rate [Hz], sim_node's publish_rate_hz: in "
+                          f"{_range('publish_rate_hz')} (default {DEFAULT_SIM_RATE_HZ})")
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--plot', metavar='FILE',
                         help='write a PNG: command, tip deflection and frequency ratio vs time')
     return parser
 
 
-def beam_model(args: argparse.Namespace) -> BeamModel:
-    """Return the fork the options describe, with ``--modal-damping`` as its damping.
+def profile_from_args(args: argparse.Namespace) -> Profile:
+    """Return the move the options describe, held to the command generator's parameter ranges.
 
     Raises
     ------
-    FlexlinkError
-        If the model refuses an option; a damping error names ``--modal-damping``.
+    ToolConfigError
+        If an option is outside its command generator row; the message names the option.
     """
-    spec = beam_spec_from_args(args)
-    try:
-        spec = dataclasses.replace(spec, modal_damping_ratios=tuple(args.modal_damping))
-    except FlexlinkError as err:
-        msg = f'--modal-damping: {err}'
-        raise type(err)(msg) from None
-    return BeamModel(spec)
+    with options_named(_OPTION_OF):
+        return GeneratorConfig(profile=args.profile, accel_mps2=args.accel_mps2,
+                               ramp_s=args.ramp_s, hold_s=args.hold_s,
+                               rate_hz=args.command_rate_hz).make_profile()
 
 
 def schedule_from_args(
@@ -305,15 +342,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args = build_parser().parse_args(argv)
     with one_line_errors(PROG, path=args.plot):
-        profile = Profile(ProfileKind(args.profile), args.accel_mps2, args.ramp_s, args.hold_s)
+        with options_named(_OPTION_OF):  # first, so that a rate error states the whole range
+            check_rates(args.command_rate_hz, args.sim_rate_hz)
+        profile = profile_from_args(args)
         options = shaper_from_args(args)
-        model = beam_model(args)
+        model = BeamModel(beam_spec_from_args(args))
         schedule = schedule_from_args(args, model, len(options.frequencies_hz))
         if schedule is not None:
             options = scheduled_options(options, schedule)
-        run = run_pipeline(model, profile, options.shaper, duration_s=args.duration_s,
-                           command_rate_hz=args.command_rate_hz, sim_rate_hz=args.sim_rate_hz,
-                           schedule=schedule, velocity_trim=args.velocity_trim)
+        with options_named(_OPTION_OF):
+            run = run_pipeline(model, profile, options.shaper, duration_s=args.duration_s,
+                               command_rate_hz=args.command_rate_hz,
+                               sim_rate_hz=args.sim_rate_hz, schedule=schedule,
+                               velocity_trim=args.velocity_trim)
         result = summary(model, options, run)
         if args.plot:
             types = ', '.join(sorted(set(options.types)))

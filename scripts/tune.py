@@ -34,8 +34,7 @@ from pathlib import Path
 
 import numpy as np
 from analyze import STATE, add_bag_arguments, analyze_bag
-from beam_args import OneLineArgumentParser
-from cli_common import one_line_errors
+from cli_common import OneLineArgumentParser, one_line_errors, options_named
 from flexlink_shaper.config import ShaperConfig
 from flexlink_shaper.config import params_yaml as config_yaml
 from flexlink_shaper.schedule import (
@@ -43,7 +42,8 @@ from flexlink_shaper.schedule import (
     fit_schedule,
     symmetric_accelerations_mps2,
 )
-from flexlink_shaper.shapers import ShaperType
+from flexlink_shaper.shapers import VIBRATION_TOLERANCE_BOUNDS, ShaperType
+from flexlink_shaper.validation import checked
 from flexlink_tools.bag_reader import link_state_arrays, match_topics, read_bag
 from flexlink_tools.simulation import SCHEDULE_POINTS
 from flexlink_tools.tuning import (
@@ -124,7 +124,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--force', action='store_true', help='overwrite an existing output')
     parser.add_argument('--tolerance', type=float, default=DEFAULT_TOLERANCE, metavar='V',
                         help='residual vibration allowed over the frequency range, relative '
-                             f'to no shaping [-] (default {DEFAULT_TOLERANCE})')
+                             f'to no shaping, in {VIBRATION_TOLERANCE_BOUNDS}; also the EI '
+                             f"family's vibration_tolerance (default {DEFAULT_TOLERANCE})")
     parser.add_argument('--schedule', action='store_true',
                         help="shape with ZV on a frequency schedule fitted to the run's "
                              'link_state instead')
@@ -133,6 +134,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         msg = f'{PROG}: error: {args.output} exists; pass --force to overwrite it'
         raise SystemExit(msg)
     with one_line_errors(PROG, path=args.output):
+        with options_named({'vibration_tolerance': '--tolerance'}):  # before reading the bag
+            checked('vibration_tolerance', args.tolerance, VIBRATION_TOLERANCE_BOUNDS)
         _, analysis = analyze_bag(args)
         m = analysis.metrics
         identified = () if analysis.fit is None else analysis.fit.modes

@@ -109,9 +109,41 @@ def test_plot_writes_png(tmp_path):
     ],
 )
 def test_bad_input_fails_with_one_line_and_no_traceback(args, needle):
-    done = run_modes('--json', *args)
+    assert needle in one_line_error(run_modes('--json', *args))
+
+
+def one_line_error(done: subprocess.CompletedProcess[str]) -> str:
+    """Return the error line of a failed run, after checking it is the only output."""
     assert done.returncode != 0
     assert done.stdout == ''
     assert 'Traceback' not in done.stderr
     assert done.stderr.count('\n') == 1, done.stderr
-    assert needle in done.stderr
+    return done.stderr
+
+
+@pytest.mark.parametrize(
+    ('args', 'texts'),
+    [
+        # used to be accepted and print a 9 m sag on the 1.8 m fork
+        (('--kappa', '5'), ('--kappa', '>= 0.001 and <= 0.3', 'got 5.0')),
+        (('--kappa', '0.0001'), ('--kappa', '>= 0.001 and <= 0.3')),
+        (('--length-m', '25'), ('--length-m', '<= 20.0 m')),
+        (('--height-m', '1'), ('--height-m', '<= 0.5 m')),
+        (('--youngs-modulus-pa', '1e3'), ('--youngs-modulus-pa', '>= 1000000.0 Pa')),
+        (('--density-kgpm3', '3e4'), ('--density-kgpm3', '<= 25000.0 kg/m^3')),
+        (('--gravity-mps2', '40'), ('--gravity-mps2', '<= 30.0 m/s^2')),
+        (('--payload-kg', '2000'), ('--payload-kg', '<= 1000.0 kg')),
+        (('--modes', '21'), ('--modes', '<= 20')),
+    ],
+)
+def test_sim_node_ranges_bound_the_fork_options(args, texts):
+    line = one_line_error(run_modes('--json', *args))
+    for text in texts:
+        assert text in line
+
+
+def test_the_range_ends_are_accepted():
+    """kappa = 0.3, sim_node's upper bound, is a valid fork: its sag is kappa L."""
+    done = run_modes('--json', '--kappa', '0.3')
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)['static_tip_deflection_m'] == pytest.approx(0.3 * 1.8, rel=0.02)

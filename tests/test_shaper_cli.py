@@ -65,6 +65,8 @@ def test_table_has_units_and_the_band():
     (('--frequency-hz', '-1.5'), '--frequency-hz'),
     (('--frequency-hz', 'nan'), '--frequency-hz'),
     (('--frequency-hz', 'abc'), '--frequency-hz'),
+    (('--frequency-hz', '1e12'), '--frequency-hz: frequencies_hz[0] must be in (0.0, 1000.0]'),
+    (('--frequency-hz', '1.46', '1000.5'), '--frequency-hz: frequencies_hz[1] must be in'),
     (('--damping', '1.0'), '--damping'),
     (('--damping', '-0.1'), '--damping'),
     (('--tolerance', '0'), '--tolerance'),
@@ -98,3 +100,13 @@ def test_unwritable_plot_is_a_one_line_error(tmp_path):
     done = run_shaper('--plot', str(tmp_path / 'missing' / 'x.png'))
     assert done.returncode == 1
     assert 'Traceback' not in done.stderr and 'cannot write' in done.stderr
+
+
+def test_the_highest_frequency_is_designed_not_collapsed():
+    """At the 1 kHz bound ZV is still two impulses half a period apart (1e12 Hz used to give
+    the identity: every impulse within the merge tolerance of the first)."""
+    done = run_shaper('--type', 'zv', '--frequency-hz', '1000', '--json')
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result['amplitudes'] == pytest.approx([0.5, 0.5], abs=1e-12)
+    assert result['times_s'] == pytest.approx([0.0, 0.5e-3], abs=1e-15)

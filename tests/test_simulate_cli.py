@@ -73,7 +73,7 @@ def test_summary_and_plot(tmp_path):
 
 
 @pytest.mark.parametrize(('args', 'text'), [
-    (('--accel-mps2', '200'), 'critical acceleration'),
+    (('--accel-mps2', '99'), 'critical acceleration'),  # in the generator's range, > 96.3
     (('--duration-s', '3'), 'does not cover'),
     (('--modal-damping', '2'), '--modal-damping'),
     (('--type', 'zv', '--damping', '1.0'), '--damping'),
@@ -81,9 +81,47 @@ def test_summary_and_plot(tmp_path):
     (('--plot', '/nonexistent/dir/run.png'), 'cannot write'),
 ])
 def test_bad_input_is_one_line_without_traceback(args, text):
-    done = run_simulate(*args)
+    assert text in one_line_error(run_simulate(*args))
+
+
+def one_line_error(done: subprocess.CompletedProcess[str]) -> str:
+    """Return the error line of a failed run, after checking it is the only output."""
     assert done.returncode != 0
-    assert 'Traceback' not in done.stderr
-    assert len(done.stderr.strip().splitlines()) == 1
-    assert text in done.stderr
     assert done.stdout == ''
+    assert 'Traceback' not in done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    return lines[0]
+
+
+@pytest.mark.parametrize(('args', 'texts'), [
+    # used to end in a numpy MemoryError traceback (1e11 command samples)
+    (('--duration-s', '1e9'), ('--duration-s', '<= 10000 s', '5,000,000 samples')),
+    (('--duration-s', '2e4', '--sim-rate-hz', '1000'), ('--duration-s', '<= 5000 s')),
+    (('--duration-s', '9e4', '--sim-rate-hz', '1', '--command-rate-hz', '1'),
+     ('--duration-s', '<= 86400 s', "command generator's duration_s")),
+    (('--duration-s', '0'), ('--duration-s', '> 0 s')),
+    # a shaper lasting days makes the default run too long: the option to set is named
+    (('--type', 'zv', '--frequency-hz', '1e-6'), ('--duration-s', 'the default')),
+    (('--sim-rate-hz', '1e6'), ('--sim-rate-hz', '>= 1.0 Hz and <= 10000.0 Hz')),
+    (('--command-rate-hz', '0'), ('--command-rate-hz', '> 0.0 Hz and <= 10000.0 Hz')),
+    (('--command-rate-hz', '2e4'), ('--command-rate-hz', '<= 10000.0 Hz')),
+    (('--accel-mps2', '200'), ('--accel-mps2', '[-100.0, 100.0] [m/s^2]')),
+    (('--hold-s', '4000'), ('--hold-s', '[0.0, 3600.0] [s]')),
+    (('--kappa', '5'), ('--kappa', '>= 0.001 and <= 0.3')),
+    (('--modal-damping', '2'), ('--modal-damping', '<= 0.99')),
+    (('--type', 'zv', '--frequency-hz', '1e12'),
+     ('--frequency-hz', 'frequencies_hz[0]', '(0.0, 1000.0] [Hz]')),
+])
+def test_out_of_range_is_one_line_naming_the_option_and_range(args, texts):
+    line = one_line_error(run_simulate(*args))
+    assert line.startswith('flexlink simulate: error: ')
+    for text in texts:
+        assert text in line
+
+
+def test_a_long_run_within_the_bound_runs():
+    """100 s of the default run: well inside the sample bound, measured as usual."""
+    result = json_of('--duration-s', '100')
+    assert result['duration_s'] == pytest.approx(100.0)
+    assert result['window_end_s'] <= 100.0

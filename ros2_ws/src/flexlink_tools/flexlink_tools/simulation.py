@@ -38,6 +38,8 @@ from flexlink_shaper.schedule import FrequencySchedule, symmetric_accelerations_
 from flexlink_shaper.scheduled import ScheduledFilter
 from flexlink_shaper.shapers import Shaper
 from flexlink_sim.beam import BeamModel
+from flexlink_sim.config import PARAMS_BY_NAME as SIM_PARAMS
+from flexlink_sim.validation import checked_range
 
 from flexlink_tools.analysis import (
     RESIDUAL_WINDOW_S,
@@ -47,6 +49,7 @@ from flexlink_tools.analysis import (
     run_metrics,
 )
 from flexlink_tools.errors import ToolConfigError
+from flexlink_tools.generator_config import PARAMS as GENERATOR_PARAMS
 from flexlink_tools.profiles import Profile
 
 FloatArray = npt.NDArray[np.float64]
@@ -60,6 +63,20 @@ DEFAULT_SIM_RATE_HZ = 500.0
 #: The default run lasts this much beyond the residual window's end [s], so that the window
 #: is covered whatever the grids' rounding.
 DURATION_MARGIN_S = 0.1
+
+#: The most samples a run may take of its faster stream (the simulator's steps by default)
+#: [-]. Every sample is held in memory until the run is measured: per step its time, held
+#: acceleration, tip deflection, N natural frequencies, the 2N states and the temporaries, about
+#: (8 + 4N) float64 (docs/design/simulation.md), so 5e6 steps peak near 0.7 GB with the default
+#: two modes and 3.5 GB with the model's 20. At the default 500 Hz that is 10000 s: the command
+#: generator's longest plateau (its ``hold_s`` bound, 3600 s) fits, and it is far beyond the
+#: 10 s residual window a run is measured on.
+MAX_RUN_SAMPLES = 5_000_000
+_GENERATOR_PARAMS = {row.name: row for row in GENERATOR_PARAMS}
+_DURATION_ROW = _GENERATOR_PARAMS['duration_s']
+#: The longest run the command generator publishes (its ``duration_s`` bound) [s].
+_LONGEST_COMMAND_S = (math.inf if _DURATION_ROW.max_value is None
+                      else float(_DURATION_ROW.max_value))
 
 #: A shaping stage: (stamps [s] (m,), raw samples [m/s²] (m,)) -> shaped samples (m,).
 ShapeStage = Callable[[FloatArray, FloatArray], FloatArray]
@@ -83,6 +100,74 @@ def period_ns(rate_hz: float, name: str) -> int:
         msg = f'{name} must be finite and > 0 (period >= 1 ns) [Hz], got {rate_hz!r}'
         raise ToolConfigError(msg)
     return round(NS_PER_S / rate_hz)
+
+
+def check_rates(command_rate_hz: float, sim_rate_hz: float) -> None:
+    """Check the rates against the nodes' parameter tables.
+
+    `command_rate_hz` is the command generator's ``rate_hz`` (> 0 and within its ``PARAMS``
+    row), `sim_rate_hz` sim_node's ``publish_rate_hz`` (within its row), so that the twin never
+    runs a pipeline the nodes would refuse.
+
+    Raises
+    ------
+    ToolConfigError
+        If a rate is not finite or outside its row; the message starts with the argument name
+        and states the range.
+    """
+    rate_row = _GENERATOR_PARAMS['rate_hz']
+    checked_range('command_rate_hz', command_rate_hz, rate_row.unit, above=rate_row.min_value,
+                  at_most=rate_row.max_value, error=ToolConfigError)
+    sim_row = SIM_PARAMS['publish_rate_hz']
+    checked_range('sim_rate_hz', sim_rate_hz, sim_row.unit, at_least=sim_row.min_value,
+                  at_most=sim_row.max_value, error=ToolConfigError)
+
+
+def max_duration_s(command_rate_hz: float, sim_rate_hz: float) -> float:
+    """Return the longest run the twin accepts at these rates [s].
+
+    The command generator's ``duration_s`` bound, and at most `MAX_RUN_SAMPLES` periods of the
+    faster stream.
+
+    Raises
+    ------
+    ToolConfigError
+        If a rate is invalid (`period_ns`).
+    """
+    shortest_ns = min(period_ns(command_rate_hz, 'command_rate_hz'),
+                      period_ns(sim_rate_hz, 'sim_rate_hz'))
+    return min(_LONGEST_COMMAND_S, MAX_RUN_SAMPLES * shortest_ns / NS_PER_S)
+
+
+def check_duration(duration_s: float, command_rate_hz: float, sim_rate_hz: float,
+                   what: str = '') -> None:
+    """Check a run's length: finite, > 0 and at most `max_duration_s` at these rates.
+
+    Parameters
+    ----------
+    duration_s : float
+        Length of the run [s].
+    command_rate_hz, sim_rate_hz : float
+        Its rates [Hz], valid (`check_rates`).
+    what : str, optional
+        Where the duration came from, for the message (e.g. the default's rule).
+
+    Raises
+    ------
+    ToolConfigError
+        If the duration is out of range; the message starts with ``duration_s``, states the
+        range and, when the sample bound sets it, the reason.
+    """
+    longest_s = max_duration_s(command_rate_hz, sim_rate_hz)
+    valid = math.isfinite(duration_s) and 0.0 < duration_s <= longest_s
+    if not valid:
+        reason = (f' (a run holds at most {MAX_RUN_SAMPLES:,} samples of its faster stream in '
+                  f'memory; command_rate_hz {command_rate_hz:g}, sim_rate_hz {sim_rate_hz:g})'
+                  if longest_s < _LONGEST_COMMAND_S
+                  else " (the command generator's duration_s range)")
+        msg = (f'duration_s must be finite, > 0 s and <= {longest_s:g} s{reason}, got '
+               f'{duration_s!r}{what}')
+        raise ToolConfigError(msg)
 
 
 def model_schedule(
@@ -445,15 +530,20 @@ def run_pipeline(
     Raises
     ------
     ToolConfigError
-        If a rate or the duration is invalid.
+        If a rate is outside its node's range (`check_rates`) or the duration is invalid or
+        too long (`check_duration`: at most `MAX_RUN_SAMPLES` samples).
     flexlink_sim.errors.UnstableLinkError
         If a shaped command reaches the critical acceleration.
     AnalysisError
         If `duration_s` is too short for the residual window.
     """
     shaper = Shaper.identity() if shaper is None else shaper
+    check_rates(command_rate_hz, sim_rate_hz)
+    what = ''
     if duration_s is None:
         duration_s = default_duration_s(profile, shaper, command_rate_hz, schedule)
+        what = " (the default: to the end of the residual window, after the shaper's delay)"
+    check_duration(duration_s, command_rate_hz, sim_rate_hz, what)
     stamps_ns, raw = command_samples(profile, duration_s, command_rate_hz)
     stamps_s = stamps_ns / NS_PER_S
     delay_s = shaper.duration_s
