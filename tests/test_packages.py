@@ -48,6 +48,9 @@ THIRD_PARTY = {
 }
 #: Provided by the build type, needing no declaration.
 BUILD_TYPE_PROVIDES = {'setuptools'}
+#: Standard library in newer Pythons than this one (imported as a fallback there): zstd
+#: moved into the standard library as compression.zstd in Python 3.14.
+NEWER_STDLIB = {'compression'}
 #: Declared dependencies that no Python file of the package imports, and why they are needed.
 DECLARED_WITHOUT_IMPORT = {
     ('flexlink_msgs', 'std_msgs'): 'the .msg files use std_msgs/Header',
@@ -93,7 +96,7 @@ def needed_keys(name: str, files: list[Path]) -> dict[str, set[str]]:
     for path in files:
         shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
         for module in imports(path) - BUILD_TYPE_PROVIDES - {name}:
-            if module in sys.stdlib_module_names:
+            if module in sys.stdlib_module_names or module in NEWER_STDLIB:
                 continue
             key = THIRD_PARTY.get(module)
             if key is None:
