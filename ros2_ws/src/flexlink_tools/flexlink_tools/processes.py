@@ -11,6 +11,7 @@ import contextlib
 import os
 import signal
 import subprocess
+from collections.abc import Sequence
 from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
@@ -57,12 +58,15 @@ class RosProcess:
         File that receives stdout and stderr.
     env : mapping, optional
         Environment; default this process's.
+    prefix : sequence of str, optional
+        Command that runs the executable, e.g. ``('ip', 'netns', 'exec', 'host_b')``; it must
+        exec it (keep its pid), so that signals to the group reach the node.
     """
 
     def __init__(self, package: str, executable: str, ros_args: list[str], log_path: Path,
-                 env: dict[str, str] | None = None) -> None:
+                 env: dict[str, str] | None = None, prefix: Sequence[str] = ()) -> None:
         self.name = f'{package}/{executable}'
-        self.argv = [str(executable_path(package, executable))]
+        self.argv = [*prefix, str(executable_path(package, executable))]
         if ros_args:
             self.argv += ['--ros-args', *ros_args]
         self.log_path = log_path

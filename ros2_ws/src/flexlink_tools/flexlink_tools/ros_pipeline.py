@@ -10,10 +10,16 @@ not depend on the machine's speed: sim_node applies each command at its stamp (p
 recorder, shaper_node and sim_node first; the generator once they are connected, and its motion
 only once its own topic has all its subscribers (``wait_for_subscribers``). /clock is global,
 so runs go one after the other.
+
+Each process can run elsewhere (:class:`Placement`: a command prefix and environment);
+:func:`run_across_hosts` puts shaper_node on one network namespace and the rest on another,
+two "hosts" joined by a veth pair (:mod:`flexlink_tools.netns`).
 """
 
 from collections.abc import Callable, Mapping
+import dataclasses
 from dataclasses import dataclass, field
+import os
 from pathlib import Path
 import time
 
@@ -23,6 +29,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from flexlink_tools.errors import FlexlinkError
+from flexlink_tools.netns import call_in, TwoHosts
 from flexlink_tools.processes import RosProcess
 from geometry_msgs.msg import AccelStamped
 from rosgraph_msgs.msg import Clock
@@ -72,6 +79,22 @@ class RunSpec:
     sim: Mapping[str, object] = field(default_factory=dict)
     record_s: float = 12.0
     real_time_factor: float = 2.0
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where one process of a run runs.
+
+    Attributes
+    ----------
+    prefix : tuple of str
+        Command that runs the executable (it must exec it), e.g. ``ip netns exec NAME``.
+    env : mapping
+        Environment entries over this process's own.
+    """
+
+    prefix: tuple[str, ...] = ()
+    env: Mapping[str, str] = field(default_factory=dict)
 
 
 def _param_args(params: Mapping[str, object]) -> list[str]:
@@ -133,7 +156,8 @@ class _Graph:
 
 
 def run_closed_loop(spec: RunSpec, run_dir: Path,
-                    progress: Callable[[float], None] | None = None) -> Path:
+                    progress: Callable[[float], None] | None = None,
+                    placement: Mapping[str, Placement] | None = None) -> Path:
     """Run ``spec`` and return its bag folder ``run_dir / spec.name``.
 
     Parameters
@@ -144,6 +168,10 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
         Folder of the run's bags and process logs (created if missing).
     progress : callable, optional
         Called with the fraction done [-] while the run goes.
+    placement : mapping, optional
+        :class:`Placement` by executable name (``recorder``, ``shaper_node``, ``sim_node``,
+        ``command_generator``); default: here, with this process's environment. The calling
+        thread must see all of them (the graph and the clock are watched from it).
 
     Raises
     ------
@@ -159,8 +187,10 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
     procs: list[RosProcess] = []
 
     def start(package: str, exe: str, params: Mapping[str, object], extra: list[str]) -> None:
+        where = (placement or {}).get(exe, Placement())
         procs.append(RosProcess(package, exe, [*remap, *extra, *_param_args(params)],
-                                logs / f'{spec.name}-{exe}.log'))
+                                logs / f'{spec.name}-{exe}.log',
+                                env={**os.environ, **where.env}, prefix=where.prefix))
 
     def check() -> None:
         for proc in procs:
@@ -188,10 +218,12 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
                'lockstep_timeout_s': LOCKSTEP_TIMEOUT_S, **spec.sim}
         start('flexlink_sim', 'sim_node', sim, [])
         count = graph.node.count_subscribers
-        # cmd_accel: recorder and sim_node; the others: the recorder.
+        # cmd_accel: recorder and sim_node, and shaper_node publishing it; the others: the
+        # recorder.
         connected = graph.spin_until(
             lambda: count(f'{ns}/cmd_accel') >= 2 and count(f'{ns}/shaper_status') >= 1
-            and count(f'{ns}/link_state') >= 1, CONNECT_TIMEOUT_S, check)
+            and count(f'{ns}/link_state') >= 1
+            and graph.node.count_publishers(f'{ns}/cmd_accel') >= 1, CONNECT_TIMEOUT_S, check)
         if not connected:
             msg = f'{ns}: recorder, shaper_node and sim_node did not connect'
             raise PipelineError(msg)
@@ -227,3 +259,32 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
         msg = f'{ns}: the recorder exited with {status}:\n{procs[0].log()[-2000:]}'
         raise PipelineError(msg)
     return bag
+
+
+#: Executables of a run on the second host in :func:`run_across_hosts`; the rest on the first.
+SECOND_HOST_EXECUTABLES = frozenset({'shaper_node'})
+RUN_EXECUTABLES = ('recorder', 'shaper_node', 'sim_node', 'command_generator')
+# Across the hosts the graph connects in several seconds more than on one (a participant on the
+# other host is found in SPDP announcement rounds): sim_node, started first, must wait longer
+# for the first command, or its time would run free before the motion starts. The stream lasts
+# past the run's end (duration_s), so the timeout only ever bounds that first wait.
+CROSS_HOST_LOCKSTEP_TIMEOUT_S = 4 * LOCKSTEP_TIMEOUT_S  # wall time [s]
+
+
+def run_across_hosts(spec: RunSpec, run_dir: Path, hosts: TwoHosts, domain_id: int,
+                     progress: Callable[[float], None] | None = None) -> Path:
+    """:func:`run_closed_loop` with shaper_node on ``hosts.b``, the rest on ``hosts.a``.
+
+    Every process, and this one's graph watcher (in a thread inside ``hosts.a``), discovers
+    the others over the veth pair only (:meth:`TwoHosts.ros_env`), on ROS domain
+    ``domain_id``. Returns the bag folder; raises what :func:`run_closed_loop` raises.
+    """
+    def where(exe: str) -> Placement:
+        host = hosts.b if exe in SECOND_HOST_EXECUTABLES else hosts.a
+        return Placement(host.prefix, hosts.ros_env(host, domain_id))
+
+    placement = {exe: where(exe) for exe in RUN_EXECUTABLES}
+    spec = dataclasses.replace(
+        spec, sim={'lockstep_timeout_s': CROSS_HOST_LOCKSTEP_TIMEOUT_S, **spec.sim})
+    return call_in(hosts.a, hosts.ros_env(hosts.a, domain_id),
+                   lambda: run_closed_loop(spec, run_dir, progress, placement))
