@@ -20,9 +20,10 @@ import itertools
 import os
 import subprocess
 import threading
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TypeVar
+from unittest import mock
 
 from flexlink_tools.errors import FlexlinkError
 
@@ -163,20 +164,6 @@ class TwoHosts:
             raise NamespaceError('; '.join(errors))
 
 
-@contextlib.contextmanager
-def _environ(env: Mapping[str, str]) -> Iterator[None]:
-    saved = {k: os.environ.get(k) for k in env}
-    os.environ.update(env)
-    try:
-        yield
-    finally:
-        for key, value in saved.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
-
-
 def call_in(host: Host, env: Mapping[str, str], fn: Callable[[], T]) -> T:
     """Return ``fn()`` run in a thread inside ``host``'s network namespace.
 
@@ -205,7 +192,7 @@ def call_in(host: Host, env: Mapping[str, str], fn: Callable[[], T]) -> T:
         except BaseException as err:  # handed to the caller's thread
             outcome['error'] = err
 
-    with _env_lock, _environ(env):
+    with _env_lock, mock.patch.dict(os.environ, env):
         thread = threading.Thread(target=enter_and_call, name=f'netns-{host.name}')
         thread.start()
         thread.join()
