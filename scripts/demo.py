@@ -8,11 +8,15 @@ is command_generator -> shaper_node -> sim_node with the recorder on every topic
 (:mod:`flexlink_tools.ros_pipeline`), on simulated time, faster than real time. The bags are
 then analysed like ``scripts/flexlink analyze`` does, next to the pure-core twin of the same
 run (``scripts/flexlink simulate``), and checked against the paper's claims: EI leaves less
-than 10 % of the unshaped residual vibration, and less than ZV.
+than 10 % of the unshaped residual vibration, and less than ZV. With ``--two-hosts`` every case
+runs a second time across two network namespaces joined by a veth pair, shaper_node on one
+"host" and the rest on the other (:func:`flexlink_tools.ros_pipeline.run_across_hosts`), and
+its residual is shown next to the one-host figure.
 """
 
 import datetime
 import json
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +28,8 @@ from flexlink_sim.config import SimConfig, beam_model_from_config
 from flexlink_tools.analysis import analyze_run
 from flexlink_tools.errors import FlexlinkError
 from flexlink_tools.generator_config import GeneratorConfig
-from flexlink_tools.ros_pipeline import RunSpec, run_closed_loop
+from flexlink_tools.netns import NamespaceError, TwoHosts
+from flexlink_tools.ros_pipeline import RunSpec, run_across_hosts, run_closed_loop
 from flexlink_tools.simulation import run_pipeline
 from plot import plot_runs
 
@@ -33,6 +38,7 @@ EI_TOLERANCE = 0.001  # the paper's V for the two-hump EI shaper (sec. 5)
 PAPER_EI_MAX_RATIO = 0.10  # "less than 10 % of the original amplitude" (sec. 6)
 RESIDUAL_WINDOW_S = 10.0  # residual measured over 10 s after the shaped command settles [s]
 MARGIN_S = 0.5  # recorded beyond the window's end [s]
+TWO_HOSTS_DIR = 'two-hosts'  # run folder's subfolder of the bags recorded across two hosts
 
 
 @dataclass(frozen=True)
@@ -81,6 +87,9 @@ def main(argv: list[str] | None = None) -> int:
                         help='run folder to create (default runs/demo-<date>-<time>)')
     parser.add_argument('--real-time-factor', type=float, default=2.0,
                         help='simulated seconds per wall second (default 2)')
+    parser.add_argument('--two-hosts', action='store_true',
+                        help='also run every case across two network namespaces joined by a '
+                             'veth pair: shaper_node on one, the rest on the other (root only)')
     args = parser.parse_args(argv)
     if not args.real_time_factor > 0.0:
         parser.error(f'--real-time-factor must be > 0, got {args.real_time_factor}')
@@ -100,25 +109,60 @@ def main(argv: list[str] | None = None) -> int:
           f'{generator.accel_mps2} m/s^2 in {generator.ramp_s} s, then hold')
     print(f'  fork base frequencies {base_hz[0]:.4f} Hz, {base_hz[1]:.4f} Hz; '
           f'{record_s:.1f} s simulated per run at {args.real_time_factor}x real time')
+    hosts = None
+    if args.two_hosts:
+        try:
+            hosts = TwoHosts()
+        except NamespaceError as err:
+            msg = f'flexlink demo: --two-hosts: {err}'
+            raise SystemExit(msg) from None
+        print(f'  two hosts: network namespaces {hosts.a.name} ({hosts.a.address}: command '
+              f'generator, sim_node, recorder) and {hosts.b.name} ({hosts.b.address}: '
+              'shaper_node), joined by a veth pair')
     print(f'  writing to {out}')
     out.mkdir(parents=True)
     rows = []
+    total = len(runs) * (1 if hosts is None else 2)
     try:
-        for i, case in enumerate(runs, 1):
-            spec = RunSpec(case.name, shaper=case.shaper, record_s=record_s,
-                           real_time_factor=args.real_time_factor)
-            bag = run_closed_loop(spec, out, progress_bar(case.label, i, len(runs)))
-            if sys.stderr.isatty():
-                sys.stderr.write('\n')
-            analysis = analyze_run(load_run(bag).record)
-            shaper = build_shaper(ShaperConfig(**_config(case.shaper)))
-            twin = run_pipeline(model, profile, shaper)
-            rows.append((case, bag, shaper.duration_s, analysis.metrics, twin.metrics))
+        try:
+            for i, case in enumerate(runs, 1):
+                spec = RunSpec(case.name, shaper=case.shaper, record_s=record_s,
+                               real_time_factor=args.real_time_factor)
+                bag = run_closed_loop(spec, out, progress_bar(case.label, i, total))
+                _end_bar()
+                analysis = analyze_run(load_run(bag).record)
+                shaper = build_shaper(ShaperConfig(**_config(case.shaper)))
+                twin = run_pipeline(model, profile, shaper)
+                across = None
+                if hosts is not None:
+                    bar = progress_bar(f'{case.label}, two hosts', len(runs) + i, total)
+                    across = analyze_run(load_run(run_across_hosts(
+                        spec, out / TWO_HOSTS_DIR, hosts, _domain_id(), bar)).record).metrics
+                    _end_bar()
+                rows.append((case, bag, shaper.duration_s, analysis.metrics, twin.metrics,
+                             across))
+        finally:
+            if hosts is not None:
+                hosts.close()
     except FlexlinkError as err:
         sys.stderr.write('\n')
         msg = f'flexlink demo: {err}'
         raise SystemExit(msg) from None
     return report(out, rows)
+
+
+def _end_bar() -> None:
+    if sys.stderr.isatty():
+        sys.stderr.write('\n')
+
+
+def _domain_id() -> int:
+    """Return the ROS domain of this run: ROS_DOMAIN_ID, default 0."""
+    text = os.environ.get('ROS_DOMAIN_ID', '0')
+    if not text.isdigit():
+        msg = f'ROS_DOMAIN_ID must be a non-negative integer, got {text!r}'
+        raise FlexlinkError(msg)
+    return int(text)
 
 
 def _config(shaper_params: dict[str, object]) -> dict[str, object]:
@@ -129,20 +173,26 @@ def _config(shaper_params: dict[str, object]) -> dict[str, object]:
 def report(out: Path, rows: list) -> int:
     """Print the table, check the paper's claims, write the files; return the exit status."""
     none_m = rows[0][3].residual_p2p_m
+    two_hosts = rows[0][5] is not None
     lines = [f'{"case":<36}{"delay [s]":>10}{"residual [mm]":>15}{"vs none":>9}'
-             f'{"simulate [mm]":>15}{"w1/w1b range":>16}']
+             f'{"simulate [mm]":>15}{"w1/w1b range":>16}'
+             + (f'{"two hosts [mm]":>16}' if two_hosts else '')]
     summary = []
-    for case, bag, delay_s, live, twin in rows:
+    for case, bag, delay_s, live, twin, across in rows:
         ratio = live.residual_p2p_m / none_m
         lines.append(f'{case.label:<36}{delay_s:>10.3f}{1e3 * live.residual_p2p_m:>15.4f}'
                      f'{100 * ratio:>8.2f}%{1e3 * twin.residual_p2p_m:>15.4f}'
-                     f'{live.freq_ratio_min:>9.4f}-{live.freq_ratio_max:.4f}')
+                     f'{live.freq_ratio_min:>9.4f}-{live.freq_ratio_max:.4f}'
+                     + (f'{1e3 * across.residual_p2p_m:>16.4f}' if two_hosts else ''))
         summary.append({'case': case.name, 'label': case.label, 'bag': str(bag),
                         'shaper_duration_s': delay_s, 'residual_p2p_m': live.residual_p2p_m,
                         'ratio_to_unshaped': ratio,
                         'simulate_residual_p2p_m': twin.residual_p2p_m,
                         'freq_ratio_min': live.freq_ratio_min,
                         'freq_ratio_max': live.freq_ratio_max})
+        if two_hosts:
+            summary[-1].update(two_hosts_residual_p2p_m=across.residual_p2p_m,
+                               two_hosts_bag=str(out / TWO_HOSTS_DIR / case.name))
     by_name = {s['case']: s for s in summary}
     claims = [
         (f'EI leaves <= {100 * PAPER_EI_MAX_RATIO:.0f} % of the unshaped residual',
@@ -155,6 +205,11 @@ def report(out: Path, rows: list) -> int:
     lines += [f'  [{"ok" if held else "FAILED"}] {text}' for text, held in claims]
     lines.append(f'  ROS pipeline vs pure-core simulate: residuals agree within '
                  f'{100 * agree:.2f} %')
+    if two_hosts:
+        apart = max(abs(s['two_hosts_residual_p2p_m'] / s['residual_p2p_m'] - 1)
+                    for s in summary)
+        lines.append(f'  two hosts (shaper_node across a veth) vs one host: residuals agree '
+                     f'within {100 * apart:.2f} %')
     table = '\n'.join(lines)
     print()
     print(table)
@@ -167,7 +222,8 @@ def report(out: Path, rows: list) -> int:
         {'runs': summary, 'claims': [{'claim': t, 'held': h} for t, h in claims]}, indent=2))
     print()
     print('wrote:')
-    for path in [*(s['bag'] for s in summary), png, out / 'summary.txt', out / 'summary.json']:
+    bags = [s[key] for key in ('bag', 'two_hosts_bag') for s in summary if key in s]
+    for path in [*bags, png, out / 'summary.txt', out / 'summary.json']:
         print(f'  {path}')
     return 0 if all(held for _, held in claims) else 1
 
