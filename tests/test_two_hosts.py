@@ -125,7 +125,7 @@ def test_link_outage_falls_back_to_zero_and_resumes(hosts: TwoHosts, tmp_path: P
             link_up.set()
 
     def progress(fraction: float) -> None:
-        # Called by the watcher on the first host with the physics time done.
+        # The physics time done, as the run on the first host reports it.
         if not cut_at and fraction * RECORD_S >= OUTAGE_AT_S:
             cut_at.append(fraction)
             threading.Thread(target=outage, name='outage').start()

@@ -8,34 +8,23 @@ address (:meth:`TwoHosts.ros_env`). Taking one end of the veth down cuts the lin
 hosts; up restores it.
 
 A process enters a host through ``ip netns exec NAME`` (:attr:`Host.prefix`, which execs the
-command: same pid). Code of the calling process enters one in a thread of its own
-(:func:`call_in`): the network namespace belongs to each thread (setns(2)), and the threads,
-sockets and processes that thread creates are in it. Creating namespaces needs CAP_SYS_ADMIN
-(root); without it :class:`TwoHosts` raises :class:`NamespaceUnavailableError`.
+command: same pid). Creating namespaces needs CAP_SYS_ADMIN (root); without it
+:class:`TwoHosts` raises :class:`NamespaceUnavailableError`.
 """
 
 import contextlib
-import ctypes
 import itertools
 import os
 import subprocess
-import threading
-from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TypeVar
-from unittest import mock
 
 from flexlink_tools.errors import FlexlinkError
 
-T = TypeVar('T')
 SUBNET = '10.231.7'  # private /24 (RFC 1918 10/8) on the veth pair, nowhere else routed
 PREFIX_LEN = 24  # [bits]
 VETH = 'veth0'  # name of the veth end in each namespace (names are per namespace)
 IP_TIMEOUT_S = 10.0  # wall time allowed to one ``ip`` command [s]
-NETNS_DIR = '/var/run/netns'  # where ``ip netns add`` binds the namespaces (ip-netns(8))
-CLONE_NEWNET = 0x40000000  # setns(2) namespace type, <linux/sched.h>
 _counter = itertools.count()
-_env_lock = threading.Lock()
 
 
 class NamespaceError(FlexlinkError, OSError):
@@ -162,40 +151,3 @@ class TwoHosts:
                 errors.append(str(err))
         if errors:
             raise NamespaceError('; '.join(errors))
-
-
-def call_in(host: Host, env: Mapping[str, str], fn: Callable[[], T]) -> T:
-    """Return ``fn()`` run in a thread inside ``host``'s network namespace.
-
-    The process environment holds ``env`` meanwhile (rcl reads the discovery settings from it
-    at ``rclpy.init``); calls are serialised, and the caller waits for the thread.
-
-    Raises
-    ------
-    NamespaceError
-        If the thread cannot enter the namespace; whatever ``fn`` raises is raised here.
-    """
-    outcome: dict[str, object] = {}
-
-    def enter_and_call() -> None:
-        try:
-            fd = os.open(os.path.join(NETNS_DIR, host.name), os.O_RDONLY)
-            try:
-                libc = ctypes.CDLL(None, use_errno=True)
-                if libc.setns(fd, CLONE_NEWNET) != 0:
-                    err = ctypes.get_errno()
-                    msg = f'setns into {host.name}: {os.strerror(err)}'
-                    raise NamespaceError(msg)
-            finally:
-                os.close(fd)
-            outcome['value'] = fn()
-        except BaseException as err:  # handed to the caller's thread
-            outcome['error'] = err
-
-    with _env_lock, mock.patch.dict(os.environ, env):
-        thread = threading.Thread(target=enter_and_call, name=f'netns-{host.name}')
-        thread.start()
-        thread.join()
-    if 'error' in outcome:
-        raise outcome['error']  # type: ignore[misc]
-    return outcome['value']  # type: ignore[return-value]

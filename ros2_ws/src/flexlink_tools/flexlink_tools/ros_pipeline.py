@@ -19,8 +19,12 @@ two "hosts" joined by a veth pair (:mod:`flexlink_tools.netns`).
 from collections.abc import Callable, Mapping
 import dataclasses
 from dataclasses import dataclass, field
+import json
 import os
 from pathlib import Path
+import signal
+import subprocess
+import sys
 import time
 
 import rclpy
@@ -29,7 +33,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from flexlink_tools.errors import FlexlinkError
-from flexlink_tools.netns import call_in, TwoHosts
+from flexlink_tools.netns import TwoHosts
 from flexlink_tools.processes import RosProcess
 from geometry_msgs.msg import AccelStamped
 from rosgraph_msgs.msg import Clock
@@ -271,20 +275,99 @@ RUN_EXECUTABLES = ('recorder', 'shaper_node', 'sim_node', 'command_generator')
 CROSS_HOST_LOCKSTEP_TIMEOUT_S = 4 * LOCKSTEP_TIMEOUT_S  # wall time [s]
 
 
+STOP_TIMEOUT_S = 30.0  # wall time the run on the first host gets to stop its processes [s]
+
+
 def run_across_hosts(spec: RunSpec, run_dir: Path, hosts: TwoHosts, domain_id: int,
                      progress: Callable[[float], None] | None = None) -> Path:
     """:func:`run_closed_loop` with shaper_node on ``hosts.b``, the rest on ``hosts.a``.
 
-    Every process, and this one's graph watcher (in a thread inside ``hosts.a``), discovers
-    the others over the veth pair only (:meth:`TwoHosts.ros_env`), on ROS domain
-    ``domain_id``. Returns the bag folder; raises what :func:`run_closed_loop` raises.
+    Every process discovers the others over the veth pair only (:meth:`TwoHosts.ros_env`), on
+    ROS domain ``domain_id``. The run itself, with its graph watcher, goes in a child process
+    on ``hosts.a`` (``python -m flexlink_tools.ros_pipeline JOB``): a DDS participant must be
+    created in a process that has seen only that namespace, since Fast DDS keeps the network
+    interfaces it found first for the whole process. The child reports its progress and
+    result as JSON lines; its stderr goes to ``<run_dir>/logs/<name>-run.log``.
+
+    Returns the bag folder; raises :class:`PipelineError` for what :func:`run_closed_loop`
+    raises in the child, or if the child fails otherwise.
     """
     def where(exe: str) -> Placement:
         host = hosts.b if exe in SECOND_HOST_EXECUTABLES else hosts.a
         return Placement(host.prefix, hosts.ros_env(host, domain_id))
 
-    placement = {exe: where(exe) for exe in RUN_EXECUTABLES}
     spec = dataclasses.replace(
         spec, sim={'lockstep_timeout_s': CROSS_HOST_LOCKSTEP_TIMEOUT_S, **spec.sim})
-    return call_in(hosts.a, hosts.ros_env(hosts.a, domain_id),
-                   lambda: run_closed_loop(spec, run_dir, progress, placement))
+    logs = run_dir / 'logs'
+    logs.mkdir(parents=True, exist_ok=True)
+    job = logs / f'{spec.name}-run.json'
+    job.write_text(json.dumps({
+        'spec': dataclasses.asdict(spec), 'run_dir': str(run_dir),
+        'placement': {exe: dataclasses.asdict(where(exe)) for exe in RUN_EXECUTABLES}}))
+    log_path = logs / f'{spec.name}-run.log'
+    result: dict[str, str] = {}
+    with log_path.open('wb') as log:
+        child = subprocess.Popen(
+            [*hosts.a.prefix, sys.executable, '-m', 'flexlink_tools.ros_pipeline', str(job)],
+            stdout=subprocess.PIPE, stderr=log, text=True, start_new_session=True,
+            env={**os.environ, **hosts.ros_env(hosts.a, domain_id)})
+        try:
+            assert child.stdout is not None
+            for line in child.stdout:
+                report = _json_object(line)
+                if 'progress' in report and progress is not None:
+                    progress(float(report['progress']))
+                elif 'bag' in report or 'error' in report:
+                    result = report
+            child.wait()
+        finally:
+            if child.poll() is None:  # interrupted here: the child stops its processes
+                os.killpg(child.pid, signal.SIGINT)
+                try:
+                    child.wait(timeout=STOP_TIMEOUT_S)
+                except subprocess.TimeoutExpired:
+                    os.killpg(child.pid, signal.SIGKILL)
+                    child.wait()
+    if 'bag' in result:
+        return Path(result['bag'])
+    msg = result.get('error') or (f'{spec.name}: the run on {hosts.a.name} exited with '
+                                  f'{child.returncode}:\n{log_path.read_text()[-2000:]}')
+    raise PipelineError(msg)
+
+
+def _json_object(line: str) -> dict[str, str]:
+    """Return the JSON object on a line, or {} for any other line of the child's stdout."""
+    try:
+        value = json.loads(line)
+    except ValueError:
+        return {}
+    return value if isinstance(value, dict) else {}
+
+
+def _run_job(job_path: str) -> int:
+    """Run the job file of :func:`run_across_hosts`; report on stdout as JSON lines."""
+    job = json.loads(Path(job_path).read_text())
+    placement = {exe: Placement(tuple(p['prefix']), p['env'])
+                 for exe, p in job['placement'].items()}
+    shown = [-1.0]
+
+    def report(**entry: object) -> None:
+        print(json.dumps(entry), flush=True)
+
+    def progress(fraction: float) -> None:
+        if fraction != shown[0]:
+            shown[0] = fraction
+            report(progress=fraction)
+
+    try:
+        bag = run_closed_loop(RunSpec(**job['spec']), Path(job['run_dir']), progress,
+                              placement)
+    except FlexlinkError as err:
+        report(error=str(err))
+        return 1
+    report(bag=str(bag))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(_run_job(sys.argv[1]))
