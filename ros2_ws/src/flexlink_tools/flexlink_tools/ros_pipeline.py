@@ -43,7 +43,12 @@ SIM_START_S = 1.0  # sim_node's first simulated instant [s] (ROS reads 0 as "uns
 CONNECT_TIMEOUT_S = 30.0  # wall time allowed for discovery [s]
 RUN_TIMEOUT_FACTOR = 20.0  # a run may take this many times its ideal wall time [-]
 GENERATOR_START_DELAY_S = 0.0  # lockstep holds time until the first command: start at once
-LOCKSTEP_TIMEOUT_S = 10.0  # wall time sim_node waits for the controller's first command [s]
+# sim_node, started before the graph is connected, waits this long (wall time) for the
+# controller's first command, or its time runs free before the motion starts: as long as the
+# graph may take to connect, and then the generator. Under load (load average 10 on 2 cores)
+# 10 s was exceeded on one host and across two. The generator's stream lasts past the run's
+# end (duration_s), so within a run the timeout only ever bounds that first wait.
+LOCKSTEP_TIMEOUT_S = 2 * CONNECT_TIMEOUT_S  # [s]
 # sim_node runs in lockstep with the command stream (it never simulates past the newest command
 # stamp), so a slow or loaded machine slows the run down instead of changing its result. The
 # clock leads the physics by a few command periods: enough for the controller to publish ahead,
@@ -268,11 +273,6 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
 #: Executables of a run on the second host in :func:`run_across_hosts`; the rest on the first.
 SECOND_HOST_EXECUTABLES = frozenset({'shaper_node'})
 RUN_EXECUTABLES = ('recorder', 'shaper_node', 'sim_node', 'command_generator')
-# Across the hosts the graph connects in several seconds more than on one (a participant on the
-# other host is found in SPDP announcement rounds): sim_node, started first, must wait longer
-# for the first command, or its time would run free before the motion starts. The stream lasts
-# past the run's end (duration_s), so the timeout only ever bounds that first wait.
-CROSS_HOST_LOCKSTEP_TIMEOUT_S = 4 * LOCKSTEP_TIMEOUT_S  # wall time [s]
 
 
 STOP_TIMEOUT_S = 30.0  # wall time the run on the first host gets to stop its processes [s]
@@ -296,8 +296,6 @@ def run_across_hosts(spec: RunSpec, run_dir: Path, hosts: TwoHosts, domain_id: i
         host = hosts.b if exe in SECOND_HOST_EXECUTABLES else hosts.a
         return Placement(host.prefix, hosts.ros_env(host, domain_id))
 
-    spec = dataclasses.replace(
-        spec, sim={'lockstep_timeout_s': CROSS_HOST_LOCKSTEP_TIMEOUT_S, **spec.sim})
     logs = run_dir / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
     job = logs / f'{spec.name}-run.json'
