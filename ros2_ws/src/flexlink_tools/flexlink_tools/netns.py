@@ -132,7 +132,8 @@ class TwoHosts:
     def set_link(self, up: bool) -> None:
         """Take b's end of the veth down (the hosts are cut off from each other) or up.
 
-        Only b's end: a's addresses keep their local routes, so a's own processes keep talking.
+        a's end stays up (it loses its carrier): only the link between the hosts changes, not
+        the interfaces the processes on a see.
         """
         _ip('-n', self.b.name, 'link', 'set', self.b.veth, 'up' if up else 'down')
 
