@@ -179,8 +179,8 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
         Called with the fraction done [-] while the run goes.
     placement : mapping, optional
         :class:`Placement` by executable name (``recorder``, ``shaper_node``, ``sim_node``,
-        ``command_generator``); default: here, with this process's environment. The calling
-        thread must see all of them (the graph and the clock are watched from it).
+        ``command_generator``); default: here, with this process's environment. This process
+        must reach all of them over DDS (it watches the graph and the clock).
 
     Raises
     ------
@@ -273,8 +273,6 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
 #: Executables of a run on the second host in :func:`run_across_hosts`; the rest on the first.
 SECOND_HOST_EXECUTABLES = frozenset({'shaper_node'})
 RUN_EXECUTABLES = ('recorder', 'shaper_node', 'sim_node', 'command_generator')
-
-
 STOP_TIMEOUT_S = 30.0  # wall time the run on the first host gets to stop its processes [s]
 
 
