@@ -23,7 +23,12 @@ from flexlink_tools.analysis import RESIDUAL_WINDOW_S, analyze_run
 from flexlink_tools.bag_reader import accel_arrays, link_state_arrays, read_bag
 from flexlink_tools.generator_config import GeneratorConfig
 from flexlink_tools.netns import NamespaceUnavailableError, TwoHosts
-from flexlink_tools.ros_pipeline import COMMAND_TIMEOUT_S, RunSpec, run_across_hosts
+from flexlink_tools.ros_pipeline import (
+    COMMAND_TIMEOUT_S,
+    SIM_INPUT_DELAY_S,
+    RunSpec,
+    run_across_hosts,
+)
 from flexlink_tools.simulation import run_pipeline
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -149,6 +154,9 @@ def test_link_outage_falls_back_to_zero_and_resumes(hosts: TwoHosts, tmp_path: P
     start_s = accel_arrays(topics['/outage/cmd_accel_raw'])['time_s'][0]
     cut_s, up_s = (start_s + f * RECORD_S for f in (cut_at[0], up_at[0]))  # physics time [s]
     shaped_s = accel_arrays(topics['/outage/cmd_accel'])['time_s']
+    # When each shaped command reached the first host, in physics time: the recorder logs on
+    # the clock, which leads the physics by sim_node's input delay.
+    arrived_s = topics['/outage/cmd_accel'].log_time_s - SIM_INPUT_DELAY_S
     state = link_state_arrays(topics['/outage/link_state'])
     t, applied = state['time_s'], state['base_acceleration_mps2']
     logs = '\n'.join(p.read_text() for p in (tmp_path / 'logs').glob('*.log'))
@@ -163,8 +171,9 @@ def test_link_outage_falls_back_to_zero_and_resumes(hosts: TwoHosts, tmp_path: P
     i, j = max(during, key=lambda r: r[1] - r[0])
     assert t[i] >= cut_s, (t[i], cut_s)
     assert t[j - 1] - t[i] >= MIN_ZERO_S, (t[i], t[j - 1])
-    # ... which began no sooner than the command timeout after the last command before it.
-    last_s = shaped_s[shaped_s < t[i]].max()
+    # ... which began no sooner than the command timeout after the last command that came
+    # before it (those sent early in the outage come after it, when the writer resends them).
+    last_s = shaped_s[arrived_s < t[i]].max()
     assert t[i] >= last_s + COMMAND_TIMEOUT_S - 1.0 / SIM_RATE_HZ, (t[i], last_s)
     # Resumed by itself: new shaped commands from the other host, the plateau again, and at
     # the end of the run.
