@@ -10,11 +10,21 @@ not depend on the machine's speed: sim_node applies each command at its stamp (p
 recorder, shaper_node and sim_node first; the generator once they are connected, and its motion
 only once its own topic has all its subscribers (``wait_for_subscribers``). /clock is global,
 so runs go one after the other.
+
+Each process can run elsewhere (:class:`Placement`: a command prefix and environment);
+:func:`run_across_hosts` puts shaper_node on one network namespace and the rest on another,
+two "hosts" joined by a veth pair (:mod:`flexlink_tools.netns`).
 """
 
 from collections.abc import Callable, Mapping
+import dataclasses
 from dataclasses import dataclass, field
+import json
+import os
 from pathlib import Path
+import signal
+import subprocess
+import sys
 import time
 
 import rclpy
@@ -23,6 +33,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from flexlink_tools.errors import FlexlinkError
+from flexlink_tools.netns import TwoHosts
 from flexlink_tools.processes import RosProcess
 from geometry_msgs.msg import AccelStamped
 from rosgraph_msgs.msg import Clock
@@ -72,6 +83,22 @@ class RunSpec:
     sim: Mapping[str, object] = field(default_factory=dict)
     record_s: float = 12.0
     real_time_factor: float = 2.0
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where one process of a run runs.
+
+    Attributes
+    ----------
+    prefix : tuple of str
+        Command that runs the executable (it must exec it), e.g. ``ip netns exec NAME``.
+    env : mapping
+        Environment entries over this process's own.
+    """
+
+    prefix: tuple[str, ...] = ()
+    env: Mapping[str, str] = field(default_factory=dict)
 
 
 def _param_args(params: Mapping[str, object]) -> list[str]:
@@ -133,7 +160,8 @@ class _Graph:
 
 
 def run_closed_loop(spec: RunSpec, run_dir: Path,
-                    progress: Callable[[float], None] | None = None) -> Path:
+                    progress: Callable[[float], None] | None = None,
+                    placement: Mapping[str, Placement] | None = None) -> Path:
     """Run ``spec`` and return its bag folder ``run_dir / spec.name``.
 
     Parameters
@@ -144,6 +172,10 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
         Folder of the run's bags and process logs (created if missing).
     progress : callable, optional
         Called with the fraction done [-] while the run goes.
+    placement : mapping, optional
+        :class:`Placement` by executable name (``recorder``, ``shaper_node``, ``sim_node``,
+        ``command_generator``); default: here, with this process's environment. This process
+        must reach all of them over DDS (it watches the graph and the clock).
 
     Raises
     ------
@@ -159,8 +191,10 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
     procs: list[RosProcess] = []
 
     def start(package: str, exe: str, params: Mapping[str, object], extra: list[str]) -> None:
+        where = (placement or {}).get(exe, Placement())
         procs.append(RosProcess(package, exe, [*remap, *extra, *_param_args(params)],
-                                logs / f'{spec.name}-{exe}.log'))
+                                logs / f'{spec.name}-{exe}.log',
+                                env={**os.environ, **where.env}, prefix=where.prefix))
 
     def check() -> None:
         for proc in procs:
@@ -190,10 +224,12 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
                'lockstep_timeout_s': LOCKSTEP_TIMEOUT_S, **spec.sim}
         start('flexlink_sim', 'sim_node', sim, [])
         count = graph.node.count_subscribers
-        # cmd_accel: recorder and sim_node; the others: the recorder.
+        # cmd_accel: recorder and sim_node, and shaper_node publishing it; the others: the
+        # recorder.
         connected = graph.spin_until(
             lambda: count(f'{ns}/cmd_accel') >= 2 and count(f'{ns}/shaper_status') >= 1
-            and count(f'{ns}/link_state') >= 1, CONNECT_TIMEOUT_S, check)
+            and count(f'{ns}/link_state') >= 1
+            and graph.node.count_publishers(f'{ns}/cmd_accel') >= 1, CONNECT_TIMEOUT_S, check)
         if not connected:
             msg = f'{ns}: recorder, shaper_node and sim_node did not connect'
             raise PipelineError(msg)
@@ -229,3 +265,102 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
         msg = f'{ns}: the recorder exited with {status}:\n{procs[0].log()[-2000:]}'
         raise PipelineError(msg)
     return bag
+
+
+#: Executables of a run on the second host in :func:`run_across_hosts`; the rest on the first.
+SECOND_HOST_EXECUTABLES = frozenset({'shaper_node'})
+RUN_EXECUTABLES = ('recorder', 'shaper_node', 'sim_node', 'command_generator')
+STOP_TIMEOUT_S = 30.0  # wall time the run on the first host gets to stop its processes [s]
+
+
+def run_across_hosts(spec: RunSpec, run_dir: Path, hosts: TwoHosts, domain_id: int,
+                     progress: Callable[[float], None] | None = None) -> Path:
+    """:func:`run_closed_loop` with shaper_node on ``hosts.b``, the rest on ``hosts.a``.
+
+    Every process discovers the others over the veth pair only (:meth:`TwoHosts.ros_env`), on
+    ROS domain ``domain_id``. The run itself, with its graph watcher, goes in a child process
+    on ``hosts.a`` (``python -m flexlink_tools.ros_pipeline JOB``): a DDS participant must be
+    created in a process that has seen only that namespace, since Fast DDS keeps the network
+    interfaces it found first for the whole process. The child reports its progress and
+    result as JSON lines; its stderr goes to ``<run_dir>/logs/<name>-run.log``.
+
+    Returns the bag folder; raises :class:`PipelineError` for what :func:`run_closed_loop`
+    raises in the child, or if the child fails otherwise.
+    """
+    def where(exe: str) -> Placement:
+        host = hosts.b if exe in SECOND_HOST_EXECUTABLES else hosts.a
+        return Placement(host.prefix, hosts.ros_env(host, domain_id))
+
+    logs = run_dir / 'logs'
+    logs.mkdir(parents=True, exist_ok=True)
+    job = logs / f'{spec.name}-run.json'
+    job.write_text(json.dumps({
+        'spec': dataclasses.asdict(spec), 'run_dir': str(run_dir),
+        'placement': {exe: dataclasses.asdict(where(exe)) for exe in RUN_EXECUTABLES}}))
+    log_path = logs / f'{spec.name}-run.log'
+    result: dict[str, str] = {}
+    with log_path.open('wb') as log:
+        child = subprocess.Popen(
+            [*hosts.a.prefix, sys.executable, '-m', 'flexlink_tools.ros_pipeline', str(job)],
+            stdout=subprocess.PIPE, stderr=log, text=True, start_new_session=True,
+            env={**os.environ, **hosts.ros_env(hosts.a, domain_id)})
+        try:
+            assert child.stdout is not None
+            for line in child.stdout:
+                report = _json_object(line)
+                if 'progress' in report and progress is not None:
+                    progress(float(report['progress']))
+                elif 'bag' in report or 'error' in report:
+                    result = report
+            child.wait()
+        finally:
+            if child.poll() is None:  # interrupted here: the child stops its processes
+                os.killpg(child.pid, signal.SIGINT)
+                try:
+                    child.wait(timeout=STOP_TIMEOUT_S)
+                except subprocess.TimeoutExpired:
+                    os.killpg(child.pid, signal.SIGKILL)
+                    child.wait()
+    if 'bag' in result:
+        return Path(result['bag'])
+    msg = result.get('error') or (f'{spec.name}: the run on {hosts.a.name} exited with '
+                                  f'{child.returncode}:\n{log_path.read_text()[-2000:]}')
+    raise PipelineError(msg)
+
+
+def _json_object(line: str) -> dict[str, str]:
+    """Return the JSON object on a line, or {} for any other line of the child's stdout."""
+    try:
+        value = json.loads(line)
+    except ValueError:
+        return {}
+    return value if isinstance(value, dict) else {}
+
+
+def _run_job(job_path: str) -> int:
+    """Run the job file of :func:`run_across_hosts`; report on stdout as JSON lines."""
+    job = json.loads(Path(job_path).read_text())
+    placement = {exe: Placement(tuple(p['prefix']), p['env'])
+                 for exe, p in job['placement'].items()}
+    shown = [-1.0]
+
+    def report(**entry: object) -> None:
+        print(json.dumps(entry), flush=True)
+
+    def progress(fraction: float) -> None:
+        if fraction != shown[0]:
+            shown[0] = fraction
+            report(progress=fraction)
+
+    try:
+        bag = run_closed_loop(RunSpec(**job['spec']), Path(job['run_dir']), progress,
+                              placement)
+    except FlexlinkError as err:
+        report(error=str(err))
+        return 1
+    report(bag=str(bag))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(_run_job(sys.argv[1]))
