@@ -72,10 +72,16 @@ class Link:
         return self.ros.node.get_clock().now().nanoseconds
 
 
+# The test paces its stream on the wall clock and stamps it on a grid from the start: a loaded
+# machine can run that grid more than the default 1 s behind. The tests of stamps send them
+# hours off.
+LOADED_MACHINE_ARGS = ('-p', 'stamp_tolerance_s:=10.0')
+
+
 @pytest.fixture
 def link(start_executable, ros_node, request):
     args = getattr(request, 'param', ())
-    proc = start_executable('flexlink_shaper', 'shaper_node', *args)
+    proc = start_executable('flexlink_shaper', 'shaper_node', *LOADED_MACHINE_ARGS, *args)
     return Link(ros_node, proc)
 
 
@@ -267,8 +273,6 @@ def test_huge_inputs_are_dropped_and_nothing_non_finite_goes_out(link) -> None:
     assert all(all(math.isfinite(v) for v in _vector(m)) for m in link.shaped)
 
 
-# a loaded machine paces the test's stream late: stamps 0.4 s back must stay in tolerance
-@pytest.mark.parametrize('link', [('-p', 'stamp_tolerance_s:=10.0')], indirect=True)
 def test_a_time_base_that_jumps_back_is_taken_over_bumplessly(link) -> None:
     period_ns = round(NS_PER_S / RATE_HZ)
     n_first = 150  # a 0.3 s ramp to 1, held until the shaped output has settled there

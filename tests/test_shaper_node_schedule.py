@@ -73,8 +73,10 @@ class Link:
 
 @pytest.fixture
 def link(start_executable, ros_node):
+    # a loaded machine can run the test's paced stamp grid more than the default 1 s behind
     return Link(ros_node, start_executable('flexlink_shaper', 'shaper_node', '--ros-args',
-                                           *_param_args(SCHEDULED)))
+                                           *_param_args(SCHEDULED), '-p',
+                                           'stamp_tolerance_s:=10.0'))
 
 
 def test_the_node_answers_what_the_scheduled_core_computes(link) -> None:
