@@ -122,7 +122,7 @@ def _interp(knot_t: FloatArray, knot_x: FloatArray, taus: FloatArray) -> FloatAr
 
 def _step_knot_time(stamp_s: float) -> float:
     """Return the time of the hold knot of a step at `stamp_s`: the float just below it [s]."""
-    return float(np.nextafter(stamp_s, -math.inf))
+    return math.nextafter(stamp_s, -math.inf)
 
 
 def checked_sample(sample: npt.ArrayLike, n_channels: int, name: str) -> FloatArray:
@@ -141,7 +141,7 @@ def checked_sample(sample: npt.ArrayLike, n_channels: int, name: str) -> FloatAr
     if x.shape != (n_channels,):
         msg = f'{name} must have {n_channels} channels, got shape {np.shape(sample)}'
         raise SampleError(msg)
-    if not np.all(np.isfinite(x)):
+    if not np.isfinite(x).all():
         msg = f'{name} must be finite, got {x!r}'
         raise SampleError(msg)
     return x
@@ -344,9 +344,12 @@ class FilterState:
 
         After the input stops, a node keeps evaluating (at its output rate) until this time.
         """
-        ends = [e.end_s(self._last_stamp_s) for e in self._epochs]
-        ends += [h.end_s for h in self._handovers]
-        return max([self._last_stamp_s, *ends])
+        last_s = end_s = self._last_stamp_s
+        for epoch in self._epochs:
+            end_s = max(end_s, min(epoch.t_hi_s, last_s) + epoch.shaper.duration_s)
+        for handover in self._handovers:
+            end_s = max(end_s, handover.end_s)
+        return end_s
 
     # ------------------------------------------------------------------ operations
     def copy(self) -> 'FilterState':
@@ -384,7 +387,16 @@ class FilterState:
             msg = (f'stamp_s must be later than the previous sample '
                    f'({self._last_stamp_s!r} s), got {stamp_s!r}')
             raise SampleError(msg)
-        x = self._checked_sample(sample, 'sample')
+        self._push_valid(stamp, self._checked_sample(sample, 'sample'))
+
+    def _push_valid(self, stamp: float, x: FloatArray, max_gap_s: float | None = None) -> None:
+        """`push` a sample already validated: `stamp` > `last_stamp_s`, `x` finite (n_channels,).
+
+        For callers in this package that checked both themselves (`ScheduledFilter`);
+        `max_gap_s`, if given, is a valid `max_interp_gap_s` put in force first.
+        """
+        if max_gap_s is not None:
+            self._max_gap_s = max_gap_s
         if stamp - self._last_stamp_s > self._max_gap_s:
             hold_s = _step_knot_time(stamp)
             if hold_s > self._last_stamp_s:  # else no float between: ramp and step coincide
@@ -417,6 +429,10 @@ class FilterState:
         if t < self._last_stamp_s:
             msg = f't_s must be >= the newest sample stamp ({self._last_stamp_s!r} s), got {t_s!r}'
             raise SampleError(msg)
+        return self._evaluate_valid(t)
+
+    def _evaluate_valid(self, t: float) -> FloatArray:
+        """`evaluate` at a time already validated (finite, >= `last_stamp_s`)."""
         taus = np.minimum(np.maximum(t - self._all_times_s, self._all_lo_s), self._all_hi_s)
         if self._k1 > self._k0:
             raw = _interp(self._knot_t[self._k0:self._k1],
@@ -437,12 +453,16 @@ class FilterState:
             If a time is not finite or earlier than `last_stamp_s`.
         """
         t = np.asarray(times_s, dtype=np.float64).reshape(-1)
-        if t.size and not (np.all(np.isfinite(t)) and float(np.min(t)) >= self._last_stamp_s):
+        if t.size and not (np.isfinite(t).all() and float(t.min()) >= self._last_stamp_s):
             msg = (f'times_s must be finite and >= the newest sample stamp '
                    f'({self._last_stamp_s!r} s), got {t.tolist()!r}')
             raise SampleError(msg)
+        return self._evaluate_many_valid(t, channel)
+
+    def _evaluate_many_valid(self, t: FloatArray, channel: int) -> FloatArray:
+        """`evaluate_many` at times already validated: shape (m,), finite, >= `last_stamp_s`."""
         if self._handovers:  # rare (a shaper change in play): one at a time
-            return np.array([self.evaluate(float(x))[channel] for x in t])
+            return np.array([self._evaluate_valid(float(x))[channel] for x in t])
         if self._k1 <= self._k0:  # no sample yet
             level = float(self._offset[channel] + self._level[channel]
                           * float(np.sum(self._all_amplitudes)))
@@ -529,17 +549,20 @@ class FilterState:
     def _prune(self, now_s: float) -> None:
         """Drop what no evaluation at or after `now_s` can need any more."""
         changed = False
-        for epoch in [e for e in self._epochs[:-1] if now_s >= e.end_s(now_s)]:
-            self._epochs.remove(epoch)
-            self._offset = self._offset + epoch.x_hi  # its whole increment has passed
-            changed = True
-        alive = [h for h in self._handovers if now_s < h.end_s]
-        if len(alive) != len(self._handovers):
-            self._handovers = alive
+        if len(self._epochs) > 1:  # only closed epochs finish
+            for epoch in [e for e in self._epochs[:-1] if now_s >= e.end_s(now_s)]:
+                self._epochs.remove(epoch)
+                self._offset = self._offset + epoch.x_hi  # its whole increment has passed
+                changed = True
+        if self._handovers:
+            alive = [h for h in self._handovers if now_s < h.end_s]
+            if len(alive) != len(self._handovers):
+                self._handovers = alive
         # earliest query time any live impulse can still make at t >= now_s
-        oldest_s = min(max(e.t_lo_s, now_s - e.shaper.duration_s) for e in self._epochs)
-        live_t = self._knot_t[self._k0:self._k1]
-        first = int(np.searchsorted(live_t, oldest_s, side='right')) - 1
+        oldest_s = math.inf
+        for epoch in self._epochs:
+            oldest_s = min(oldest_s, max(epoch.t_lo_s, now_s - epoch.shaper.duration_s))
+        first = int(self._knot_t[self._k0:self._k1].searchsorted(oldest_s, side='right')) - 1
         self._k0 += min(max(first, 0), self._k1 - self._k0 - 1)
         if changed:
             self._refresh()

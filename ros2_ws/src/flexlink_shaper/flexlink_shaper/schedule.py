@@ -39,6 +39,7 @@ the end slopes, so the transform is invertible everywhere. It needs mode 1 to so
 with the acceleration, which the validation checks.
 """
 
+import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -75,6 +76,36 @@ def _frozen(array: FloatArray) -> FloatArray:
     return array
 
 
+class _ScalarTable:
+    """A piecewise-linear table read at one point with Python floats, as ``np.interp`` reads it.
+
+    Same interval search (the last knot <= x), the same formula (the slope of the interval
+    times the distance from its left knot, plus its left value) and the same end values, in
+    the same IEEE double arithmetic, so the result equals ``float(np.interp(x, xs, ys))``
+    bit for bit; without numpy's per-call conversions it costs a fifth (the schedule is read
+    several times per sample).
+    """
+
+    __slots__ = ('_last', '_xs', '_ys')
+
+    def __init__(self, xs: FloatArray, ys: FloatArray) -> None:
+        self._xs: list[float] = xs.tolist()
+        self._ys: list[float] = ys.tolist()
+        self._last = len(self._xs) - 1
+
+    def __call__(self, x: float) -> float:
+        """Return the table's value at `x`, the end values outside it."""
+        xs, ys = self._xs, self._ys
+        j = bisect.bisect_right(xs, x) - 1
+        if j < 0:
+            return ys[0]
+        if j == self._last or xs[j] == x:
+            return ys[j]
+        if x != x:  # NaN, as np.interp
+            return x
+        return (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j]) * (x - xs[j]) + ys[j]
+
+
 @dataclass(frozen=True, eq=False)
 class FrequencySchedule:
     """Natural frequency of each mode against the axial acceleration (module docstring).
@@ -103,6 +134,10 @@ class FrequencySchedule:
     _dense_u: FloatArray = field(init=False, repr=False)
     _dense_lag: FloatArray = field(init=False, repr=False)
     _slopes: tuple[float, float] = field(init=False, repr=False)
+    # the same tables read at scalars (`_ScalarTable`), the range and the frequency at rest
+    _read: dict[str, _ScalarTable] = field(init=False, repr=False)
+    _range: tuple[float, float] = field(init=False, repr=False)
+    _ref_hz: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         """Validate, freeze and tabulate."""
@@ -150,6 +185,11 @@ class FrequencySchedule:
                                                    / (dense_a[1] - dense_a[0])),
                                              float((dense_u[-1] - dense_u[-2])
                                                    / (dense_a[-1] - dense_a[-2]))))
+        object.__setattr__(self, '_read', {
+            'f1': _ScalarTable(dense_a, dense_f[:, 0]), 'u': _ScalarTable(dense_a, dense_u),
+            'a': _ScalarTable(dense_u, dense_a), 'lag': _ScalarTable(dense_a, dense_lag)})
+        object.__setattr__(self, '_range', (float(accels[0]), float(accels[-1])))
+        object.__setattr__(self, '_ref_hz', ref_hz)
 
     @classmethod
     def from_flat(
@@ -192,7 +232,7 @@ class FrequencySchedule:
     @property
     def range_mps2(self) -> tuple[float, float]:
         """Lowest and highest table acceleration [m/s²]."""
-        return float(self.accelerations_mps2[0]), float(self.accelerations_mps2[-1])
+        return self._range
 
     @property
     def flat_frequencies_hz(self) -> tuple[float, ...]:
@@ -211,7 +251,7 @@ class FrequencySchedule:
 
     def contains(self, accel_mps2: float) -> bool:
         """Return True if `accel_mps2` [m/s²] lies within the table (no clamping)."""
-        low, high = self.range_mps2
+        low, high = self._range
         return low <= accel_mps2 <= high
 
     # ------------------------------------------------------------------ evaluation
@@ -223,16 +263,16 @@ class FrequencySchedule:
 
     def first_frequency_hz(self, accel_mps2: float) -> float:
         """Return mode 1's frequency at `accel_mps2` [m/s²], clamped to the table [Hz]."""
-        return float(np.interp(accel_mps2, self._dense_a, self._dense_f[:, 0]))
+        return self._read['f1'](float(accel_mps2))
 
     def excitation(self, accel_mps2: float) -> float:
         """Return e(a) = (ω₁(0) / ω₁(a))^(3/2) [-], what a shaper splits (module docstring)."""
-        low, high = self.range_mps2
+        low, high = self._range
         if accel_mps2 < low:
             return float(self._dense_u[0] + self._slopes[0] * (accel_mps2 - low))
         if accel_mps2 > high:
             return float(self._dense_u[-1] + self._slopes[1] * (accel_mps2 - high))
-        return float(np.interp(accel_mps2, self._dense_a, self._dense_u))
+        return self._read['u'](float(accel_mps2))
 
     def accel_from_excitation(self, excitation: float) -> float:
         """Return the acceleration [m/s²] whose `excitation` [-] it is: its inverse."""
@@ -241,7 +281,7 @@ class FrequencySchedule:
             return float(self._dense_a[0] + (excitation - low) / self._slopes[0])
         if excitation > high:
             return float(self._dense_a[-1] + (excitation - high) / self._slopes[1])
-        return float(np.interp(excitation, self._dense_u, self._dense_a))
+        return self._read['a'](float(excitation))
 
     def lag_integral(self, accel_mps2: float) -> float:
         """Return ∫₀^a ω₁(0)/ω₁(u) du [m/s²], the clock's slowing summed over a move to `a`.
@@ -252,20 +292,22 @@ class FrequencySchedule:
         (what `flexlink_shaper.scheduled`'s velocity trim aims at). Outside the table the
         frequencies are clamped, so the integrand is constant there.
         """
-        low, high = self.range_mps2
-        ref_hz = float(np.interp(0.0, self._dense_a, self._dense_f[:, 0]))
+        low, high = self._range
+        ref_hz = self._ref_hz
         if accel_mps2 < low:
             return float(self._dense_lag[0]
                          + (accel_mps2 - low) * ref_hz / float(self._dense_f[0, 0]))
         if accel_mps2 > high:
             return float(self._dense_lag[-1]
                          + (accel_mps2 - high) * ref_hz / float(self._dense_f[-1, 0]))
-        return float(np.interp(accel_mps2, self._dense_a, self._dense_lag))
+        return self._read['lag'](float(accel_mps2))
 
     def accels_from_excitations(self, excitations: FloatArray) -> FloatArray:
         """Return `accel_from_excitation` of each of `excitations` [-] at once [m/s²]."""
         low, high = self._dense_u[0], self._dense_u[-1]
         inside = np.interp(excitations, self._dense_u, self._dense_a)
+        if not excitations.size or (low <= excitations.min() and excitations.max() <= high):
+            return inside  # the common case: no continuation outside the table
         result: FloatArray = np.where(
             excitations < low, self._dense_a[0] + (excitations - low) / self._slopes[0],
             np.where(excitations > high,

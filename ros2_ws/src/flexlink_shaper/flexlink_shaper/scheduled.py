@@ -248,6 +248,7 @@ class ScheduledFilter:
         # clock time from which the move's own output is constant if no sample changes again
         # (a raw command streamed at a constant value keeps pushing samples)
         self._quiet_clock_s = -math.inf
+        self._hold_steps = (math.nan, np.zeros(0))  # `_hold_surplus`'s clock steps, by length
 
     # ------------------------------------------------------------------ properties
     @property
@@ -365,17 +366,23 @@ class ScheduledFilter:
         x = checked_sample(sample, self.n_channels, 'sample')
         clock_s = self._clock_at(stamp)
         first = self._last_stamp_s == -math.inf
+        gap_s = self._inner.max_interp_gap_s
         if not first:
             # the gap test runs on clock time: scale the limit by the clock's mean rate over it
             previous_s = self._inner.last_stamp_s
             span_s = stamp - self._last_stamp_s
-            self._inner.max_interp_gap_s = (self._gap_s if math.isinf(self._gap_s) else
-                                            self._gap_s * (clock_s - previous_s) / span_s)
-        self._inner.push(clock_s, self._to_excitation(x))
+            gap_s = (self._gap_s if math.isinf(self._gap_s) else
+                     self._gap_s * (clock_s - previous_s) / span_s)
+            if not gap_s >= 0.0:  # a clock that stood still: refused as the setter refuses it
+                self._inner.max_interp_gap_s = gap_s
+        excitation = self._to_excitation(x)
+        if not clock_s > self._inner.last_stamp_s:  # the clock stood still: refused
+            self._inner.push(clock_s, excitation)
+        # x is valid and the clock later than both filters' newest samples: no checks again
+        self._inner._push_valid(clock_s, excitation, gap_s)
         # fed with or without the trim, so that `velocity_trim` may change at any time
-        self._linear.max_interp_gap_s = self._inner.max_interp_gap_s
-        self._linear.push(clock_s, x[AXIAL_CHANNEL:AXIAL_CHANNEL + 1])
-        changed = not np.array_equal(x, self._level)
+        self._linear._push_valid(clock_s, x[AXIAL_CHANNEL:AXIAL_CHANNEL + 1].copy(), gap_s)
+        changed = bool((x != self._level).any())
         self._split.note_sample(stamp, changed)
         if changed:
             self._quiet_clock_s = max(self._quiet_clock_s,
@@ -451,7 +458,7 @@ class ScheduledFilter:
         rate = self._rate_at(value)
         self._ticks = self._ticks[:bisect.bisect_left(self._ticks, t, key=_time_of)]
         last = self._ticks[-1] if self._ticks else None
-        if last is None or last.rate != rate or not np.array_equal(last.value, mine):
+        if last is None or last.rate != rate or not (last.value == mine).all():
             # a tick like the last one would change nothing: the tail at rest adds none
             self._ticks.append(_Tick(t, clock_s, rate, integral, mine.copy()))
         self._applied = value.copy()
@@ -522,12 +529,14 @@ class ScheduledFilter:
         if self._cache is not None and self._cache[:2] == (t_s, self._version):
             return self._cache[2], self._cache[3], self._cache[4]
         clock_s = self._clock_at(t_s)
-        y = self._inner.evaluate(clock_s)
+        if not (math.isfinite(clock_s) and clock_s >= self._inner.last_stamp_s):
+            self._inner.evaluate(clock_s)  # raises the SampleError that names it
+        y = self._inner._evaluate_valid(clock_s)
         excitation = float(y[AXIAL_CHANNEL])
         main = self._schedule.accel_from_excitation(excitation)
         surplus = 0.0
-        if self.velocity_trim:
-            surplus = main - float(self._linear.evaluate(clock_s)[0])
+        if self._velocity_trim:
+            surplus = main - float(self._linear._evaluate_valid(clock_s)[0])
             # rounding once the move has settled must not keep feeding changes
             if abs(surplus) <= ROUNDING * max(1.0, abs(main)):
                 surplus = 0.0
@@ -547,9 +556,13 @@ class ScheduledFilter:
         if span_s <= 0.0:
             return 0.0, math.inf
         step_s = span_s / HOLD_POINTS
-        ahead_s = clock_s + step_s * np.arange(1, HOLD_POINTS + 1)
-        excitations = self._inner.evaluate_many(ahead_s, AXIAL_CHANNEL)
-        linear = self._linear.evaluate_many(ahead_s, 0)
+        if self._hold_steps[0] != step_s:
+            steps: FloatArray = step_s * np.arange(1, HOLD_POINTS + 1)
+            self._hold_steps = (step_s, steps)
+        # later than the newest sample (commit evaluated the filters at clock_s already)
+        ahead_s = clock_s + self._hold_steps[1]
+        excitations = self._inner._evaluate_many_valid(ahead_s, AXIAL_CHANNEL)
+        linear = self._linear._evaluate_many_valid(ahead_s, 0)
         accels = self._schedule.accels_from_excitations(excitations)
         # the surplus per real second: clock steps last 1 / rate of the command there
         ahead = (accels - linear) * self._ref_hz / self._schedule.first_frequencies_hz(accels)
@@ -583,7 +596,7 @@ class ScheduledFilter:
                 or not self._inner_settled(t_s)):
             return None
         balance = self.velocity_balance(t_s)
-        if not np.any(np.abs(balance) > TRIM_TOLERANCE):
+        if not (np.abs(balance) > TRIM_TOLERANCE).any():
             return None
         # one period of mode 1 at the level: a rectangle that long has no component at its
         # frequency, and the impulses (stretched to the level) cancel it once more and take

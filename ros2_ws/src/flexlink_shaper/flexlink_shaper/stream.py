@@ -168,6 +168,14 @@ class ShapingStream:
         SampleError
             If `t_s` is not finite or earlier than `last_stamp_s`.
         """
+        if len(self._parts) == 1:  # the usual case, without the superposition's lists
+            part = self._parts[0]
+            own = part.evaluate(t_s)
+            y = own + 0.0  # a new array, as the sum below makes it
+            if isinstance(part, ScheduledFilter):
+                part.commit(t_s, y, own)
+                self._clamped_outputs += not part.schedule.contains(float(y[AXIAL_CHANNEL]))
+            return y
         owns = [part.evaluate(max(t_s, part.last_stamp_s)) for part in self._parts[:-1]]
         owns.append(self._parts[-1].evaluate(t_s))
         y = owns[-1] + sum((own - level for own, level in zip(owns, self._levels, strict=False)),

@@ -22,9 +22,10 @@ does not have. Two pieces give it back (module docstring of `flexlink_shaper.sch
   shaped with the impulses at the level.
 """
 
-import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -72,15 +73,10 @@ class Trim:
     amplitudes: FloatArray
     delays_s: FloatArray
 
-    @property
+    @cached_property
     def end_s(self) -> float:
         """Time from which the trim is zero [s]."""
         return self.start_s + float(np.max(self.delays_s)) + self.width_s
-
-    def _area(self, t_s: float) -> float:
-        """Integral of the unit-height trim from -inf to `t_s` [s]."""
-        spans = np.clip(t_s - self.start_s - self.delays_s, 0.0, self.width_s)
-        return float(self.amplitudes @ spans)
 
     def mean(self, t_s: float, period_s: float) -> FloatArray:
         """Return the mean over [t_s, t_s + period_s), or the value if `period_s` is 0.
@@ -88,8 +84,12 @@ class Trim:
         Held for one output period, as the command is, the trim then delivers its area exactly.
         """
         if period_s > 0.0:
-            result: FloatArray = self.height * (
-                (self._area(t_s + period_s) - self._area(t_s)) / period_s)
+            # the integral of the unit-height trim from -inf to each end, one row per end
+            spans = np.minimum(np.maximum(
+                np.array([[t_s + period_s - self.start_s], [t_s - self.start_s]])
+                - self.delays_s, 0.0), self.width_s)
+            areas = float(self.amplitudes @ spans[0]), float(self.amplitudes @ spans[1])
+            result: FloatArray = self.height * ((areas[0] - areas[1]) / period_s)
             return result
         active = (t_s >= self.start_s + self.delays_s) & (
             t_s < self.start_s + self.delays_s + self.width_s)
@@ -178,7 +178,9 @@ class SplitCorrection:
         """Take a raw sample at `stamp_s` [s]: rewind superseded outputs, mark a change."""
         self.rewind(stamp_s)
         if changed:
-            self._books = dataclasses.replace(self._books, stale=True)
+            b = self._books
+            self._books = _Books(b.surplus_area, b.delivered, b.surplus, b.rate, b.target,
+                                 b.limit, stale=True)
 
     def rewind(self, stamp_s: float) -> None:
         """Drop what the outputs at or after `stamp_s` [s] did (a late sample supersedes them)."""
@@ -233,28 +235,29 @@ class SplitCorrection:
         if not enabled or (books is _FRESH and not surplus):
             after = _FRESH  # off, or at rest: nothing to account
         else:
-            after = dataclasses.replace(books,
-                                        surplus_area=books.surplus_area + books.surplus * period_s,
-                                        delivered=books.delivered + books.rate * period_s)
+            area = books.surplus_area + books.surplus * period_s
+            delivered = books.delivered + books.rate * period_s
+            target, limit, stale = books.target, books.limit, books.stale
             if period_s > 0.0:
-                if after.stale:
+                if stale:
                     to_come, span_s = hold()
-                    after = dataclasses.replace(
-                        after, target=after.surplus_area + to_come, stale=False,
-                        limit=RATE_LIMIT * max(abs(surplus), abs(to_come) / span_s))
-                rate = (after.target - after.delivered) / period_s
-                rate = max(-after.limit, min(after.limit, rate))
+                    target, stale = area + to_come, False
+                    limit = RATE_LIMIT * max(abs(surplus), abs(to_come) / span_s)
+                rate = (target - delivered) / period_s
+                rate = max(-limit, min(limit, rate))
                 if abs(rate) <= ROUNDING * max(1.0, abs(accel)):
                     rate = 0.0
-            after = dataclasses.replace(after, surplus=surplus, rate=rate)
-            if not (surplus or rate or after.stale):  # settled: fresh books, no float drift
-                after = _FRESH
+            # settled: fresh books, no float drift
+            after = (_Books(area, delivered, surplus, rate, target, limit, stale)
+                     if surplus or rate or stale else _FRESH)
         value = 0.0
         if rate:
             value = self._schedule.excitation(accel - rate) - self._schedule.excitation(accel)
         pushed = clock_s > self._filter.last_stamp_s and value != self._filter.level[0]
-        if pushed:
-            self._filter.push(clock_s, [value])
+        if pushed and math.isfinite(value):  # valid: no checks again
+            self._filter._push_valid(clock_s, np.array([value]))
+        elif pushed:
+            self._filter.push(clock_s, [value])  # raises the SampleError that names it
         if provisional:
             self._log.append((t_s, clock_s if pushed else None, value, after))
         self._books = after
