@@ -1,207 +1,308 @@
-"""Benchmark shaper_node against a plain rclpy relay on the same stream, then the batch shaper.
+"""flexlink bench-shaper: shaper_node against a plain relay through DDS, then the batch shaper.
 
-1. Latency and loss through DDS: this process publishes ``AccelStamped`` on ``cmd_accel_raw``
-   at a fixed rate for a fixed time (default 1 kHz for 60 s), each stamped with its send time,
-   and receives ``cmd_accel``; the added latency of a sample is its receive time minus its
-   stamp (shaper_node keeps the input stamp). The same stream runs first through a plain
-   pass-through relay (this file with ``--relay``: one subscription, one publisher, no work),
-   then through the installed shaper_node (its defaults: two-hump EI at 1.46 Hz, 6 channels
-   shaped). Loss = samples sent that never came back. Then shorter runs at higher rates give the
-   highest rate sustained with 0 loss.
-2. Batch shaping of 1e6 samples against scipy.signal.oaconvolve: ``bench_shaper_batch.py``.
+Examples
+--------
+    scripts/flexlink bench-shaper                          # 1 and 4 kHz, 10 s each, sweep
+    scripts/flexlink bench-shaper --duration-s 5 --sweep-hz 2000 4000 --skip-batch
 
-This benchmark is ROS-side by nature (it measures nodes), so unlike the other scripts it uses
-rclpy. It prints figures and ratios and asserts nothing. Goals (issue: shaper core and node):
-0 loss at 1 kHz, p99 latency <= 1.1 x the relay's, batch <= 1.5 x oaconvolve.
+1. Latency and loss, three processes per run, none of them this one: a publisher sends
+   ``AccelStamped`` on ``cmd_accel_raw`` at a fixed rate, each stamped with its own send time
+   (unique, wall clock); the node under test (shaper_node with its default executor and
+   parameters, or the baseline: a plain rclpy relay that republishes every message unchanged,
+   spun by ``rclpy.experimental.EventsExecutor``) turns it into ``cmd_accel``; a receiver
+   records the stamp and receive time of every output. Outputs are matched to inputs one to
+   one by their stamps (shaper_node answers each input with its header; its shaped tail has
+   other stamps and is left out). Loss = inputs sent that never came back; latency = receive
+   time - stamp. Each run gets its own ROS domain (domain_coordinator) and keeps discovery on
+   the loopback. Ratios are against the relay measured in the same run of this script.
+2. A sweep of the input rate, ascending, until each node first loses a message: the highest
+   rate with 0 loss is its limit (publisher and receiver cap what can be seen: a limit equal
+   to the sweep's top is a lower bound).
+3. Batch shaping against scipy.signal.oaconvolve and the streaming cost per sample:
+   ``bench_shaper_batch.py``.
+
+This benchmark measures nodes, so unlike the other scripts it uses rclpy (in its child
+processes only). It prints figures and asserts nothing.
 """
 
 import argparse
 import contextlib
 import os
-from pathlib import Path
+import select
 import signal
 import subprocess
 import sys
+import tempfile
 import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-SCRIPTS = Path(__file__).resolve().parent
+SCRIPT = Path(__file__).resolve()
 NS_PER_S = 1_000_000_000
-P99_GOAL_RATIO = 1.1
-DISCOVERY_TIMEOUT_S = 30.0
-DRAIN_S = 1.0  # wait this long after the last sample for the stragglers [s]
+DISCOVERY_TIMEOUT_S = 30.0  # DDS discovery took up to 3.5 s on 2 loaded cores [s]
+SETTLE_S = 0.5  # after discovery, for the other side of each match [s]
+DRAIN_S = 1.0  # after the last input, for the stragglers [s]
+STOP_TIMEOUT_S = 10.0
+WRITER_DEPTH = 1000  # publisher and receiver queues: only the node under test may lose [msgs]
+RELAY = 'relay (events)'
+SHAPER = 'shaper_node (default)'
 
+
+# ---------------------------------------------------------------------------- child processes
 
 def run_relay() -> None:
-    """The baseline: republish every message unchanged (the cheapest possible node)."""
+    """Run the baseline: republish every message unchanged, spun by the EventsExecutor."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from flexlink_shaper import ros_qos
+    from flexlink_shaper.ros_executor import run_node
+    from geometry_msgs.msg import AccelStamped
 
+    def make() -> rclpy.node.Node:
+        node = rclpy.create_node('relay')
+        pub = node.create_publisher(AccelStamped, 'cmd_accel', ros_qos.command_qos())
+        node.create_subscription(AccelStamped, 'cmd_accel_raw', pub.publish,
+                                 ros_qos.command_qos())
+        node.executor_name = 'events'
+        return node
+
+    run_node(make, 'relay')
+
+
+def run_publisher(rate_hz: float, duration_s: float, out: str) -> None:
+    """Act as the controller: wait for the node, publish, save the stamps sent [ns]."""
+    import rclpy
     from flexlink_shaper import ros_qos
     from geometry_msgs.msg import AccelStamped
 
     rclpy.init()
-    node = rclpy.create_node('relay')
-    pub = node.create_publisher(AccelStamped, 'cmd_accel', ros_qos.command_qos())
-    node.create_subscription(AccelStamped, 'cmd_accel_raw', pub.publish, ros_qos.command_qos())
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
-def start(argv: list[str]) -> subprocess.Popen:
-    return subprocess.Popen(argv, start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-
-
-def stop(proc: subprocess.Popen) -> None:
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(proc.pid, signal.SIGINT)
-    try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-
-
-def run_publisher(namespace: str, rate_hz: float, duration_s: float) -> None:
-    """The controller: publish the stream (in its own process, so it never waits on the GIL)."""
-    import rclpy
-
-    from flexlink_shaper import ros_qos
-    from geometry_msgs.msg import AccelStamped
-
-    rclpy.init()
-    node = rclpy.create_node('bench_publisher', namespace=namespace)
-    pub = node.create_publisher(AccelStamped, 'cmd_accel_raw', ros_qos.command_qos(1000))
+    node = rclpy.create_node('bench_publisher')
+    pub = node.create_publisher(AccelStamped, 'cmd_accel_raw', ros_qos.command_qos(WRITER_DEPTH))
     deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-    while pub.get_subscription_count() < 2 and time.monotonic() < deadline:  # node + receiver
+    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
         time.sleep(0.05)
-    time.sleep(0.5)  # let the receiver match the node's output too
+    time.sleep(SETTLE_S)
     msg = AccelStamped()
+    n = int(rate_hz * duration_s)
+    stamps = np.zeros(n, dtype=np.int64)
     period_s = 1.0 / rate_hz
     due = time.perf_counter()
-    stamp = 0
-    for k in range(int(rate_hz * duration_s)):
+    for k in range(n):
         msg.accel.linear.x = 0.01 * (k % 100)  # a sawtooth keeps the shaper busy [m/s^2]
         stamp = time.time_ns()
+        stamp = max(stamp, int(stamps[k - 1]) + 1) if k else stamp  # unique: matched by it
+        stamps[k] = stamp
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, NS_PER_S)
         pub.publish(msg)
         due += period_s
         if (left := due - time.perf_counter()) > 0.0:
             time.sleep(left)
-    print(stamp, flush=True)  # the last input stamp: later outputs are the shaped tail
+    np.save(out, stamps)
     node.destroy_node()
     rclpy.try_shutdown()
 
 
-def measure(namespace: str, rate_hz: float, duration_s: float) -> dict[str, float]:
-    """Stream through the node running in ``namespace``; return loss and latency figures."""
+def run_receiver(out: str) -> None:
+    """Act as the robot: record (stamp, receive time) of every output [ns] until SIGINT."""
     import rclpy
-    from rclpy.experimental import EventsExecutor
-
     from flexlink_shaper import ros_qos
     from geometry_msgs.msg import AccelStamped
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
 
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node('bench_receiver', namespace=namespace, context=ctx)
-    executor = EventsExecutor(context=ctx)
-    executor.add_node(node)
-    latencies_ns: dict[int, int] = {}  # stamp -> latency; tail samples are not inputs
+    rclpy.init()
+    node = rclpy.create_node('bench_receiver')
+    got: list[tuple[int, int]] = []
 
     def on_output(msg: AccelStamped) -> None:
-        stamp = msg.header.stamp.sec * NS_PER_S + msg.header.stamp.nanosec
-        latencies_ns[stamp] = time.time_ns() - stamp
+        got.append((msg.header.stamp.sec * NS_PER_S + msg.header.stamp.nanosec, time.time_ns()))
 
-    node.create_subscription(AccelStamped, 'cmd_accel', on_output, ros_qos.command_qos(1000))
-    n_samples = int(rate_hz * duration_s)
-    publisher = subprocess.Popen(
-        [sys.executable, str(Path(__file__).resolve()), '--publish', namespace, str(rate_hz),
-         str(duration_s)], stdout=subprocess.PIPE, text=True, start_new_session=True)
-    while publisher.poll() is None:
-        executor.spin_once(timeout_sec=0.1)
-    end = time.monotonic() + DRAIN_S
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.05)
-    node.destroy_node()
-    rclpy.try_shutdown(context=ctx)
-    last_input_ns = int(publisher.stdout.read().split()[-1])
-    lat_us = np.array([v for s, v in latencies_ns.items() if s <= last_input_ns]) / 1e3
-    return {'sent': n_samples, 'received': len(lat_us), 'lost': n_samples - len(lat_us),
-            'p50_us': float(np.percentile(lat_us, 50)) if lat_us.size else float('nan'),
-            'p99_us': float(np.percentile(lat_us, 99)) if lat_us.size else float('nan')}
-
-
-def through(name: str, argv: list[str], rate_hz: float, duration_s: float) -> dict[str, float]:
-    proc = start(argv)
+    sub = node.create_subscription(AccelStamped, 'cmd_accel', on_output,
+                                   ros_qos.command_qos(WRITER_DEPTH))
+    executor = EventsExecutor()
+    executor.add_node(node)
+    ready = False
     try:
-        return measure(f'/bench_{name}', rate_hz, duration_s)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+            if not ready and sub.get_publisher_count() >= 1:
+                ready = True
+                print('ready', flush=True)
+    except (KeyboardInterrupt, ExternalShutdownException, RuntimeError):
+        pass  # SIGINT ends the recording (RuntimeError: rclpy 7.1.6 mid-take at shutdown)
     finally:
-        stop(proc)
+        np.save(out, np.array(got, dtype=np.int64).reshape(-1, 2))
+        node.destroy_node()
+        rclpy.try_shutdown()
 
 
-def node_commands(name: str, executor: str) -> list[str]:
+# ---------------------------------------------------------------------------- the benchmark
+
+@dataclass(frozen=True)
+class Result:
+    """One stream through one node."""
+
+    sent: int
+    matched: int
+    p50_us: float
+    p99_us: float
+    send_rate_hz: float
+
+    @property
+    def lost(self) -> int:
+        """Inputs that never came back [-]."""
+        return self.sent - self.matched
+
+
+@contextlib.contextmanager
+def ros_environment() -> Iterator[dict[str, str]]:
+    """Reserve a ROS domain for one run and keep discovery on the loopback."""
+    import domain_coordinator
+
+    with domain_coordinator.domain_id() as domain:
+        yield {**os.environ, 'ROS_DOMAIN_ID': str(domain),
+               'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+
+
+def start(argv: list[str], env: dict[str, str], **kwargs: object) -> subprocess.Popen:
+    """Start a child in its own process group (a background child ignores SIGINT otherwise)."""
+    return subprocess.Popen(argv, env=env, start_new_session=True, stderr=subprocess.DEVNULL,
+                            **kwargs)  # type: ignore[call-overload]
+
+
+def stop(proc: subprocess.Popen) -> None:
+    """SIGINT the child's group, then SIGKILL it if it does not end; always reap it."""
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGINT)
+    try:
+        proc.wait(timeout=STOP_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
+def ready(receiver: subprocess.Popen) -> bool:
+    """Wait until the receiver has matched the node's output, within the discovery timeout."""
+    if receiver.stdout is None:
+        return False
+    readable, _, _ = select.select([receiver.stdout], [], [], DISCOVERY_TIMEOUT_S)
+    return bool(readable) and receiver.stdout.readline().strip() == 'ready'
+
+
+def node_command(target: str) -> list[str]:
+    """Return the command line of the node under test."""
+    if target == RELAY:
+        return [sys.executable, str(SCRIPT), '--child', 'relay']
     from ament_index_python.packages import get_package_prefix
 
-    ns = ['--ros-args', '-r', f'__ns:=/bench_{name}']
-    if name == 'relay':
-        return [sys.executable, str(Path(__file__).resolve()), '--relay', *ns]
-    exe = Path(get_package_prefix('flexlink_shaper')) / 'lib' / 'flexlink_shaper' / 'shaper_node'
-    return [str(exe), *ns, '-p', f'executor:={executor}']
+    return [str(Path(get_package_prefix('flexlink_shaper')) / 'lib' / 'flexlink_shaper'
+                 / 'shaper_node')]
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--relay', action='store_true', help=argparse.SUPPRESS)
-    parser.add_argument('--publish', nargs=3, help=argparse.SUPPRESS)
-    parser.add_argument('--rate-hz', type=float, default=1000.0)
-    parser.add_argument('--duration-s', type=float, default=60.0)
-    parser.add_argument('--sweep-hz', type=float, nargs='*', default=[2000.0, 4000.0],
-                        help='higher rates tried for 10 s each, to find the 0-loss limit')
-    parser.add_argument('--executors', nargs='+', default=['single_threaded', 'events'],
-                        help="shaper_node executors to measure ('executor' parameter)")
-    parser.add_argument('--skip-batch', action='store_true')
-    args, _ = parser.parse_known_args()
-    if args.relay:
-        run_relay()
+def measure(target: str, rate_hz: float, duration_s: float) -> Result:
+    """Run publisher -> node -> receiver once, each in its own process; match the stamps."""
+    with ros_environment() as env, tempfile.TemporaryDirectory() as tmp:
+        sent_file, got_file = str(Path(tmp) / 'sent.npy'), str(Path(tmp) / 'got.npy')
+        procs = [start(node_command(target), env, stdout=subprocess.DEVNULL)]
+        try:
+            receiver = start([sys.executable, str(SCRIPT), '--child', 'receive', got_file],
+                             env, stdout=subprocess.PIPE, text=True)
+            procs.append(receiver)
+            if not ready(receiver):
+                msg = f"{target}: the receiver never saw the node's cmd_accel"
+                raise SystemExit(msg)
+            publisher = start([sys.executable, str(SCRIPT), '--child', 'publish', str(rate_hz),
+                               str(duration_s), sent_file], env, stdout=subprocess.DEVNULL)
+            procs.append(publisher)
+            publisher.wait(timeout=DISCOVERY_TIMEOUT_S + 2.0 * duration_s + 30.0)
+            time.sleep(DRAIN_S)
+        finally:
+            for proc in reversed(procs):
+                stop(proc)
+        sent = np.load(sent_file)
+        got = np.load(got_file)
+    received = dict(zip(got[:, 0].tolist(), got[:, 1].tolist(), strict=True))
+    latency_us = np.array([received[s] - s for s in sent.tolist() if s in received]) / 1e3
+    span_s = (sent[-1] - sent[0]) / NS_PER_S if sent.size > 1 else float('nan')
+    return Result(int(sent.size), int(latency_us.size),
+                  float(np.percentile(latency_us, 50)) if latency_us.size else float('nan'),
+                  float(np.percentile(latency_us, 99)) if latency_us.size else float('nan'),
+                  (sent.size - 1) / span_s)
+
+
+def print_rates(rates_hz: Sequence[float], duration_s: float) -> None:
+    """Both nodes at each rate: loss, p50, p99 and their ratios to the relay of this run."""
+    print(f'# latency and loss: {duration_s:g} s per run, publisher -> node -> receiver, '
+          'three processes')
+    print(f'{"node":<24}{"rate [Hz]":>10}{"sent":>8}{"lost":>7}{"p50 [us]":>10}'
+          f'{"p99 [us]":>10}{"p50/relay":>11}{"p99/relay":>11}')
+    for rate in rates_hz:
+        relay = measure(RELAY, rate, duration_s)
+        for target, r in ((RELAY, relay), (SHAPER, measure(SHAPER, rate, duration_s))):
+            print(f'{target:<24}{rate:>10.0f}{r.sent:>8}{r.lost:>7}{r.p50_us:>10.0f}'
+                  f'{r.p99_us:>10.0f}{r.p50_us / relay.p50_us:>11.2f}'
+                  f'{r.p99_us / relay.p99_us:>11.2f}', flush=True)
+
+
+def print_sweep(rates_hz: Sequence[float], duration_s: float) -> None:
+    """Raise the rate until each node loses a message; print its 0-loss limit."""
+    print(f'# 0-loss limit: {duration_s:g} s per rate, ascending until the first loss')
+    limits = {}
+    for target in (RELAY, SHAPER):
+        limit = 0.0
+        for rate in sorted(rates_hz):
+            r = measure(target, rate, duration_s)
+            print(f'{target:<24}{rate:>10.0f} Hz: lost {r.lost} of {r.sent} (sent at '
+                  f'{r.send_rate_hz:.0f} Hz), p99 {r.p99_us:.0f} us', flush=True)
+            if r.lost:
+                break
+            limit = rate
+        limits[target] = limit
+    top = max(rates_hz)
+    for target, limit in limits.items():
+        bound = " (the sweep's top: a lower bound)" if limit == top else ''
+        print(f'{target}: 0 loss up to {limit:.0f} Hz{bound}; '
+              f'{limit / limits[RELAY] if limits[RELAY] else float("nan"):.2f} x the relay')
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmarks; return the batch benchmark's status."""
+    parser = argparse.ArgumentParser(prog='flexlink bench-shaper',
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument('--child', nargs='+', help=argparse.SUPPRESS)
+    parser.add_argument('--rates-hz', type=float, nargs='+', default=[1000.0, 4000.0],
+                        help='input rates of the latency table [Hz] (default 1000 4000)')
+    parser.add_argument('--duration-s', type=float, default=10.0,
+                        help='stream length of each latency run [s] (default 10)')
+    parser.add_argument('--sweep-hz', type=float, nargs='*',
+                        default=[2000.0, 3000.0, 4000.0, 6000.0, 8000.0],
+                        help='rates of the 0-loss sweep [Hz]; none to skip it')
+    parser.add_argument('--sweep-duration-s', type=float, default=3.0,
+                        help='stream length of each sweep run [s] (default 3)')
+    parser.add_argument('--skip-batch', action='store_true',
+                        help='leave out bench_shaper_batch.py')
+    args = parser.parse_args(argv)
+    if args.child:
+        role, *rest = args.child
+        if role == 'relay':
+            run_relay()
+        elif role == 'publish':
+            run_publisher(float(rest[0]), float(rest[1]), rest[2])
+        else:
+            run_receiver(rest[0])
         return 0
-    if args.publish:
-        run_publisher(args.publish[0], float(args.publish[1]), float(args.publish[2]))
+    if any(r <= 0.0 for r in [*args.rates_hz, *args.sweep_hz]) or args.duration_s <= 0.0:
+        parser.error('rates and durations must be > 0')
+    print_rates(args.rates_hz, args.duration_s)
+    if args.sweep_hz:
+        print_sweep(args.sweep_hz, args.sweep_duration_s)
+    if args.skip_batch:
         return 0
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    print(f'# {args.rate_hz:.0f} Hz for {args.duration_s:.0f} s, same stream through each node')
-    print(f'{"node":<28}{"sent":>8}{"lost":>7}{"p50 [us]":>11}{"p99 [us]":>11}'
-          f'{"p99 / relay":>13}')
-    relay = through('relay', node_commands('relay', ''), args.rate_hz, args.duration_s)
-    rows = [('relay (baseline)', relay)]
-    for executor in args.executors:
-        rows.append((f'shaper_node ({executor})',
-                     through('shaper', node_commands('shaper', executor), args.rate_hz,
-                             args.duration_s)))
-    for label, r in rows:
-        print(f'{label:<28}{r["sent"]:>8}{r["lost"]:>7}{r["p50_us"]:>11.0f}{r["p99_us"]:>11.0f}'
-              f'{r["p99_us"] / relay["p99_us"]:>13.2f}')
-    for label, r in rows[1:]:
-        ratio = r['p99_us'] / relay['p99_us']
-        print(f'goal {label}: 0 loss at {args.rate_hz:.0f} Hz: '
-              f'{"met" if r["lost"] == 0 else "NOT met"}; p99 <= {P99_GOAL_RATIO} x relay: '
-              f'{"met" if ratio <= P99_GOAL_RATIO else "NOT met"} ({ratio:.2f})')
-    for rate in args.sweep_hz:
-        for executor in args.executors:
-            r = through('shaper', node_commands('shaper', executor), rate, 10.0)
-            print(f'shaper_node ({executor}) at {rate:.0f} Hz for 10 s: lost {r["lost"]} of '
-                  f'{r["sent"]}, p99 {r["p99_us"]:.0f} us')
-    if not args.skip_batch:
-        print()
-        sys.stdout.flush()
-        return subprocess.call([sys.executable, str(SCRIPTS / 'bench_shaper_batch.py')])
-    return 0
+    print(flush=True)
+    return subprocess.call([sys.executable, str(SCRIPT.parent / 'bench_shaper_batch.py')])
 
 
 if __name__ == '__main__':

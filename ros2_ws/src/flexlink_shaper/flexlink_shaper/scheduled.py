@@ -557,7 +557,7 @@ class ScheduledFilter:
             return 0.0, math.inf
         step_s = span_s / HOLD_POINTS
         if self._hold_steps[0] != step_s:
-            steps: FloatArray = step_s * np.arange(1, HOLD_POINTS + 1)
+            steps = np.asarray(step_s * np.arange(1, HOLD_POINTS + 1), dtype=np.float64)
             self._hold_steps = (step_s, steps)
         # later than the newest sample (commit evaluated the filters at clock_s already)
         ahead_s = clock_s + self._hold_steps[1]
