@@ -296,6 +296,10 @@ class FilterState:
         # epoch subtracts its start level x(t_lo) here and a finished one adds its end level;
         # the first epoch's start level is the initial level, held forever: offset 0.
         self._offset: FloatArray = np.zeros(self._n_channels)
+        # rows [0, _split) and [_split, n_channels) summed as two filters would sum them (the
+        # same matrix products, so the same rounding); None: one filter. Package-private: a
+        # caller that shapes two signals on the same knots sets it (`ScheduledFilter`).
+        self._split: int | None = None
         self._refresh()
 
     # ------------------------------------------------------------------ properties
@@ -437,7 +441,10 @@ class FilterState:
         if self._k1 > self._k0:
             raw = _interp(self._knot_t[self._k0:self._k1],
                           self._knot_x[:, self._k0:self._k1], taus)
-            y: FloatArray = self._offset + raw @ self._all_amplitudes
+            amps, split = self._all_amplitudes, self._split
+            y: FloatArray = self._offset + (
+                raw @ amps if split is None
+                else np.concatenate((raw[:split] @ amps, raw[split:] @ amps)))
         else:  # no sample yet: the raw command is the initial level everywhere
             y = self._offset + self._level * float(np.sum(self._all_amplitudes))
         for handover in self._handovers:
@@ -457,22 +464,35 @@ class FilterState:
             msg = (f'times_s must be finite and >= the newest sample stamp '
                    f'({self._last_stamp_s!r} s), got {t.tolist()!r}')
             raise SampleError(msg)
-        return self._evaluate_many_valid(t, channel)
+        return self._evaluate_many_valid(t, (channel,), (bool(self._handovers),))[0]
 
-    def _evaluate_many_valid(self, t: FloatArray, channel: int) -> FloatArray:
-        """`evaluate_many` at times already validated: shape (m,), finite, >= `last_stamp_s`."""
-        if self._handovers:  # rare (a shaper change in play): one at a time
-            return np.array([self._evaluate_valid(float(x))[channel] for x in t])
-        if self._k1 <= self._k0:  # no sample yet
-            level = float(self._offset[channel] + self._level[channel]
-                          * float(np.sum(self._all_amplitudes)))
-            return np.full(t.size, level)
-        taus = np.minimum(np.maximum(t[:, None] - self._all_times_s, self._all_lo_s),
-                          self._all_hi_s)
-        raw = np.interp(taus.ravel(), self._knot_t[self._k0:self._k1],
-                        self._knot_x[channel, self._k0:self._k1]).reshape(taus.shape)
-        result: FloatArray = self._offset[channel] + raw @ self._all_amplitudes
-        return result
+    def _evaluate_many_valid(
+        self, t: FloatArray, channels: tuple[int, ...], one_by_one: tuple[bool, ...]
+    ) -> list[FloatArray]:
+        """Return `evaluate_many` of several channels at times already validated.
+
+        The times are finite and >= the newest stamp. A channel is evaluated one time at a
+        time where `one_by_one` says so (a handover in play for it; `evaluate_many` asks
+        whenever any is), all times at once otherwise.
+        """
+        rows = ([self._evaluate_valid(float(x)) for x in t] if any(one_by_one) else [])
+        taus = None
+        results = []
+        for channel, slow in zip(channels, one_by_one, strict=True):
+            if slow:  # rare (a shaper change in play)
+                results.append(np.array([row[channel] for row in rows]))
+            elif self._k1 <= self._k0:  # no sample yet
+                level = float(self._offset[channel] + self._level[channel]
+                              * float(np.sum(self._all_amplitudes)))
+                results.append(np.full(t.size, level))
+            else:
+                if taus is None:
+                    taus = np.minimum(np.maximum(t[:, None] - self._all_times_s,
+                                                 self._all_lo_s), self._all_hi_s)
+                raw = np.interp(taus.ravel(), self._knot_t[self._k0:self._k1],
+                                self._knot_x[channel, self._k0:self._k1]).reshape(taus.shape)
+                results.append(self._offset[channel] + raw @ self._all_amplitudes)
+        return results
 
     def change_shaper(
         self, shaper: Shaper, stamp_s: float, handover_s: float | None = None

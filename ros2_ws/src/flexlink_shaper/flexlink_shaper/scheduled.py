@@ -219,12 +219,15 @@ class ScheduledFilter:
             raise ShaperConfigError(msg)
         start = checked_sample(np.zeros(n_channels) if level is None else level, n_channels,
                                'level')
-        self._inner = FilterState(shaper, n_channels, max_interp_gap_s=self._gap_s,
-                                  level=self._to_excitation(start))
-        # the axial channel shaped linearly on the same clock: the split's surplus is the
-        # difference (velocity trim, module docstring)
-        self._linear = FilterState(shaper, 1, max_interp_gap_s=self._gap_s,
-                                   level=start[AXIAL_CHANNEL:AXIAL_CHANNEL + 1])
+        self._n_channels = n_channels
+        # channels 0 .. n - 1 in the excitation domain, and channel n (`_linear`): the axial
+        # channel shaped linearly on the same clock, whose difference is the split's surplus
+        # (velocity trim, module docstring). They share knots and epochs, so one filter holds
+        # both, its two row groups summed apart (the rounding of two filters).
+        self._linear = n_channels
+        self._inner = FilterState(shaper, n_channels + 1, max_interp_gap_s=self._gap_s,
+                                  level=self._to_inner(start))
+        self._inner._split = n_channels
         self._split = SplitCorrection(shaper, schedule)
         self._cache: tuple[float, int, FloatArray, float, float] | None = None
         self._due: tuple[float, int, Trim | None] | None = None  # `_trim_at`'s, likewise
@@ -259,7 +262,7 @@ class ScheduledFilter:
     @property
     def n_channels(self) -> int:
         """Number of channels per sample."""
-        return self._inner.n_channels
+        return self._n_channels
 
     @property
     def level(self) -> FloatArray:
@@ -308,9 +311,8 @@ class ScheduledFilter:
 
     @property
     def n_pending(self) -> int:
-        """Stored records: the filters' plus the clock's ticks and the correction's log."""
-        return (self._inner.n_pending + self._linear.n_pending + self._split.n_pending
-                + len(self._ticks))
+        """Stored records: the filter's (both row groups at once), ticks, the correction's."""
+        return self._inner.n_pending + self._split.n_pending + len(self._ticks)
 
     @property
     def tail_end_s(self) -> float:
@@ -340,7 +342,6 @@ class ScheduledFilter:
         other._inner = self._inner.copy()
         other._level = self._level.copy()
         other._applied = self._applied.copy()
-        other._linear = self._linear.copy()
         other._split = self._split.copy()
         other._ticks = list(self._ticks)  # ticks and trims are immutable
         other._raw_integral = self._raw_integral.copy()
@@ -375,13 +376,12 @@ class ScheduledFilter:
                      self._gap_s * (clock_s - previous_s) / span_s)
             if not gap_s >= 0.0:  # a clock that stood still: refused as the setter refuses it
                 self._inner.max_interp_gap_s = gap_s
-        excitation = self._to_excitation(x)
+        # the linear channel is fed with or without the trim: `velocity_trim` may change live
+        inner = self._to_inner(x)
         if not clock_s > self._inner.last_stamp_s:  # the clock stood still: refused
-            self._inner.push(clock_s, excitation)
-        # x is valid and the clock later than both filters' newest samples: no checks again
-        self._inner._push_valid(clock_s, excitation, gap_s)
-        # fed with or without the trim, so that `velocity_trim` may change at any time
-        self._linear._push_valid(clock_s, x[AXIAL_CHANNEL:AXIAL_CHANNEL + 1].copy(), gap_s)
+            self._inner.push(clock_s, inner)
+        # x is valid and the clock later than the filter's newest sample: no checks again
+        self._inner._push_valid(clock_s, inner, gap_s)
         changed = bool((x != self._level).any())
         self._split.note_sample(stamp, changed)
         if changed:
@@ -393,8 +393,10 @@ class ScheduledFilter:
             mean = self._level if span_s > self._gap_s else 0.5 * (self._level + x)
             self._raw_integral = self._raw_integral + mean * span_s
         # outputs at or after the stamp are superseded; the integrals start at the first sample
-        index = bisect.bisect_left(self._ticks, stamp, key=_time_of)  # the tick before it
-        tick = self._ticks[index - 1] if index else None
+        ticks = self._ticks
+        index = (len(ticks) if not ticks or stamp > ticks[-1].time_s  # the usual case
+                 else bisect.bisect_left(ticks, stamp, key=_time_of))  # the tick before it
+        tick = ticks[index - 1] if index else None
         integral = (np.zeros(self.n_channels) if first or tick is None
                     else tick.out_integral_at(stamp))
         self._ticks = [_Tick(stamp, clock_s, self.rate if tick is None else tick.rate,
@@ -456,7 +458,8 @@ class ScheduledFilter:
                               t > self._last_stamp_s):
             self._quiet_clock_s = max(self._quiet_clock_s, clock_s + self._inner.shaper.duration_s)
         rate = self._rate_at(value)
-        self._ticks = self._ticks[:bisect.bisect_left(self._ticks, t, key=_time_of)]
+        if self._ticks and not t > self._ticks[-1].time_s:  # supersede ticks at or after t
+            self._ticks = self._ticks[:bisect.bisect_left(self._ticks, t, key=_time_of)]
         last = self._ticks[-1] if self._ticks else None
         if last is None or last.rate != rate or not (last.value == mine).all():
             # a tick like the last one would change nothing: the tail at rest adds none
@@ -515,7 +518,6 @@ class ScheduledFilter:
         stamp = finite_float('stamp_s', stamp_s, 's', SampleError)
         at_s = max(self._inner.last_stamp_s, self._clock_at(stamp))
         self._inner.change_shaper(shaper, at_s)
-        self._linear.change_shaper(shaper, at_s)
         self._split.change_shaper(shaper, at_s)
         self._quiet_clock_s = max(self._quiet_clock_s, self._inner.tail_end_s)
         self._version += 1
@@ -531,12 +533,13 @@ class ScheduledFilter:
         clock_s = self._clock_at(t_s)
         if not (math.isfinite(clock_s) and clock_s >= self._inner.last_stamp_s):
             self._inner.evaluate(clock_s)  # raises the SampleError that names it
-        y = self._inner._evaluate_valid(clock_s)
+        both = self._inner._evaluate_valid(clock_s)
+        y = both[:self._n_channels]
         excitation = float(y[AXIAL_CHANNEL])
         main = self._schedule.accel_from_excitation(excitation)
         surplus = 0.0
         if self._velocity_trim:
-            surplus = main - float(self._linear._evaluate_valid(clock_s)[0])
+            surplus = main - float(both[self._linear])
             # rounding once the move has settled must not keep feeding changes
             if abs(surplus) <= ROUNDING * max(1.0, abs(main)):
                 surplus = 0.0
@@ -561,8 +564,12 @@ class ScheduledFilter:
             self._hold_steps = (step_s, steps)
         # later than the newest sample (commit evaluated the filters at clock_s already)
         ahead_s = clock_s + self._hold_steps[1]
-        excitations = self._inner._evaluate_many_valid(ahead_s, AXIAL_CHANNEL)
-        linear = self._linear._evaluate_many_valid(ahead_s, 0)
+        # each row group one time at a time while a handover of its own is in play, as two
+        # filters would do it (the linear one has none while the command is zero)
+        handovers = self._inner._handovers
+        excitations, linear = self._inner._evaluate_many_valid(
+            ahead_s, (AXIAL_CHANNEL, self._linear),
+            (bool(handovers), any(h.level[self._linear] != 0.0 for h in handovers)))
         accels = self._schedule.accels_from_excitations(excitations)
         # the surplus per real second: clock steps last 1 / rate of the command there
         ahead = (accels - linear) * self._ref_hz / self._schedule.first_frequencies_hz(accels)
@@ -609,12 +616,19 @@ class ScheduledFilter:
 
     def _tick_at(self, t_s: float) -> _Tick | None:
         """Return the newest tick at or before `t_s` [s], or None."""
-        index = bisect.bisect_right(self._ticks, t_s, key=_time_of)
-        return self._ticks[index - 1] if index else None
+        ticks = self._ticks
+        if ticks and t_s >= ticks[-1].time_s:  # the usual case: the newest tick
+            return ticks[-1]
+        index = bisect.bisect_right(ticks, t_s, key=_time_of)
+        return ticks[index - 1] if index else None
 
-    def _to_excitation(self, x: FloatArray) -> FloatArray:
-        u = x.copy()
-        u[AXIAL_CHANNEL] = self._schedule.excitation(float(x[AXIAL_CHANNEL]))
+    def _to_inner(self, x: FloatArray) -> FloatArray:
+        """Return the inner filter's sample: `x` with its axial channel as excitation, and it."""
+        axial = float(x[AXIAL_CHANNEL])
+        u = np.empty(self._n_channels + 1)
+        u[:self._n_channels] = x
+        u[AXIAL_CHANNEL] = self._schedule.excitation(axial)
+        u[self._linear] = axial
         return u
 
     def _rate_at(self, applied: FloatArray) -> float:
@@ -622,9 +636,12 @@ class ScheduledFilter:
 
     def _clock_at(self, t_s: float) -> float:
         """Clock reading at `t_s` [s] (>= the newest sample's stamp, or before any tick)."""
-        if not self._ticks:
+        ticks = self._ticks
+        if not ticks:
             return t_s  # nothing happened yet: clock and real time agree
-        tick = self._ticks[max(0, bisect.bisect_right(self._ticks, t_s, key=_time_of) - 1)]
+        tick = ticks[-1]
+        if t_s < tick.time_s:
+            tick = ticks[max(0, bisect.bisect_right(ticks, t_s, key=_time_of) - 1)]
         return tick.clock_s + tick.rate * (t_s - tick.time_s)
 
     def _time_at(self, clock_s: float) -> float:

@@ -158,12 +158,12 @@ class SplitCorrection:
     def value(self, clock_s: float) -> float:
         """Return the correction at `clock_s` [-] (excitation domain)."""
         if clock_s >= self._filter.tail_end_s:  # at rest: skip the sum
-            return float(self._filter.level[0])
+            return float(self._filter._level[0])
         return float(self._filter.evaluate(max(clock_s, self._filter.last_stamp_s))[0])
 
     def settled(self, clock_s: float) -> bool:
         """Return True if the correction is zero from `clock_s` [s] on."""
-        return self._filter.level[0] == 0.0 and clock_s >= self._filter.tail_end_s
+        return self._filter._level[0] == 0.0 and clock_s >= self._filter.tail_end_s
 
     def copy(self) -> 'SplitCorrection':
         """Return an independent snapshot (books and log entries are immutable)."""
@@ -253,7 +253,7 @@ class SplitCorrection:
         value = 0.0
         if rate:
             value = self._schedule.excitation(accel - rate) - self._schedule.excitation(accel)
-        pushed = clock_s > self._filter.last_stamp_s and value != self._filter.level[0]
+        pushed = clock_s > self._filter.last_stamp_s and value != self._filter._level[0]
         if pushed and math.isfinite(value):  # valid: no checks again
             self._filter._push_valid(clock_s, np.array([value]))
         elif pushed:
