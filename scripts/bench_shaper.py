@@ -43,7 +43,8 @@ import numpy as np
 SCRIPT = Path(__file__).resolve()
 NS_PER_S = 1_000_000_000
 DISCOVERY_TIMEOUT_S = 30.0  # DDS discovery took up to 3.5 s on 2 loaded cores [s]
-SETTLE_S = 0.5  # after discovery, for the other side of each match [s]
+SETTLE_S = 0.5  # after the warm-up, before the stream [s]
+WARMUP_PERIOD_S = 0.05  # one warm-up message per this, until one comes back [s]
 DRAIN_S = 1.0  # after the last input, for the stragglers [s]
 STOP_TIMEOUT_S = 10.0
 WRITER_DEPTH = 1000  # publisher and receiver queues: only the node under test may lose [msgs]
@@ -76,15 +77,26 @@ def run_publisher(rate_hz: float, duration_s: float, out: str) -> None:
     import rclpy
     from flexlink_shaper import ros_qos
     from geometry_msgs.msg import AccelStamped
+    from rclpy.executors import SingleThreadedExecutor
 
     rclpy.init()
     node = rclpy.create_node('bench_publisher')
     pub = node.create_publisher(AccelStamped, 'cmd_accel_raw', ros_qos.command_qos(WRITER_DEPTH))
-    deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(SETTLE_S)
+    # Discovery matches each side on its own time: until a warm-up message has come back
+    # through the node, the stream's first messages could be lost before any node saw them.
+    back: list[bool] = []
+    sub = node.create_subscription(AccelStamped, 'cmd_accel', lambda _: back.append(True),
+                                   ros_qos.command_qos())
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     msg = AccelStamped()
+    deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+    while not back and time.monotonic() < deadline:
+        msg.header.stamp = node.get_clock().now().to_msg()  # not a stamp of the stream
+        pub.publish(msg)
+        executor.spin_once(timeout_sec=WARMUP_PERIOD_S)
+    node.destroy_subscription(sub)
+    time.sleep(SETTLE_S)  # the node's shaped tail of the warm-up passes
     n = int(rate_hz * duration_s)
     stamps = np.zeros(n, dtype=np.int64)
     period_s = 1.0 / rate_hz
@@ -278,7 +290,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--duration-s', type=float, default=10.0,
                         help='stream length of each latency run [s] (default 10)')
     parser.add_argument('--sweep-hz', type=float, nargs='*',
-                        default=[2000.0, 3000.0, 4000.0, 6000.0, 8000.0],
+                        default=[250.0, 500.0, 1000.0, 2000.0, 4000.0, 6000.0, 8000.0],
                         help='rates of the 0-loss sweep [Hz]; none to skip it')
     parser.add_argument('--sweep-duration-s', type=float, default=3.0,
                         help='stream length of each sweep run [s] (default 3)')

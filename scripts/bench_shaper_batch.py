@@ -27,8 +27,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from flexlink_shaper.filter import FilterState, shape_batch
 from flexlink_shaper.schedule import FrequencySchedule, symmetric_accelerations_mps2
-from flexlink_shaper.stream import ShapingStream
 from flexlink_shaper.shapers import Shaper, design_multimode
+from flexlink_shaper.stream import ShapingStream
 from scipy.signal import oaconvolve
 
 RATE_HZ = 1000.0
@@ -99,7 +99,7 @@ def bench_stream(shaper: Shaper, n_samples: int) -> float:
 
 
 def fork_schedule() -> FrequencySchedule:
-    """The κ = 0.10 fork's two modes against the acceleration (eq. 29 form, ω² linear in a)."""
+    """Return the κ = 0.10 fork's two modes against the acceleration (eq. 29, ω² linear in a)."""
     accels = symmetric_accelerations_mps2(48.0, 21)
     # where each mode's ω² reaches zero [m/s²], on the line through the beam model's
     # frequencies at 0 and 40 m/s² (flexlink_sim.beam, κ = 0.10: 1.4606 -> 1.1173 Hz,
@@ -129,9 +129,13 @@ def bench_scheduled(kind: str, n_samples: int, repeats: int) -> None:
                 stream.output(t[k])
         return go
 
-    fixed, _ = best_of(run(None, False), repeats)
-    free, _ = best_of(run(schedule, False), repeats)
-    trimmed, _ = best_of(run(schedule, True), repeats)
+    # interleaved, best of each: on a shared machine a burst of other load then costs one
+    # repeat of every variant, not all repeats of one
+    fixed = free = trimmed = float('inf')
+    for _ in range(repeats):
+        fixed = min(fixed, best_of(run(None, False), 1)[0])
+        free = min(free, best_of(run(schedule, False), 1)[0])
+        trimmed = min(trimmed, best_of(run(schedule, True), 1)[0])
     us = 1e6 / n_samples
     print(f'  {kind} x 2 modes: fixed {us * fixed:.1f} us/sample, scheduled '
           f'{us * free:.1f} ({free / fixed:.2f} x fixed), scheduled with the velocity trim '

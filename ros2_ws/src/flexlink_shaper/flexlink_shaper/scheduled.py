@@ -101,13 +101,11 @@ What holds
 - Modes above the first are shaped on mode 1's clock, designed at their frequency at rest:
   they move less (mode 2: 9.15 -> 9.08 Hz at 10.576 m/s²) than mode 1's clock (-5.6 %), so
   their factor is a few % off there; a ramp of 0.25 s or longer hardly excites them.
-- Cost: the 6-channel `FilterState`, two 1-channel ones (the linear axial channel, the split
-  correction) and a few table look-ups per sample, plus, for each sample that changes, the
-  look-ahead (`HOLD_POINTS` times at once, `FilterState.evaluate_many`).
-  ``scripts/bench_shaper_batch.py`` (1 kHz, 6 channels, modes 1 + 2, ``ShapingStream`` push +
-  output, trapezoid moves) on this 2-core machine: ZV 80 us scheduled, 159 us with the
-  velocity trim, against 24 us fixed (3.4 x and 6.7 x); EI2 83 and 156 us against 34 us:
-  16 % of one core at 1 kHz.
+- Cost: one `FilterState` of n + 1 channels (the n channels and the linear axial one, which
+  share knots), the split correction's 1-channel one and a few table look-ups per sample,
+  plus, for each sample that changes, the look-ahead (`HOLD_POINTS` times at once,
+  `FilterState.evaluate_many`). ``scripts/bench_shaper_batch.py`` measures it against the
+  fixed stream; docs/design/shaper_performance.md has the figures.
 
 `flexlink_shaper.stream.ShapingStream` is what the node runs: a fixed or scheduled shaper with
 the live changes between them.

@@ -327,3 +327,27 @@ def test_evaluate_many_is_evaluate_at_each_time():
                                [f.evaluate(float(t))[0] for t in times], rtol=0.0, atol=0.0)
     with pytest.raises(SampleError, match=r'^times_s'):
         f.evaluate_many(np.array([0.1]), 0)
+
+
+def test_a_split_filter_sums_its_row_groups_as_two_filters_do():
+    """Rows [0, 2) and [2, 3) of one filter, summed apart, equal two filters bit for bit."""
+    stamps, samples = _irregular_trajectory(300, 3)
+    both = FilterState(EI2_TWO_MODES, 3, level=[1.0, 0.0, 2.0])
+    both._split = 2  # package-private: ScheduledFilter's excitation and linear rows
+    first = FilterState(EI2_TWO_MODES, 2, level=[1.0, 0.0])
+    second = FilterState(EI2_TWO_MODES, 1, level=[2.0])
+    got, want = [], []
+    for k, (t, x) in enumerate(zip(stamps, samples, strict=True)):
+        if k == 150:  # a handover in play for both groups
+            for f in (both, first, second):
+                f.change_shaper(design_shaper('zv', 1.3), t)
+        both.push(t, x)
+        first.push(t, x[:2])
+        second.push(t, x[2:])
+        got.append(both.evaluate(t))
+        want.append(np.concatenate([first.evaluate(t), second.evaluate(t)]))
+        ahead = t + np.array([0.01, 0.2])
+        got.append(np.concatenate([both.evaluate_many(ahead, c) for c in range(3)]))
+        want.append(np.concatenate([first.evaluate_many(ahead, 0), first.evaluate_many(ahead, 1),
+                                    second.evaluate_many(ahead, 0)]))
+    assert_allclose(np.concatenate(got), np.concatenate(want), rtol=0.0, atol=0.0)

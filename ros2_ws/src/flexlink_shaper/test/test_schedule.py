@@ -89,6 +89,19 @@ def test_outside_the_table_frequencies_clamp_and_the_excitation_stays_invertible
     assert np.all(np.diff(values) > 0.0)
 
 
+def test_scalar_reads_equal_the_vector_reads_bit_for_bit(schedule):
+    """The per-sample scalar look-ups give exactly np.interp's numbers (the vector forms)."""
+    low, high = schedule.range_mps2
+    rng = np.random.default_rng(4)
+    accels = np.concatenate([rng.uniform(low - 5.0, high + 5.0, 3000),
+                             schedule.accelerations_mps2, [low - 1.0, high + 1.0]])
+    assert ([schedule.first_frequency_hz(a) for a in accels]
+            == schedule.first_frequencies_hz(accels).tolist())
+    excitations = np.array([schedule.excitation(a) for a in accels])
+    assert ([schedule.accel_from_excitation(u) for u in excitations]
+            == schedule.accels_from_excitations(excitations).tolist())
+
+
 def test_excitation_is_the_sag_weighted_by_the_ringing(schedule):
     # sag q_e = F / ω₁² = 1 / (1 - a / a_cr) with the square-root law; e = (ω₁(0)/ω₁)^(3/2)
     for a in (-20.0, 0.0, 10.576, 40.0):
