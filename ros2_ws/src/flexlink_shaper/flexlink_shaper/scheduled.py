@@ -101,13 +101,11 @@ What holds
 - Modes above the first are shaped on mode 1's clock, designed at their frequency at rest:
   they move less (mode 2: 9.15 -> 9.08 Hz at 10.576 m/s²) than mode 1's clock (-5.6 %), so
   their factor is a few % off there; a ramp of 0.25 s or longer hardly excites them.
-- Cost: the 6-channel `FilterState`, two 1-channel ones (the linear axial channel, the split
-  correction) and a few table look-ups per sample, plus, for each sample that changes, the
-  look-ahead (`HOLD_POINTS` times at once, `FilterState.evaluate_many`).
-  ``scripts/bench_shaper_batch.py`` (1 kHz, 6 channels, modes 1 + 2, ``ShapingStream`` push +
-  output, trapezoid moves) on this 2-core machine: ZV 80 us scheduled, 159 us with the
-  velocity trim, against 24 us fixed (3.4 x and 6.7 x); EI2 83 and 156 us against 34 us:
-  16 % of one core at 1 kHz.
+- Cost: one `FilterState` of n + 1 channels (the n channels and the linear axial one, which
+  share knots), the split correction's 1-channel one and a few table look-ups per sample,
+  plus, for each sample that changes, the look-ahead (`HOLD_POINTS` times at once,
+  `FilterState.evaluate_many`). ``scripts/bench_shaper_batch.py`` measures it against the
+  fixed stream; docs/design/shaper_performance.md has the figures.
 
 `flexlink_shaper.stream.ShapingStream` is what the node runs: a fixed or scheduled shaper with
 the live changes between them.
@@ -219,12 +217,15 @@ class ScheduledFilter:
             raise ShaperConfigError(msg)
         start = checked_sample(np.zeros(n_channels) if level is None else level, n_channels,
                                'level')
-        self._inner = FilterState(shaper, n_channels, max_interp_gap_s=self._gap_s,
-                                  level=self._to_excitation(start))
-        # the axial channel shaped linearly on the same clock: the split's surplus is the
-        # difference (velocity trim, module docstring)
-        self._linear = FilterState(shaper, 1, max_interp_gap_s=self._gap_s,
-                                   level=start[AXIAL_CHANNEL:AXIAL_CHANNEL + 1])
+        self._n_channels = n_channels
+        # channels 0 .. n - 1 in the excitation domain, and channel n (`_linear`): the axial
+        # channel shaped linearly on the same clock, whose difference is the split's surplus
+        # (velocity trim, module docstring). They share knots and epochs, so one filter holds
+        # both, its two row groups summed apart (the rounding of two filters).
+        self._linear = n_channels
+        self._inner = FilterState(shaper, n_channels + 1, max_interp_gap_s=self._gap_s,
+                                  level=self._to_inner(start))
+        self._inner._split = n_channels
         self._split = SplitCorrection(shaper, schedule)
         self._cache: tuple[float, int, FloatArray, float, float] | None = None
         self._due: tuple[float, int, Trim | None] | None = None  # `_trim_at`'s, likewise
@@ -248,6 +249,7 @@ class ScheduledFilter:
         # clock time from which the move's own output is constant if no sample changes again
         # (a raw command streamed at a constant value keeps pushing samples)
         self._quiet_clock_s = -math.inf
+        self._hold_steps = (math.nan, np.zeros(0))  # `_hold_surplus`'s clock steps, by length
 
     # ------------------------------------------------------------------ properties
     @property
@@ -258,7 +260,7 @@ class ScheduledFilter:
     @property
     def n_channels(self) -> int:
         """Number of channels per sample."""
-        return self._inner.n_channels
+        return self._n_channels
 
     @property
     def level(self) -> FloatArray:
@@ -307,9 +309,8 @@ class ScheduledFilter:
 
     @property
     def n_pending(self) -> int:
-        """Stored records: the filters' plus the clock's ticks and the correction's log."""
-        return (self._inner.n_pending + self._linear.n_pending + self._split.n_pending
-                + len(self._ticks))
+        """Stored records: the filter's (both row groups at once), ticks, the correction's."""
+        return self._inner.n_pending + self._split.n_pending + len(self._ticks)
 
     @property
     def tail_end_s(self) -> float:
@@ -339,7 +340,6 @@ class ScheduledFilter:
         other._inner = self._inner.copy()
         other._level = self._level.copy()
         other._applied = self._applied.copy()
-        other._linear = self._linear.copy()
         other._split = self._split.copy()
         other._ticks = list(self._ticks)  # ticks and trims are immutable
         other._raw_integral = self._raw_integral.copy()
@@ -365,17 +365,22 @@ class ScheduledFilter:
         x = checked_sample(sample, self.n_channels, 'sample')
         clock_s = self._clock_at(stamp)
         first = self._last_stamp_s == -math.inf
+        gap_s = self._inner.max_interp_gap_s
         if not first:
             # the gap test runs on clock time: scale the limit by the clock's mean rate over it
             previous_s = self._inner.last_stamp_s
             span_s = stamp - self._last_stamp_s
-            self._inner.max_interp_gap_s = (self._gap_s if math.isinf(self._gap_s) else
-                                            self._gap_s * (clock_s - previous_s) / span_s)
-        self._inner.push(clock_s, self._to_excitation(x))
-        # fed with or without the trim, so that `velocity_trim` may change at any time
-        self._linear.max_interp_gap_s = self._inner.max_interp_gap_s
-        self._linear.push(clock_s, x[AXIAL_CHANNEL:AXIAL_CHANNEL + 1])
-        changed = not np.array_equal(x, self._level)
+            gap_s = (self._gap_s if math.isinf(self._gap_s) else
+                     self._gap_s * (clock_s - previous_s) / span_s)
+            if not gap_s >= 0.0:  # a clock that stood still: refused as the setter refuses it
+                self._inner.max_interp_gap_s = gap_s
+        # the linear channel is fed with or without the trim: `velocity_trim` may change live
+        inner = self._to_inner(x)
+        if not clock_s > self._inner.last_stamp_s:  # the clock stood still: refused
+            self._inner.push(clock_s, inner)
+        # x is valid and the clock later than the filter's newest sample: no checks again
+        self._inner._push_valid(clock_s, inner, gap_s)
+        changed = bool((x != self._level).any())
         self._split.note_sample(stamp, changed)
         if changed:
             self._quiet_clock_s = max(self._quiet_clock_s,
@@ -386,8 +391,10 @@ class ScheduledFilter:
             mean = self._level if span_s > self._gap_s else 0.5 * (self._level + x)
             self._raw_integral = self._raw_integral + mean * span_s
         # outputs at or after the stamp are superseded; the integrals start at the first sample
-        index = bisect.bisect_left(self._ticks, stamp, key=_time_of)  # the tick before it
-        tick = self._ticks[index - 1] if index else None
+        ticks = self._ticks
+        index = (len(ticks) if not ticks or stamp > ticks[-1].time_s  # the usual case
+                 else bisect.bisect_left(ticks, stamp, key=_time_of))  # the tick before it
+        tick = ticks[index - 1] if index else None
         integral = (np.zeros(self.n_channels) if first or tick is None
                     else tick.out_integral_at(stamp))
         self._ticks = [_Tick(stamp, clock_s, self.rate if tick is None else tick.rate,
@@ -449,9 +456,10 @@ class ScheduledFilter:
                               t > self._last_stamp_s):
             self._quiet_clock_s = max(self._quiet_clock_s, clock_s + self._inner.shaper.duration_s)
         rate = self._rate_at(value)
-        self._ticks = self._ticks[:bisect.bisect_left(self._ticks, t, key=_time_of)]
+        if self._ticks and not t > self._ticks[-1].time_s:  # supersede ticks at or after t
+            self._ticks = self._ticks[:bisect.bisect_left(self._ticks, t, key=_time_of)]
         last = self._ticks[-1] if self._ticks else None
-        if last is None or last.rate != rate or not np.array_equal(last.value, mine):
+        if last is None or last.rate != rate or not (last.value == mine).all():
             # a tick like the last one would change nothing: the tail at rest adds none
             self._ticks.append(_Tick(t, clock_s, rate, integral, mine.copy()))
         self._applied = value.copy()
@@ -508,7 +516,6 @@ class ScheduledFilter:
         stamp = finite_float('stamp_s', stamp_s, 's', SampleError)
         at_s = max(self._inner.last_stamp_s, self._clock_at(stamp))
         self._inner.change_shaper(shaper, at_s)
-        self._linear.change_shaper(shaper, at_s)
         self._split.change_shaper(shaper, at_s)
         self._quiet_clock_s = max(self._quiet_clock_s, self._inner.tail_end_s)
         self._version += 1
@@ -522,12 +529,15 @@ class ScheduledFilter:
         if self._cache is not None and self._cache[:2] == (t_s, self._version):
             return self._cache[2], self._cache[3], self._cache[4]
         clock_s = self._clock_at(t_s)
-        y = self._inner.evaluate(clock_s)
+        if not (math.isfinite(clock_s) and clock_s >= self._inner.last_stamp_s):
+            self._inner.evaluate(clock_s)  # raises the SampleError that names it
+        both = self._inner._evaluate_valid(clock_s)
+        y = both[:self._n_channels]
         excitation = float(y[AXIAL_CHANNEL])
         main = self._schedule.accel_from_excitation(excitation)
         surplus = 0.0
-        if self.velocity_trim:
-            surplus = main - float(self._linear.evaluate(clock_s)[0])
+        if self._velocity_trim:
+            surplus = main - float(both[self._linear])
             # rounding once the move has settled must not keep feeding changes
             if abs(surplus) <= ROUNDING * max(1.0, abs(main)):
                 surplus = 0.0
@@ -547,9 +557,17 @@ class ScheduledFilter:
         if span_s <= 0.0:
             return 0.0, math.inf
         step_s = span_s / HOLD_POINTS
-        ahead_s = clock_s + step_s * np.arange(1, HOLD_POINTS + 1)
-        excitations = self._inner.evaluate_many(ahead_s, AXIAL_CHANNEL)
-        linear = self._linear.evaluate_many(ahead_s, 0)
+        if self._hold_steps[0] != step_s:
+            steps = np.asarray(step_s * np.arange(1, HOLD_POINTS + 1), dtype=np.float64)
+            self._hold_steps = (step_s, steps)
+        # later than the newest sample (commit evaluated the filters at clock_s already)
+        ahead_s = clock_s + self._hold_steps[1]
+        # each row group one time at a time while a handover of its own is in play, as two
+        # filters would do it (the linear one has none while the command is zero)
+        handovers = self._inner._handovers
+        excitations, linear = self._inner._evaluate_many_valid(
+            ahead_s, (AXIAL_CHANNEL, self._linear),
+            (bool(handovers), any(h.level[self._linear] != 0.0 for h in handovers)))
         accels = self._schedule.accels_from_excitations(excitations)
         # the surplus per real second: clock steps last 1 / rate of the command there
         ahead = (accels - linear) * self._ref_hz / self._schedule.first_frequencies_hz(accels)
@@ -583,7 +601,7 @@ class ScheduledFilter:
                 or not self._inner_settled(t_s)):
             return None
         balance = self.velocity_balance(t_s)
-        if not np.any(np.abs(balance) > TRIM_TOLERANCE):
+        if not (np.abs(balance) > TRIM_TOLERANCE).any():
             return None
         # one period of mode 1 at the level: a rectangle that long has no component at its
         # frequency, and the impulses (stretched to the level) cancel it once more and take
@@ -596,12 +614,19 @@ class ScheduledFilter:
 
     def _tick_at(self, t_s: float) -> _Tick | None:
         """Return the newest tick at or before `t_s` [s], or None."""
-        index = bisect.bisect_right(self._ticks, t_s, key=_time_of)
-        return self._ticks[index - 1] if index else None
+        ticks = self._ticks
+        if ticks and t_s >= ticks[-1].time_s:  # the usual case: the newest tick
+            return ticks[-1]
+        index = bisect.bisect_right(ticks, t_s, key=_time_of)
+        return ticks[index - 1] if index else None
 
-    def _to_excitation(self, x: FloatArray) -> FloatArray:
-        u = x.copy()
-        u[AXIAL_CHANNEL] = self._schedule.excitation(float(x[AXIAL_CHANNEL]))
+    def _to_inner(self, x: FloatArray) -> FloatArray:
+        """Return the inner filter's sample: `x` with its axial channel as excitation, and it."""
+        axial = float(x[AXIAL_CHANNEL])
+        u = np.empty(self._n_channels + 1)
+        u[:self._n_channels] = x
+        u[AXIAL_CHANNEL] = self._schedule.excitation(axial)
+        u[self._linear] = axial
         return u
 
     def _rate_at(self, applied: FloatArray) -> float:
@@ -609,9 +634,12 @@ class ScheduledFilter:
 
     def _clock_at(self, t_s: float) -> float:
         """Clock reading at `t_s` [s] (>= the newest sample's stamp, or before any tick)."""
-        if not self._ticks:
+        ticks = self._ticks
+        if not ticks:
             return t_s  # nothing happened yet: clock and real time agree
-        tick = self._ticks[max(0, bisect.bisect_right(self._ticks, t_s, key=_time_of) - 1)]
+        tick = ticks[-1]
+        if t_s < tick.time_s:
+            tick = ticks[max(0, bisect.bisect_right(ticks, t_s, key=_time_of) - 1)]
         return tick.clock_s + tick.rate * (t_s - tick.time_s)
 
     def _time_at(self, clock_s: float) -> float:
