@@ -39,11 +39,14 @@ ROS_PACKAGES = frozenset({'rclpy', 'ament_index_python', 'launch', 'launch_ros',
                           'domain_coordinator'})
 ROS_THROUGH_SUBPROCESS = {
     'tests/test_demo.py': 'scripts/demo.py starts the nodes',
+    'tests/test_bench_shaper.py': 'scripts/bench_shaper.py starts the nodes',
 }
 # Tests that need no ROS but whose verdict does not carry over to the --no-ros lane's libraries.
 NOT_ON_STOCK_LIBS = {
     'tests/test_lint.py::test_mypy_strict_clean':
         "mypy --strict checks the code against the stubs of the pinned numpy 2, the main lane's",
+    'ros2_ws/src/flexlink_tools/test/test_bag_io.py::test_schemas_embed_the_msg_files_with_comments':
+        'compares with the .msg files as colcon installs them; the lane has no built workspace',
 }
 NO_ROS = '--no-ros'
 
