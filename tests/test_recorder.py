@@ -319,13 +319,21 @@ def test_lost_messages_are_counted(tmp_path, start_executable, ros_node) -> None
 
 
 def recorder_pid(cli_pid: int, timeout_s: float = TIMEOUT_S) -> int:
-    """The recorder started by the record CLI (its only child)."""
+    """The recorder started by the record CLI: its child running with ``--ros-args``.
+
+    The CLI has other, short-lived children before it (the environment probe of
+    scripts/flexlink), which must not be taken for the recorder.
+    """
     deadline = time.monotonic() + timeout_s
     path = Path(f'/proc/{cli_pid}/task/{cli_pid}/children')
     while time.monotonic() < deadline:
-        children = path.read_text().split()
-        if children:
-            return int(children[0])
+        for child in path.read_text().split():
+            try:
+                argv = Path(f'/proc/{child}/cmdline').read_bytes().split(b'\0')
+            except FileNotFoundError:
+                continue
+            if b'--ros-args' in argv:
+                return int(child)
         time.sleep(0.05)
     msg = f'record CLI {cli_pid} started no recorder in {timeout_s} s'
     raise AssertionError(msg)
@@ -358,7 +366,10 @@ def test_the_recorder_dies_with_its_wrapper(tmp_path, ros_node, signum) -> None:
         if not gone(child):
             os.kill(child, signal.SIGKILL)
     # The recorder got SIGINT (from the kernel, or forwarded): a complete bag, nothing lost.
-    run = read_bag(bag)
+    try:
+        run = read_bag(bag)
+    except BagError as err:
+        raise AssertionError(f'{err}\n{cli.log()}') from None
     link = link_state_arrays(run[f'{NS}/link_state'])
     assert link['tip_deflection_m'].tolist() == [float(k) for k in range(200)], cli.log()
 
