@@ -3,15 +3,15 @@
 Two things, used by ``scripts/flexlink`` (for every command, and ``env``) and by the test
 harness (``conftest.py``):
 
-- :func:`loopback_env`: discovery and data on the loopback interface only. When
-  ``FLEXLINK_LOOPBACK_PROFILE=1`` (opt-in, see ``SWITCH``), the range asked for is
-  ``LOCALHOST`` (the default here) and the RMW is Fast DDS, the processes get the
+- :func:`loopback_env`: discovery and data on the loopback interface only. When the range
+  asked for is ``LOCALHOST`` (the default here) and the RMW is Fast DDS, the processes get the
   profile ``config/fastdds_localhost.xml`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``: with
   ``LOCALHOST``, Jazzy's rmw_fastrtps adds a UDPv4 transport of its own, without an interface
   whitelist, that binds sockets on 0.0.0.0 and on every interface; ``SUBNET`` leaves the
   participant to the profile, which discovers by unicast to 127.0.0.1 only (the profile's
-  comment has the details). Another range (``SUBNET`` for two hosts), another RMW, or a
-  profile of the user's own is left alone.
+  comment has the details). Another range (``SUBNET`` for two hosts), another RMW, a
+  profile of the user's own, or ``FLEXLINK_LOOPBACK_PROFILE=0`` (see ``SWITCH``) is left
+  alone.
 - :func:`run_in_own_domain` (this file's command line): run a command with a ``ROS_DOMAIN_ID``
   of its own, reserved with ``domain_coordinator`` for as long as the command runs (the
   mechanism ament_cmake_ros and the test harness use), so that a demo never sees another run.
@@ -33,8 +33,7 @@ RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 # Fast DDS 2.x (Jazzy's 2.14) reads the first name, 3.x the second.
 PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 FAST_DDS_RMWS = ('', 'rmw_fastrtps_cpp', 'rmw_fastrtps_dynamic_cpp')
-# Opt-in for now: with the profile the demo's closed loop loses its accuracy (ZV residual
-# 44 mm instead of 0.53 mm, tests/test_demo.py fails) for a reason not yet found.
+# Set to 0 to run with rmw_fastrtps's own LOCALHOST transports (sockets on 0.0.0.0) instead.
 SWITCH = 'FLEXLINK_LOOPBACK_PROFILE'
 STOP_TIMEOUT_S = 20.0  # a command still running this long after SIGINT is killed [s]
 
@@ -50,7 +49,7 @@ def loopback_env(env: Mapping[str, str]) -> dict[str, str]:
         return out
     user_profile = any(out.get(var) for var in PROFILE_VARS)
     fast_dds = out.get('RMW_IMPLEMENTATION', '') in FAST_DDS_RMWS
-    if out.get(SWITCH) == '1' and out[RANGE] == 'LOCALHOST' and fast_dds and not user_profile:
+    if out.get(SWITCH) != '0' and out[RANGE] == 'LOCALHOST' and fast_dds and not user_profile:
         for var in PROFILE_VARS:
             out[var] = str(PROFILE)
         out[RANGE] = 'SUBNET'

@@ -75,28 +75,30 @@ def bound_sockets(pid: int) -> list[tuple[str, ipaddress._BaseAddress, int]]:
 
 
 def loopback() -> dict[str, str]:
-    """This environment, asking for LOCALHOST and the loopback profile."""
-    return ros_isolation.loopback_env({**os.environ, ros_isolation.SWITCH: '1',
-                                       'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    """This environment, asking for LOCALHOST (which brings the loopback profile)."""
+    base = {k: v for k, v in os.environ.items() if k not in ros_isolation.PROFILE_VARS}
+    base.pop(ros_isolation.SWITCH, None)
+    return ros_isolation.loopback_env({**base, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
 
 
 def test_localhost_discovery_gets_the_loopback_profile() -> None:
-    assert 'FASTRTPS_DEFAULT_PROFILES_FILE' not in ros_isolation.loopback_env({})  # opt-in
-    env = ros_isolation.loopback_env({ros_isolation.SWITCH: '1'})
+    env = ros_isolation.loopback_env({})  # LOCALHOST is the default range
     assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
     for var in ros_isolation.PROFILE_VARS:
         assert env[var] == str(ROOT / 'config' / 'fastdds_localhost.xml')
     assert ros_isolation.loopback_env(env) == env  # idempotent
+    opted_out = {ros_isolation.SWITCH: '0'}
+    assert ros_isolation.loopback_env(opted_out) == {**opted_out,
+                                                     'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
 
 
 def test_other_ranges_rmws_and_user_profiles_are_left_alone() -> None:
-    two_hosts = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_STATIC_PEERS': '10.0.0.2',
-                 ros_isolation.SWITCH: '1'}
+    two_hosts = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_STATIC_PEERS': '10.0.0.2'}
     assert ros_isolation.loopback_env(two_hosts) == two_hosts
-    cyclone = {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp', ros_isolation.SWITCH: '1'}
+    cyclone = {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}
     assert ros_isolation.loopback_env(cyclone) == {**cyclone,
                                                    'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
-    own = {'FASTRTPS_DEFAULT_PROFILES_FILE': '/etc/my_profile.xml', ros_isolation.SWITCH: '1'}
+    own = {'FASTRTPS_DEFAULT_PROFILES_FILE': '/etc/my_profile.xml'}
     assert ros_isolation.loopback_env(own) == {**own, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
 
 
@@ -117,13 +119,16 @@ def test_profile_names_only_the_loopback() -> None:
 def test_node_binds_no_socket_beyond_the_loopback(ros_node, tmp_path) -> None:
     from flexlink_tools.processes import RosProcess
 
-    env = loopback()
+    # The harness's own environment, as every test's node gets it: the profile is the default.
+    env = dict(os.environ)
     assert env['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(ros_isolation.PROFILE)
     proc = RosProcess('flexlink_shaper', 'shaper_node', [], tmp_path / 'shaper.log', env=env)
     try:
         assert ros_node.spin_until(lambda: 'shaper_node' in ros_node.node.get_node_names(),
                                    DISCOVERY_TIMEOUT_S), proc.log()
-        sockets = [s for pid in group_pids(proc.popen.pid) for s in bound_sockets(pid)]
+        # The node, and this test process (its ros_node participant found the node above).
+        pids = [*group_pids(proc.popen.pid), os.getpid()]
+        sockets = [s for pid in pids for s in bound_sockets(pid)]
         udp = [s for s in sockets if s[0] in UDP_TABLES]
         assert udp, f'no UDP socket found for the node: {sockets}'  # the check sees something
         beyond = [s for s in sockets if not s[1].is_loopback]
