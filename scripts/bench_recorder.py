@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 from cli_common import OneLineArgumentParser
-from flexlink_shaper.config import EXECUTORS
+from flexlink_common.executor_names import EXECUTORS
 from flexlink_tools.bag_reader import read_bag
 from flexlink_tools.bag_recover import stream_counts
 from flexlink_tools.errors import BagError

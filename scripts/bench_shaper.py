@@ -57,8 +57,8 @@ SHAPER = 'shaper_node (default)'
 def run_relay() -> None:
     """Run the baseline: republish every message unchanged, spun by the EventsExecutor."""
     import rclpy
-    from flexlink_shaper import ros_qos
-    from flexlink_shaper.ros_executor import run_node
+    from flexlink_common import ros_qos
+    from flexlink_common.ros_executor import run_node
     from geometry_msgs.msg import AccelStamped
 
     def make() -> rclpy.node.Node:
@@ -75,7 +75,7 @@ def run_relay() -> None:
 def run_publisher(rate_hz: float, duration_s: float, out: str) -> None:
     """Act as the controller: wait for the node, publish, save the stamps sent [ns]."""
     import rclpy
-    from flexlink_shaper import ros_qos
+    from flexlink_common import ros_qos
     from geometry_msgs.msg import AccelStamped
     from rclpy.executors import SingleThreadedExecutor
 
@@ -119,7 +119,7 @@ def run_publisher(rate_hz: float, duration_s: float, out: str) -> None:
 def run_receiver(out: str) -> None:
     """Act as the robot: record (stamp, receive time) of every output [ns] until SIGINT."""
     import rclpy
-    from flexlink_shaper import ros_qos
+    from flexlink_common import ros_qos
     from geometry_msgs.msg import AccelStamped
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor

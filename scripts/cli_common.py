@@ -9,8 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
-from flexlink_shaper.errors import FlexlinkError
-from flexlink_shaper.param_table import ParamSpec
+from flexlink_common.errors import FlexlinkError
+from flexlink_common.param_table import ParamSpec
 
 
 class OneLineArgumentParser(argparse.ArgumentParser):

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from bag_recover import recover
 from cli_common import OneLineArgumentParser
-from flexlink_shaper.config import EXECUTORS
+from flexlink_common.executor_names import EXECUTORS
 from flexlink_tools.bag_reader import CLI_ERRORS
 from flexlink_tools.recorder_config import DEFAULT_TOPICS, PARAMS
 from ros_run import run_foreground

@@ -11,7 +11,7 @@ import re
 import sys
 
 from flexlink_shaper import config as shaper_config
-from flexlink_shaper.param_table import markdown_table, ParamSpec, to_yaml
+from flexlink_common.param_table import markdown_table, ParamSpec, to_yaml
 from flexlink_sim import config as sim_config
 from flexlink_tools import generator_config, recorder_config, replay_config
 

@@ -89,7 +89,7 @@ def test_pure_modules_import_without_rclpy() -> None:
     src = ROOT / 'ros2_ws' / 'src'
     modules = sorted(
         f'{p.parent.name}.{p.stem}'
-        for pkg in ('flexlink_sim', 'flexlink_shaper', 'flexlink_tools')
+        for pkg in ('flexlink_common', 'flexlink_sim', 'flexlink_shaper', 'flexlink_tools')
         for p in (src / pkg / pkg).glob('*.py')
         if not p.stem.endswith('_node') and not p.stem.startswith('ros_')
         and p.stem != '__init__')

@@ -5,7 +5,7 @@ import subprocess
 import sys
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ('flexlink_shaper', 'flexlink_sim', 'flexlink_tools')
+PACKAGES = ('flexlink_common', 'flexlink_shaper', 'flexlink_sim', 'flexlink_tools')
 
 
 def pure_modules() -> list[str]:

@@ -124,7 +124,8 @@ def exec_keys(pkg: Package) -> set[str]:
 
 
 def test_every_package_is_found() -> None:
-    assert PACKAGES == ['flexlink_msgs', 'flexlink_shaper', 'flexlink_sim', 'flexlink_tools']
+    assert PACKAGES == ['flexlink_common', 'flexlink_msgs', 'flexlink_shaper', 'flexlink_sim',
+                        'flexlink_tools']
 
 
 def test_license_file_is_the_apache_2_0_text_the_packages_declare() -> None:

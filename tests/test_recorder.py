@@ -56,7 +56,7 @@ class Publishers:
 
     def __init__(self, ros_node) -> None:
         from flexlink_msgs.msg import LinkState
-        from flexlink_shaper import ros_qos
+        from flexlink_common import ros_qos
         from geometry_msgs.msg import AccelStamped
 
         self.ros_node = ros_node

@@ -27,14 +27,15 @@ fixes the number of modes (the table must hold as many); the frequency table is
 
 import dataclasses
 import math
-import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import cast
 
+from flexlink_common.executor_names import EXECUTORS
+from flexlink_common.param_table import ParamSpec, ParamValue, to_yaml
+
 from flexlink_shaper.errors import ShaperConfigError
-from flexlink_shaper.param_table import ParamSpec, ParamValue, to_yaml
 from flexlink_shaper.schedule import ACCELERATION_BOUNDS_MPS2, FREQUENCIES_NAME, FrequencySchedule
 from flexlink_shaper.shapers import (
     DAMPING_RATIO_BOUNDS,
@@ -45,7 +46,7 @@ from flexlink_shaper.shapers import (
     design_multimode,
     parse_shaper_type,
 )
-from flexlink_shaper.validation import Bounds, broadcast, checked, checked_sequence
+from flexlink_shaper.validation import Bounds, broadcast, checked, checked_int, checked_sequence
 
 #: First bending mode of the paper's κ = 0.10 fork (Shin & Rhim 2015, sec. 5: L = 1.8 m):
 #: f1 = (1.8751² / 2π) sqrt(g / (8 κ L)) = 1.46 Hz, with eq. (30) read as the static tip sag
@@ -57,9 +58,6 @@ DEFAULT_FREQUENCY_HZ = 1.46
 #: ``scripts/flexlink modes --accel-mps2 -48 -24 0 24 48`` (4 significant digits).
 DEFAULT_SCHEDULE_ACCELERATIONS_MPS2 = (-48.0, -24.0, 0.0, 24.0, 48.0)
 DEFAULT_SCHEDULE_FREQUENCIES_HZ = (1.787, 1.632, 1.461, 1.266, 1.035)
-
-#: Executors a node can spin with; the names are ``executor`` parameter values.
-EXECUTORS = ('single_threaded', 'events')
 
 _BOUNDS: dict[str, Bounds] = {
     'frequencies_hz': FREQUENCY_BOUNDS_HZ,
@@ -180,20 +178,11 @@ def check_field(name: str, value: object) -> object:
             raise ShaperConfigError(msg)
         return value
     if name in ('qos_depth', 'time_base_reset_count'):
-        return _checked_int(name, value, _BOUNDS[name])
+        return checked_int(name, value, _BOUNDS[name])
     if name in _BOUNDS:
         return checked(name, value, _BOUNDS[name])
     msg = f'unknown shaper parameter {name!r}; known: {[s.name for s in PARAMS]}'
     raise ShaperConfigError(msg)
-
-
-def _checked_int(name: str, value: object, bounds: Bounds) -> int:
-    """Return `value` as an int within `bounds`; bools and non-integral numbers are refused."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        msg = f'{name} must be an integer in {bounds}, got {value!r}'
-        raise ShaperConfigError(msg)
-    checked(name, value, bounds)
-    return int(value)
 
 
 @lru_cache(maxsize=16)
@@ -349,7 +338,7 @@ def params_yaml(config: ShaperConfig) -> str:
     """Render a parameter file with every parameter of `config` (`PARAMS` order).
 
     It applies to a shaper_node in any namespace, with ``--params-file`` at start-up or live
-    with ``ros2 param load``; see `flexlink_shaper.param_table.to_yaml`.
+    with ``ros2 param load``; see `flexlink_common.param_table.to_yaml`.
 
     Raises
     ------

@@ -1,17 +1,18 @@
 """Exceptions of the shaper core.
 
-Every error derives from `FlexlinkError` and also from the built-in exception a caller would
-expect (python-control's pattern, STYLE_ANCHORS A5), so ``except ValueError`` keeps working for
-code that does not know this package. Messages start with the name of the offending parameter
-or argument and state the value, the unit and the allowed range.
+Every error derives from the suite's `FlexlinkError` (`flexlink_common.errors`) and also from
+the built-in exception a caller would expect (python-control's pattern), so ``except
+ValueError`` keeps working for code that does not know this package. Messages start with the
+name of the offending parameter or argument and state the value, the unit and the allowed
+range.
 """
 
+from flexlink_common.errors import ConfigError, FlexlinkError
 
-class FlexlinkError(Exception):
-    """Base class of every error raised by flexlink (shaper, beam model, tools)."""
+__all__ = ['FlexlinkError', 'SampleError', 'ShaperConfigError']
 
 
-class ShaperConfigError(FlexlinkError, ValueError):
+class ShaperConfigError(ConfigError):
     """A shaper design or node parameter is invalid (type, frequency, damping, tolerance, ...)."""
 
 

@@ -15,7 +15,7 @@ its own stamp and the tail restarts from it; a consumer that queues commands by 
 sim_node, lets a command supersede the queued ones stamped at or after it.
 
 Parameters (:data:`flexlink_shaper.config.PARAMS`) change live, with the semantics of the stock
-tools (:class:`flexlink_shaper.ros_params.LiveParameters`): a ``ros2 param load`` request is
+tools (:class:`flexlink_common.ros_params.LiveParameters`): a ``ros2 param load`` request is
 validated as a whole and committed once, an atomic request as a whole, a ``ros2 param set``
 alone; a refusal names the parameter and the old shaper stays. A new shaper goes in with the
 filter's bumpless handover; during silence the handover, and the tail it makes, start at the
@@ -43,13 +43,13 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from flexlink_msgs.msg import ShaperStatus
-from flexlink_shaper import ros_qos as qos
+from flexlink_common import ros_qos as qos
 from flexlink_shaper.config import build_schedule, build_shaper, check_field, config_from_params
 from flexlink_shaper.config import design_frequencies_hz, PARAMS, ShaperConfig
 from flexlink_shaper.errors import FlexlinkError
 from flexlink_shaper.stream import ShapingStream
-from flexlink_shaper.ros_executor import run_node
-from flexlink_shaper.ros_params import declare_table, LiveParameters
+from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_params import declare_table, LiveParameters
 from geometry_msgs.msg import AccelStamped
 
 NS_PER_S = 1_000_000_000

@@ -13,7 +13,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import cast
 
-from flexlink_shaper.param_table import ParamSpec, ParamValue
+from flexlink_common.param_table import ParamSpec, ParamValue
 
 from flexlink_sim.beam import BeamModel, BeamSpec
 from flexlink_sim.beam_spec import MAX_DAMPING_RATIO, MAX_NUM_MODES

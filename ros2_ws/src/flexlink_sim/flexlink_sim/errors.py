@@ -2,16 +2,16 @@
 
 Every error derives from `FlexlinkError` and also from the built-in exception a caller would
 expect (python-control's pattern), so ``except ValueError`` keeps working for code that does not
-know this package. The root, `FlexlinkError`, is the one of the whole suite (defined with the
-shaper core, which every flexlink package depends on), so a CLI catches every error at once.
+know this package. The root, `FlexlinkError`, is the one of the whole suite
+(`flexlink_common.errors`), so a CLI catches every error at once.
 """
 
-from flexlink_shaper.errors import FlexlinkError
+from flexlink_common.errors import ConfigError, FlexlinkError
 
 __all__ = ['BeamConfigError', 'FlexlinkError', 'InvalidInputError', 'UnstableLinkError']
 
 
-class BeamConfigError(FlexlinkError, ValueError):
+class BeamConfigError(ConfigError):
     """A beam or simulator parameter is invalid (message names field, value, unit and range)."""
 
 

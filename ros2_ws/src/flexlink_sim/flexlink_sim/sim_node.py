@@ -1,7 +1,7 @@
 """sim_node: the flexible fork under stamped base commands (cmd_accel, base_force -> link_state).
 
 Parameters come from :data:`flexlink_sim.config.PARAMS` and change live with the stock tools'
-semantics (:class:`flexlink_shaper.ros_params.LiveParameters`: a ``ros2 param load`` request is
+semantics (:class:`flexlink_common.ros_params.LiveParameters`: a ``ros2 param load`` request is
 validated as a whole). Physical parameters are live: a change rebuilds the beam model once and
 keeps the current modal state (same modes, so the coordinates keep their meaning); it is
 refused, with the reason, if the command in force or any queued one would be at or beyond the
@@ -27,9 +27,9 @@ from rclpy.node import Node
 from rclpy.time import Time
 
 from flexlink_msgs.msg import LinkState
-from flexlink_shaper import ros_qos as qos
-from flexlink_shaper.ros_executor import run_node
-from flexlink_shaper.ros_params import declare_table, LiveParameters
+from flexlink_common import ros_qos as qos
+from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_params import declare_table, LiveParameters
 from flexlink_sim.beam import BeamModel
 from flexlink_sim.command_schedule import BaseCommand, CommandSchedule
 from flexlink_sim.config import beam_model_from_config, check_field, config_from_params

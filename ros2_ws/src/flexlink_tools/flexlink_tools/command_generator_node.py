@@ -16,9 +16,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.time import Time
 
-from flexlink_shaper import ros_qos as qos
-from flexlink_shaper.ros_executor import run_node
-from flexlink_shaper.ros_params import declare_table
+from flexlink_common import ros_qos as qos
+from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_params import declare_table
 from flexlink_tools.generator_config import GeneratorConfig, PARAMS
 from geometry_msgs.msg import AccelStamped
 

@@ -1,11 +1,11 @@
 """Exceptions of the flexlink tools (profiles, bags, analysis), under the suite's root error."""
 
-from flexlink_shaper.errors import FlexlinkError
+from flexlink_common.errors import ConfigError, FlexlinkError
 
 __all__ = ['AnalysisError', 'BagError', 'FlexlinkError', 'ToolConfigError']
 
 
-class ToolConfigError(FlexlinkError, ValueError):
+class ToolConfigError(ConfigError):
     """A tool parameter or profile value is invalid (message names field, value and range)."""
 
 

@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass
 
-from flexlink_shaper.param_table import ParamSpec, check_bounds, field_defaults
+from flexlink_common.param_table import ParamSpec, check_bounds, field_defaults
 
 from flexlink_tools.errors import ToolConfigError
 from flexlink_tools.profiles import Profile, ProfileKind
@@ -33,9 +33,6 @@ class GeneratorConfig:
             msg = f'profile must be one of {kinds}, got {self.profile!r}'
             raise ToolConfigError(msg)
         check_bounds(PARAMS, self, ToolConfigError)
-        if self.rate_hz <= 0.0:
-            msg = f'rate_hz must be > 0 [Hz], got {self.rate_hz!r}'
-            raise ToolConfigError(msg)
 
     def make_profile(self) -> Profile:
         """Return the acceleration profile these parameters describe."""
@@ -54,7 +51,7 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('hold_s', _DEFAULTS['hold_s'], 'Plateau duration of the trapezoid.', 's',
               0.0, 3600.0, read_only=True),
     ParamSpec('rate_hz', _DEFAULTS['rate_hz'], 'Publication rate of cmd_accel_raw.', 'Hz',
-              0.0, 10000.0, read_only=True),
+              0.0, 10000.0, read_only=True, min_open=True),
     ParamSpec('start_delay_s', _DEFAULTS['start_delay_s'],
               'Time from the first clock reading to the start of the motion.', 's', 0.0, 3600.0,
               read_only=True),

@@ -2,8 +2,8 @@
 
 from dataclasses import dataclass
 
-from flexlink_shaper.config import EXECUTORS
-from flexlink_shaper.param_table import ParamSpec, check_bounds, field_defaults
+from flexlink_common.executor_names import EXECUTORS
+from flexlink_common.param_table import ParamSpec, check_bounds, field_defaults
 
 from flexlink_tools.bag_writer import DEFAULT_FLUSH_PERIOD_S
 from flexlink_tools.errors import ToolConfigError

@@ -30,14 +30,14 @@ processes publishing AccelStamped, 20 s per run, 2 cores shared by all three pro
 
 Both keep up with the required 2 x 1 kHz; the default executor drops silently from about
 4 k msg/s on, EventsExecutor recorded 8 k msg/s without loss using less CPU: it is the default
-(rclpy 7.1.6 runs it in a spin_once loop, see flexlink_shaper.ros_executor).
+(rclpy 7.1.6 runs it in a spin_once loop, see flexlink_common.ros_executor).
 """
 
 import time
 from typing import Any
 
-from flexlink_shaper.ros_executor import run_node
-from flexlink_shaper.ros_params import declare_table
+from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_params import declare_table
 from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from flexlink_shaper.param_table import ParamSpec, field_defaults
+from flexlink_common.param_table import ParamSpec, field_defaults
 
 from flexlink_tools.errors import ToolConfigError
 from flexlink_tools.topic_names import split_topic_list

@@ -16,9 +16,9 @@ the timing to the scheduler's wake-up precision (tens of µs), which a 1 kHz tim
 
 import time
 
-from flexlink_shaper.ros_executor import run_node
-from flexlink_shaper.ros_params import declare_table
-from flexlink_shaper.ros_qos import CLOCK_QOS
+from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_params import declare_table
+from flexlink_common.ros_qos import CLOCK_QOS
 from rclpy.duration import Duration
 from rclpy.logging import get_logger
 from rclpy.node import Node

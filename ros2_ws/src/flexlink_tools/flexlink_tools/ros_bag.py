@@ -62,7 +62,7 @@ def replay_qos(offered: Sequence[Mapping[str, Any]], depth: int) -> QoSProfile:
     """Writer QoS for replaying a recorded topic.
 
     Always reliable (a reliable writer serves reliable and best-effort readers alike, see
-    flexlink_shaper.ros_qos); transient-local if the recorded publishers were.
+    flexlink_common.ros_qos); transient-local if the recorded publishers were.
     """
     latched = bool(offered) and all(q.get('durability') == 'transient_local' for q in offered)
     return QoSProfile(

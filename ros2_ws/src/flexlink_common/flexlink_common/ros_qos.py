@@ -12,8 +12,13 @@ any of them through the read-only ``qos_overrides.<topic>.*`` parameters that
 from collections.abc import Callable
 
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.qos import HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import (
+    HistoryPolicy,
+    QoSPolicyKind,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 COMMAND_QOS_DEPTH = 100  # default queue depth of command topics: 0.1 s at 1 kHz [messages]

@@ -1,4 +1,4 @@
-"""A node's parameters from its :class:`~flexlink_shaper.param_table.ParamSpec` table.
+"""A node's parameters from its :class:`~flexlink_common.param_table.ParamSpec` table.
 
 `declare_table` declares them with their descriptors; `LiveParameters` takes live changes the
 way the stock tools send them (see its docstring).
@@ -8,15 +8,18 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rcl_interfaces.msg import ParameterType, SetParametersResult
+from flexlink_common.errors import FlexlinkError
+from flexlink_common.param_table import ParamSpec, ParamValue, normalise
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-
-from flexlink_shaper.errors import FlexlinkError
-
-from flexlink_shaper.param_table import normalise, ParamSpec, ParamValue
 
 _TYPES: dict[type, int] = {
     bool: ParameterType.PARAMETER_BOOL,

@@ -1,13 +1,17 @@
 """One table per node describes its parameters: the single source of truth.
 
 Declarations, descriptors, the ``config/*.yaml`` defaults and the README tables all derive from
-a tuple of :class:`ParamSpec`. Pure: no rclpy here; the ROS side is ``ros_params``.
+a tuple of :class:`ParamSpec`. Pure: no rclpy here; the ROS side is ``ros_params``. A row's
+range is a `flexlink_common.validation.Bounds`, the one bounds type of the suite.
 """
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import MISSING, dataclass, fields
 from typing import Any, cast
+
+from flexlink_common.errors import FlexlinkError
+from flexlink_common.validation import Bounds, checked
 
 #: Python types a parameter value may have; lists are DOUBLE_ARRAY parameters.
 ParamValue = bool | int | float | str | tuple[float, ...]
@@ -30,6 +34,9 @@ class ParamSpec:
     min_value, max_value : float or int, optional
         Inclusive bounds (per element for arrays); rclpy enforces them for scalars through
         the descriptor before any callback, the core's validation for arrays.
+    min_open : bool
+        True if ``min_value`` itself is excluded (a rate > 0): the descriptor's range, which is
+        always closed, still includes it, and the configuration's check refuses it.
     read_only : bool
         True for what cannot change after start-up (mode count, time base, safety limits).
     constraints : str
@@ -44,11 +51,22 @@ class ParamSpec:
     max_value: float | int | None = None
     read_only: bool = False
     constraints: str = ''
+    min_open: bool = False
 
     @property
     def summary(self) -> str:
         """The description with the unit appended, as descriptors and docs show it."""
         return f'{self.description} [{self.unit}]' if self.unit else self.description
+
+    @property
+    def bounds(self) -> Bounds | None:
+        """The allowed range of the value (of every element for arrays); None if unbounded."""
+        if self.min_value is None and self.max_value is None:
+            return None
+        return Bounds(-math.inf if self.min_value is None else self.min_value,
+                      math.inf if self.max_value is None else self.max_value,
+                      low_open=self.min_value is not None and self.min_open,
+                      unit=self.unit or '-')
 
 
 def field_defaults(config_type: type) -> dict[str, ParamValue]:
@@ -69,24 +87,21 @@ def field_defaults(config_type: type) -> dict[str, ParamValue]:
 
 
 def check_bounds(table: Iterable[ParamSpec], config: object,
-                 error: type[Exception]) -> None:
-    """Check every bounded number of ``config`` against its row's [min_value, max_value].
+                 error: type[FlexlinkError]) -> None:
+    """Check every bounded scalar number of ``config`` against its row's `ParamSpec.bounds`.
 
     Raises
     ------
-    Exception
+    FlexlinkError
         Of class ``error``, naming the parameter, its range, unit and value, if a bounded
-        value is not finite or out of range.
+        value is not finite or out of range (`flexlink_common.validation.checked`).
     """
     for spec in table:
         value = getattr(config, spec.name)
-        if isinstance(value, bool | str | tuple) or spec.min_value is None:
+        bounds = spec.bounds
+        if isinstance(value, bool | str | tuple) or bounds is None:
             continue
-        high = math.inf if spec.max_value is None else spec.max_value
-        if not (math.isfinite(value) and spec.min_value <= value <= high):
-            msg = (f'{spec.name} must be finite in [{spec.min_value}, {spec.max_value}] '
-                   f'[{spec.unit}], got {value!r}')
-            raise error(msg)
+        checked(spec.name, value, bounds, error)
 
 
 def defaults(table: Iterable[ParamSpec]) -> dict[str, ParamValue]:
@@ -155,7 +170,8 @@ def markdown_table(table: Sequence[ParamSpec]) -> str:
     for spec in table:
         lo = '' if spec.min_value is None else repr(spec.min_value)
         hi = '' if spec.max_value is None else repr(spec.max_value)
-        span = spec.constraints or (f'[{lo}, {hi}]' if (lo or hi) else '')
+        left = '(' if spec.min_open else '['
+        span = spec.constraints or (f'{left}{lo}, {hi}]' if (lo or hi) else '')
         live = 'no' if spec.read_only else 'yes'
         rows.append(f'| `{spec.name}` | `{_yaml_value(spec.default)}` | {span} | {live} '
                     f'| {spec.summary} |')

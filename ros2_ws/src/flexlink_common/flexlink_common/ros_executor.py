@@ -8,12 +8,11 @@ default dropped above about 3 k); scripts/bench_shaper.py measures both on shape
 from collections.abc import Callable
 
 import rclpy
+from flexlink_common.errors import FlexlinkError
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
-
-from flexlink_shaper.errors import FlexlinkError
 
 EXECUTOR_POLL_S = 0.1  # wake-up period of the spin_once loop, to notice a shutdown [s]
 

@@ -1,0 +1,15 @@
+"""flexlink_common: what every flexlink package shares, and nothing package-specific.
+
+Public API, by module (import the module you need; this file imports nothing, so that the pure
+modules load without rclpy):
+
+- ``errors``: `FlexlinkError`, the root of every flexlink error, and `ConfigError`.
+- ``validation``: `Bounds`, the one range type, and the checks `finite_float`, `checked`,
+  `checked_int`, `checked_sequence`, `broadcast`.
+- ``param_table``: `ParamSpec`, one row of a node's parameter table, and what derives from a
+  table (defaults, bounds checks, parameter files, README tables).
+- ``executor_names``: the values of a node's ``executor`` parameter.
+- ``ros_params`` (rclpy): declaring a table and `LiveParameters`, validated live changes.
+- ``ros_qos`` (rclpy): the QoS profiles and overrides of the nodes' topics.
+- ``ros_executor`` (rclpy): building an executor and the nodes' ``main()`` idiom.
+"""

@@ -1,0 +1,82 @@
+"""The suite's one bounds type and its checks, and the parameter table's use of them."""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+import pytest
+from flexlink_common.errors import ConfigError, FlexlinkError
+from flexlink_common.param_table import check_bounds, markdown_table, ParamSpec
+from flexlink_common.validation import (
+    Bounds, broadcast, checked, checked_int, checked_sequence, finite_float)
+
+
+class MyError(ConfigError):
+    pass
+
+
+@pytest.mark.parametrize(('conditions', 'inside', 'outside', 'text'), [
+    ({'above': 0.0}, [1e-300, 5.0, 1e300], [0.0, -1.0], '(0.0, inf) [m]'),
+    ({'at_least': 0.0, 'below': 1.0}, [0.0, 0.5], [1.0, -1e-12], '[0.0, 1.0) [m]'),
+    ({'at_most': 2.0}, [-1e300, 2.0], [2.0000001], '(-inf, 2.0] [m]'),
+])
+def test_bounds_of_conditions(conditions, inside, outside, text) -> None:
+    bounds = Bounds.of('m', **conditions)
+    assert str(bounds) == text
+    assert all(v in bounds for v in inside)
+    assert not any(v in bounds for v in outside)
+
+
+def test_bounds_of_refuses_two_conditions_on_one_end() -> None:
+    with pytest.raises(ValueError, match='one lower and one upper'):
+        Bounds.of('m', above=0.0, at_least=1.0)
+
+
+def test_checks_raise_the_callers_error_naming_the_field() -> None:
+    bounds = Bounds(0.0, 1.0, low_open=True, unit='Hz')
+    assert checked('f_hz', 0.5, bounds, MyError) == 0.5
+    for bad in (0.0, 2.0, math.nan, math.inf, 'x', True):
+        with pytest.raises(MyError, match='^f_hz must be'):
+            checked('f_hz', bad, bounds, MyError)
+    with pytest.raises(ConfigError, match=r'^f_hz\[1\] must be in \(0.0, 1.0\] \[Hz\]'):
+        checked_sequence('f_hz', [0.5, 3.0], bounds)
+    with pytest.raises(MyError, match='^x must be finite'):
+        finite_float('x', math.nan, '-', MyError)
+    assert issubclass(MyError, FlexlinkError) and issubclass(MyError, ValueError)
+
+
+def test_checked_int_takes_integers_only() -> None:
+    bounds = Bounds.of('-', at_least=1, at_most=8)
+    assert checked_int('n', np.int64(3), bounds) == 3
+    for bad, why in ((2.0, 'an integer'), (True, 'an integer'), (0, 'in'), (9, 'in')):
+        with pytest.raises(ConfigError, match=f'^n must be {why}'):
+            checked_int('n', bad, bounds)
+
+
+def test_broadcast_repeats_one_entry_or_checks_the_length() -> None:
+    assert broadcast('z', (0.1,), 'f', 3) == (0.1, 0.1, 0.1)
+    assert broadcast('z', (1, 2), 'f', 2) == (1, 2)
+    with pytest.raises(MyError, match=r'^z must have 1 or len\(f\)=3 entries'):
+        broadcast('z', (1, 2), 'f', 3, MyError)
+
+
+@dataclass(frozen=True)
+class Rates:
+    rate_hz: float = 100.0
+    gain: float = 1.0
+
+
+TABLE = (ParamSpec('rate_hz', 100.0, 'Rate.', 'Hz', 0.0, 1e4, min_open=True),
+         ParamSpec('gain', 1.0, 'Gain.', '', -1.0, 1.0))
+
+
+def test_a_table_row_states_its_range_as_bounds() -> None:
+    assert TABLE[0].bounds == Bounds(0.0, 1e4, low_open=True, unit='Hz')
+    assert TABLE[1].bounds == Bounds(-1.0, 1.0, unit='-')
+    assert ParamSpec('free', 1.0, 'Free.').bounds is None
+    check_bounds(TABLE, Rates(), MyError)
+    with pytest.raises(MyError, match=r'^rate_hz must be in \(0.0, 10000.0\] \[Hz\], got 0.0'):
+        check_bounds(TABLE, Rates(rate_hz=0.0), MyError)
+    with pytest.raises(MyError, match='^gain must be'):
+        check_bounds(TABLE, Rates(gain=math.nan), MyError)
+    assert '| `rate_hz` | `100.0` | (0.0, 10000.0] |' in markdown_table(TABLE)
