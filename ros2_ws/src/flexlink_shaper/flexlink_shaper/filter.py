@@ -355,6 +355,43 @@ class FilterState:
             end_s = max(end_s, handover.end_s)
         return end_s
 
+    # ------------------------------------------------------------------ stream protocol
+    # What `flexlink_shaper.stream.StreamingShaper` asks of every part; a fixed shaper's
+    # answers are trivial: no clock to advance, no table, nothing to trim.
+    schedule = None  #: a fixed shaper follows no frequency schedule
+    n_clamped = 0  #: no table, so nothing is clamped
+    n_trims = 0  #: its velocity is exact without a trim
+
+    @property
+    def frequencies_now_hz(self) -> FloatArray:
+        """No schedule: empty."""
+        return np.zeros(0)
+
+    @property
+    def velocity_trim(self) -> bool:
+        """False: a fixed shaper's velocity is exact without a trim (setting it does nothing)."""
+        return False
+
+    @velocity_trim.setter
+    def velocity_trim(self, value: bool) -> None:
+        pass
+
+    def commit(self, t_s: float, applied: npt.ArrayLike, own: npt.ArrayLike | None = None) -> None:
+        """Take note that `applied` is in force from `t_s` [s]: nothing changes for a fixed shaper."""
+
+    def settled(self, t_s: float) -> bool:
+        """Return True if the output is constant from `t_s` [s] on."""
+        return t_s >= self.tail_end_s
+
+    def velocity_lag(self, level: FloatArray) -> FloatArray:
+        """Return the velocity the output lags the raw command by at rest at `level` [unit · s].
+
+        A unit-sum shaper delays a slow move by its centroid τ = Σ A_i T_i, so once settled
+        ∫ (raw - output) dt = τ (level - initial level); this is τ · `level`.
+        """
+        result: FloatArray = self.shaper.centroid_s * np.asarray(level, dtype=np.float64)
+        return result
+
     # ------------------------------------------------------------------ operations
     def copy(self) -> 'FilterState':
         """Return an independent snapshot of the state."""

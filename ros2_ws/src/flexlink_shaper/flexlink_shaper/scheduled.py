@@ -505,6 +505,19 @@ class ScheduledFilter:
         result: FloatArray = raw - out - lag
         return result
 
+    def velocity_lag(self, level: FloatArray) -> FloatArray:
+        """Return the velocity the output lags the raw command by at rest at `level` [unit · s].
+
+        With the trim, once settled ∫ (raw - output) dt = L(level) - L(initial level) (less the
+        output's zero-order hold, which every shaper has alike): L = τ · `level` on the linear
+        channels and τ · `FrequencySchedule.lag_integral` on the axial one, τ the centroid
+        (clock seconds). This is L(`level`).
+        """
+        lag = self._inner.shaper.centroid_s * np.asarray(level, dtype=np.float64)
+        lag[AXIAL_CHANNEL] = self._inner.shaper.centroid_s * self._schedule.lag_integral(
+            float(level[AXIAL_CHANNEL]))
+        return lag
+
     def change_shaper(self, shaper: Shaper, stamp_s: float) -> None:
         """Put `shaper` (clock seconds) in force, with `FilterState.change_shaper`'s handover.
 
