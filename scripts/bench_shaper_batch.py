@@ -12,6 +12,8 @@
    1 kHz, trapezoid moves to 10.576 m/s² on the axial channel) fixed, and on the κ = 0.10
    fork's frequency schedule with and without the velocity trim; ratios against the fixed
    stream of the same run.
+4. Schedule toggles: the CPU cost of one toggle (schedule on or off mid-move) on that stream,
+   against the fixed stream of the same run.
 
 Times are the best of several repeats (``time.perf_counter``); nothing is estimated.
 
@@ -143,6 +145,40 @@ def bench_scheduled(kind: str, n_samples: int, repeats: int) -> None:
           f'{100 * trimmed / n_samples * RATE_HZ:.1f} % of one core at {RATE_HZ:g} Hz)')
 
 
+def bench_toggles(n_samples: int, every: int) -> None:
+    """Print the CPU cost of schedule toggles every `every` samples on the node's stream.
+
+    The stream (EI2 x 2 modes, 6 channels, 1 kHz, the trapezoid moves of `bench_scheduled`)
+    runs once fixed and once with the schedule switched on and off every `every` samples; the
+    difference of their CPU times over the number of toggles is what one toggle costs,
+    including the parts it keeps in play (``time.process_time``).
+    """
+    schedule = fork_schedule()
+    shaper = design_multimode('ei2', MODES_HZ, [DAMPING], 0.05)
+    t = np.arange(n_samples) / RATE_HZ
+    cycle = np.mod(t, 4.0)
+    samples = np.zeros((n_samples, 6))
+    samples[:, 0] = 10.576 * (np.clip(cycle, 0.0, 1.0) - np.clip(cycle - 2.0, 0.0, 1.0))
+
+    def run(toggle: bool) -> float:
+        stream = ShapingStream(shaper, 6)
+        start = time.process_time()
+        on = False
+        for k in range(n_samples):
+            if toggle and k and k % every == 0:
+                on = not on
+                stream.change(shaper, schedule if on else None, t[k])
+            stream.push(t[k], samples[k])
+            stream.output(t[k])
+        return time.process_time() - start
+
+    fixed, toggled = run(False), run(True)
+    toggles = (n_samples - 1) // every
+    print(f'  {toggles} toggles in {n_samples} samples: fixed {fixed:.2f} s CPU, toggled '
+          f'{toggled:.2f} s ({toggled / fixed:.1f} x fixed), '
+          f'{1e3 * (toggled - fixed) / toggles:.2f} ms CPU per toggle')
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run both benchmarks; return 0 (the numbers are the result, not a pass/fail)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -150,6 +186,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='batch length [samples] (default 1e6)')
     parser.add_argument('--stream-samples', type=int, default=20_000,
                         help='streamed samples (default 20000)')
+    parser.add_argument('--toggle-every', type=int, default=10,
+                        help='samples between schedule toggles (default 10: 100 per second)')
     parser.add_argument('--repeats', type=int, default=5, help='timing repeats (default 5)')
     args = parser.parse_args(argv)
     shaper = design_multimode('ei2', MODES_HZ, [DAMPING], 0.05)
@@ -164,6 +202,8 @@ def main(argv: Sequence[str] | None = None) -> int:
           f'{max(1, args.repeats // 2)}:')
     for kind in ('zv', 'ei2'):
         bench_scheduled(kind, args.stream_samples, max(1, args.repeats // 2))
+    print(f'schedule toggles on the node stream, every {args.toggle_every} samples:')
+    bench_toggles(args.stream_samples, args.toggle_every)
     return 0
 
 
