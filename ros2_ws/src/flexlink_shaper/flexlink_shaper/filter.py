@@ -377,7 +377,7 @@ class FilterState:
         pass
 
     def commit(self, t_s: float, applied: npt.ArrayLike, own: npt.ArrayLike | None = None) -> None:
-        """Take note that `applied` is in force from `t_s` [s]: nothing changes for a fixed shaper."""
+        """Note that `applied` is in force from `t_s` [s]: nothing changes for a fixed shaper."""
 
     def settled(self, t_s: float) -> bool:
         """Return True if the output is constant from `t_s` [s] on."""

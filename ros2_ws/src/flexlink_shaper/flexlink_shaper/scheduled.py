@@ -133,6 +133,7 @@ from flexlink_shaper.velocity_trim import (
     ROUNDING,
     TRIM_TOLERANCE,
     SplitCorrection,
+    SplitOutput,
     Trim,
 )
 
@@ -161,6 +162,19 @@ class _Tick:
         """Return the output's integral up to `t_s` >= `time_s` [unit · s]."""
         result: FloatArray = self.out_integral + self.value * (t_s - self.time_s)
         return result
+
+
+#: `_Memo.due` before `_trim_at` has looked.
+_UNKNOWN = object()
+
+
+@dataclass(frozen=True)
+class _Memo:
+    """What the evaluation at `t_s` found: `_shaped`'s triple and `_trim_at`'s trim."""
+
+    t_s: float
+    shaped: tuple[FloatArray, float, float] | None
+    due: object  # Trim, None, or _UNKNOWN
 
 
 def _time_of(tick: _Tick) -> float:
@@ -210,7 +224,6 @@ class ScheduledFilter:
         velocity_trim: bool = True,
     ) -> None:
         self._schedule = schedule
-        self._ref_hz = float(schedule.reference_frequencies_hz[0])
         self._gap_s = check_interp_gap(max_interp_gap_s)
         if n_channels < 1:
             msg = f'n_channels must be >= 1, got {n_channels!r}'
@@ -218,23 +231,20 @@ class ScheduledFilter:
         start = checked_sample(np.zeros(n_channels) if level is None else level, n_channels,
                                'level')
         self._n_channels = n_channels
-        # channels 0 .. n - 1 in the excitation domain, and channel n (`_linear`): the axial
+        # channels 0 .. n - 1 in the excitation domain, and channel n: the axial
         # channel shaped linearly on the same clock, whose difference is the split's surplus
         # (velocity trim, module docstring). They share knots and epochs, so one filter holds
         # both, its two row groups summed apart (the rounding of two filters).
-        self._linear = n_channels
         self._inner = FilterState(shaper, n_channels + 1, max_interp_gap_s=self._gap_s,
                                   level=self._to_inner(start))
         self._inner._split = n_channels
         self._split = SplitCorrection(shaper, schedule)
-        self._cache: tuple[float, int, FloatArray, float, float] | None = None
-        self._due: tuple[float, int, Trim | None] | None = None  # `_trim_at`'s, likewise
-        self._version = 0  # counts state changes, for the cache
+        # what the newest evaluation found, for the commit that follows it; every change of
+        # the state drops it (`_changed`)
+        self._memo: _Memo | None = None
         self._level = start
         self._last_stamp_s = -math.inf
-        self._applied = start.copy()
-        # ticks since the newest sample (and the one in force at it); empty: clock = real time
-        self._ticks: list[_Tick] = []
+        self._clock = _PhaseClock(schedule, start)
         self.n_clamped = 0  # samples and outputs whose axial value lay outside the table
         # velocity balance: the raw command's integral up to the newest sample (the filter's
         # piecewise-linear model), the level it started from, the output period, the trim
@@ -249,7 +259,7 @@ class ScheduledFilter:
         # clock time from which the move's own output is constant if no sample changes again
         # (a raw command streamed at a constant value keeps pushing samples)
         self._quiet_clock_s = -math.inf
-        self._hold_steps = (math.nan, np.zeros(0))  # `_hold_surplus`'s clock steps, by length
+        self._hold_steps = (math.nan, np.zeros(0))  # `surplus_to_come`'s clock steps, by length
 
     # ------------------------------------------------------------------ properties
     @property
@@ -289,17 +299,17 @@ class ScheduledFilter:
     @velocity_trim.setter
     def velocity_trim(self, value: bool) -> None:
         self._velocity_trim = bool(value)
-        self._version += 1
+        self._changed()
 
     @property
     def rate(self) -> float:
         """Clock rate now, ω₁(applied command) / ω₁(0) [-]."""
-        return self._ticks[-1].rate if self._ticks else self._rate_at(self._applied)
+        return self._clock.rate
 
     @property
     def frequencies_now_hz(self) -> FloatArray:
         """The schedule's frequencies at the command applied now [Hz], shape (m,)."""
-        return self._schedule.frequencies_at(float(self._applied[AXIAL_CHANNEL]))
+        return self._schedule.frequencies_at(float(self._clock.applied[AXIAL_CHANNEL]))
 
     @property
     def shaper(self) -> Shaper:
@@ -310,7 +320,7 @@ class ScheduledFilter:
     @property
     def n_pending(self) -> int:
         """Stored records: the filter's (both row groups at once), ticks, the correction's."""
-        return self._inner.n_pending + self._split.n_pending + len(self._ticks)
+        return self._inner.n_pending + self._split.n_pending + len(self._clock.ticks)
 
     @property
     def tail_end_s(self) -> float:
@@ -322,12 +332,12 @@ class ScheduledFilter:
         end_s = max(min(self._inner.tail_end_s, self._quiet_clock_s),
                     self._split.tail_end_s)  # clock seconds
         if self._trim is not None:
-            end_s = max(end_s, self._clock_at(self._trim.end_s))  # in force after the stamp
-        if end_s == -math.inf or not self._ticks:
+            end_s = max(end_s, self._clock.clock_at(self._trim.end_s))  # in force after the stamp
+        if end_s == -math.inf or not self._clock.ticks:
             return end_s
-        tick = self._ticks[-1]
+        tick = self._clock.ticks[-1]
         if end_s <= tick.clock_s:
-            end_s = max(self._last_stamp_s, self._time_at(end_s))
+            end_s = max(self._last_stamp_s, self._clock.time_at(end_s))
         else:
             end_s = tick.time_s + (end_s - tick.clock_s) / tick.rate
         return end_s
@@ -339,9 +349,8 @@ class ScheduledFilter:
         other.__dict__.update(self.__dict__)
         other._inner = self._inner.copy()
         other._level = self._level.copy()
-        other._applied = self._applied.copy()
         other._split = self._split.copy()
-        other._ticks = list(self._ticks)  # ticks and trims are immutable
+        other._clock = self._clock.copy()
         other._raw_integral = self._raw_integral.copy()
         return other
 
@@ -363,7 +372,7 @@ class ScheduledFilter:
                    f'({self._last_stamp_s!r} s), got {stamp_s!r}')
             raise SampleError(msg)
         x = checked_sample(sample, self.n_channels, 'sample')
-        clock_s = self._clock_at(stamp)
+        clock_s = self._clock.clock_at(stamp)
         first = self._last_stamp_s == -math.inf
         gap_s = self._inner.max_interp_gap_s
         if not first:
@@ -391,18 +400,18 @@ class ScheduledFilter:
             mean = self._level if span_s > self._gap_s else 0.5 * (self._level + x)
             self._raw_integral = self._raw_integral + mean * span_s
         # outputs at or after the stamp are superseded; the integrals start at the first sample
-        ticks = self._ticks
+        ticks = self._clock.ticks
         index = (len(ticks) if not ticks or stamp > ticks[-1].time_s  # the usual case
                  else bisect.bisect_left(ticks, stamp, key=_time_of))  # the tick before it
         tick = ticks[index - 1] if index else None
         integral = (np.zeros(self.n_channels) if first or tick is None
                     else tick.out_integral_at(stamp))
-        self._ticks = [_Tick(stamp, clock_s, self.rate if tick is None else tick.rate,
+        self._clock.ticks = [_Tick(stamp, clock_s, self.rate if tick is None else tick.rate,
                              integral, self._level if tick is None else tick.value)]
         self._level, self._last_stamp_s = x, stamp
         if self._trim is not None and self._trim.start_s >= stamp:
             self._trim = None
-        self._version += 1
+        self._changed()
 
     def evaluate(self, t_s: float) -> FloatArray:
         """Return the shaped output at `t_s` [s] without advancing the clock.
@@ -444,31 +453,34 @@ class ScheduledFilter:
         trim = self._trim_at(t)
         if trim is not None and trim is not self._trim:
             self._trim, self.n_trims = trim, self.n_trims + 1
-        clock_s = self._clock_at(t)
-        tick = self._tick_at(t)
+        clock_s = self._clock.clock_at(t)
+        tick = self._clock.tick_at(t)
         integral = np.zeros(self.n_channels) if tick is None else tick.out_integral_at(t)
         if t > self._last_commit_s:
             self._period_s = t - self._last_commit_s if self._last_commit_s > -math.inf else 0.0
         self._last_commit_s = t
         _, surplus, main = self._shaped(t)
-        if self._split.commit(t, clock_s, self._period_s, surplus, main,
-                              lambda: self._hold_surplus(clock_s, surplus), self.velocity_trim,
-                              t > self._last_stamp_s):
+        output = SplitOutput(t, clock_s, self._period_s, surplus, main, t > self._last_stamp_s)
+        if self._split.commit(output, self, enabled=self.velocity_trim):
             self._quiet_clock_s = max(self._quiet_clock_s, clock_s + self._inner.shaper.duration_s)
-        rate = self._rate_at(value)
-        if self._ticks and not t > self._ticks[-1].time_s:  # supersede ticks at or after t
-            self._ticks = self._ticks[:bisect.bisect_left(self._ticks, t, key=_time_of)]
-        last = self._ticks[-1] if self._ticks else None
+        rate = self._clock.rate_at(value)
+        ticks = self._clock.ticks
+        if ticks and not t > ticks[-1].time_s:  # supersede ticks at or after t
+            ticks = self._clock.ticks = ticks[:bisect.bisect_left(ticks, t, key=_time_of)]
+        last = ticks[-1] if ticks else None
         if last is None or last.rate != rate or not (last.value == mine).all():
             # a tick like the last one would change nothing: the tail at rest adds none
-            self._ticks.append(_Tick(t, clock_s, rate, integral, mine.copy()))
-        self._applied = value.copy()
+            self._clock.ticks.append(_Tick(t, clock_s, rate, integral, mine.copy()))
+        self._clock.applied = value.copy()
         if own is None:
             self.n_clamped += not self._schedule.contains(float(value[AXIAL_CHANNEL]))
-        self._version += 1
+        self._changed()
 
     def output(self, t_s: float) -> FloatArray:
-        """Return the output at `t_s` [s] and commit it: the value the fork gets from then on.
+        """Return ``evaluate(t_s)`` after committing it: the value the fork gets from then on.
+
+        For a filter run alone (flexlink_tools' simulation); `ShapingStream` calls the two
+        steps itself, since what the fork gets is the sum of its parts.
 
         Raises
         ------
@@ -494,7 +506,7 @@ class ScheduledFilter:
         zero whenever its output has settled; the trim makes this one's so.
         """
         t = float(t_s)
-        tick = self._tick_at(t)
+        tick = self._clock.tick_at(t)
         out = np.zeros(self.n_channels) if tick is None else tick.out_integral_at(t)
         raw = self._raw_integral + self._level * (t - self._last_stamp_s)
         centroid_s = self._inner.shaper.centroid_s
@@ -527,21 +539,26 @@ class ScheduledFilter:
             If `stamp_s` is not finite or earlier than `last_stamp_s`.
         """
         stamp = finite_float('stamp_s', stamp_s, 's', SampleError)
-        at_s = max(self._inner.last_stamp_s, self._clock_at(stamp))
+        at_s = max(self._inner.last_stamp_s, self._clock.clock_at(stamp))
         self._inner.change_shaper(shaper, at_s)
         self._split.change_shaper(shaper, at_s)
         self._quiet_clock_s = max(self._quiet_clock_s, self._inner.tail_end_s)
-        self._version += 1
+        self._changed()
 
     # ------------------------------------------------------------------ internals
+    def _changed(self) -> None:
+        """Drop what the newest evaluation found: the state it was found in has changed."""
+        self._memo = None
+
     def _shaped(self, t_s: float) -> tuple[FloatArray, float, float]:
         """Return the output at `t_s` [s] without the trim, its surplus and main part [m/s²].
 
         Cached: commit asks for what evaluate computed a moment before.
         """
-        if self._cache is not None and self._cache[:2] == (t_s, self._version):
-            return self._cache[2], self._cache[3], self._cache[4]
-        clock_s = self._clock_at(t_s)
+        memo = self._memo
+        if memo is not None and memo.t_s == t_s and memo.shaped is not None:
+            return memo.shaped
+        clock_s = self._clock.clock_at(t_s)
         if not (math.isfinite(clock_s) and clock_s >= self._inner.last_stamp_s):
             self._inner.evaluate(clock_s)  # raises the SampleError that names it
         both = self._inner._evaluate_valid(clock_s)
@@ -550,17 +567,20 @@ class ScheduledFilter:
         main = self._schedule.accel_from_excitation(excitation)
         surplus = 0.0
         if self._velocity_trim:
-            surplus = main - float(both[self._linear])
+            surplus = main - float(both[self._n_channels])
             # rounding once the move has settled must not keep feeding changes
             if abs(surplus) <= ROUNDING * max(1.0, abs(main)):
                 surplus = 0.0
         y[AXIAL_CHANNEL] = self._schedule.accel_from_excitation(
             excitation + self._split.value(clock_s))
-        self._cache = (t_s, self._version, y, surplus, main)
+        due = memo.due if memo is not None and memo.t_s == t_s else _UNKNOWN
+        self._memo = _Memo(t_s, (y, surplus, main), due)
         return y, surplus, main
 
-    def _hold_surplus(self, clock_s: float, surplus: float) -> tuple[float, float]:
+    def surplus_to_come(self, clock_s: float, surplus: float) -> tuple[float, float]:
         """Return the surplus still to come if no sample changed [m/s], and its span [s].
+
+        (`SurplusAhead`: what `SplitCorrection.commit` asks when a sample changed.)
 
         The split's surplus at `HOLD_POINTS` clock times over the shaper's span ahead (the
         filters hold their newest sample), each clock step taken at the rate of the command
@@ -579,17 +599,18 @@ class ScheduledFilter:
         # filters would do it (the linear one has none while the command is zero)
         handovers = self._inner._handovers
         excitations, linear = self._inner._evaluate_many_valid(
-            ahead_s, (AXIAL_CHANNEL, self._linear),
-            (bool(handovers), any(h.level[self._linear] != 0.0 for h in handovers)))
+            ahead_s, (AXIAL_CHANNEL, self._n_channels),
+            (bool(handovers), any(h.level[self._n_channels] != 0.0 for h in handovers)))
         accels = self._schedule.accels_from_excitations(excitations)
         # the surplus per real second: clock steps last 1 / rate of the command there
-        ahead = (accels - linear) * self._ref_hz / self._schedule.first_frequencies_hz(accels)
+        ref_hz = self._clock.ref_hz
+        ahead = (accels - linear) * ref_hz / self._schedule.first_frequencies_hz(accels)
         total = 0.5 * surplus / self.rate + float(np.sum(ahead[:-1])) + 0.5 * float(ahead[-1])
         return total * step_s, span_s / self.rate
 
     def _inner_settled(self, t_s: float) -> bool:
         """Return True if the move's output and its split correction are constant from `t_s`."""
-        clock_s = self._clock_at(t_s)
+        clock_s = self._clock.clock_at(t_s)
         return (clock_s >= min(self._inner.tail_end_s, self._quiet_clock_s)
                 and self._split.settled(clock_s))
 
@@ -602,10 +623,12 @@ class ScheduledFilter:
         """
         if self._trim is not None and t_s < self._trim.end_s:
             return self._trim
-        if self._due is not None and self._due[:2] == (t_s, self._version):
-            return self._due[2]
+        memo = self._memo
+        if memo is not None and memo.t_s == t_s and memo.due is not _UNKNOWN:
+            return memo.due  # type: ignore[return-value]
         due = self._trim_due(t_s)
-        self._due = (t_s, self._version, due)
+        shaped = memo.shaped if memo is not None and memo.t_s == t_s else None
+        self._memo = _Memo(t_s, shaped, due)
         return due
 
     def _trim_due(self, t_s: float) -> Trim | None:
@@ -623,15 +646,7 @@ class ScheduledFilter:
         width_s = 1.0 / self._schedule.first_frequency_hz(accel)
         inner = self._inner.shaper
         return Trim(t_s, balance / width_s, width_s, inner.amplitudes,
-                     inner.times_s / self._rate_at(self._level))
-
-    def _tick_at(self, t_s: float) -> _Tick | None:
-        """Return the newest tick at or before `t_s` [s], or None."""
-        ticks = self._ticks
-        if ticks and t_s >= ticks[-1].time_s:  # the usual case: the newest tick
-            return ticks[-1]
-        index = bisect.bisect_right(ticks, t_s, key=_time_of)
-        return ticks[index - 1] if index else None
+                     inner.times_s / self._clock.rate_at(self._level))
 
     def _to_inner(self, x: FloatArray) -> FloatArray:
         """Return the inner filter's sample: `x` with its axial channel as excitation, and it."""
@@ -639,15 +654,51 @@ class ScheduledFilter:
         u = np.empty(self._n_channels + 1)
         u[:self._n_channels] = x
         u[AXIAL_CHANNEL] = self._schedule.excitation(axial)
-        u[self._linear] = axial
+        u[self._n_channels] = axial
         return u
 
-    def _rate_at(self, applied: FloatArray) -> float:
-        return self._schedule.first_frequency_hz(float(applied[AXIAL_CHANNEL])) / self._ref_hz
 
-    def _clock_at(self, t_s: float) -> float:
+class _PhaseClock:
+    """The phase clock s(t) and the output's integral, from the outputs applied (ticks).
+
+    The ticks since the newest sample (and the one in force at it); none: the clock reads real
+    time. `applied` is the newest command applied.
+    """
+
+    def __init__(self, schedule: FrequencySchedule, applied: FloatArray) -> None:
+        self._schedule = schedule
+        self.ref_hz = float(schedule.reference_frequencies_hz[0])
+        self.applied = applied.copy()
+        self.ticks: list[_Tick] = []
+
+    def copy(self) -> '_PhaseClock':
+        """Return an independent snapshot (ticks are immutable)."""
+        other = object.__new__(_PhaseClock)
+        other.__dict__.update(self.__dict__)
+        other.applied = self.applied.copy()
+        other.ticks = list(self.ticks)
+        return other
+
+    @property
+    def rate(self) -> float:
+        """Clock rate now [-]."""
+        return self.ticks[-1].rate if self.ticks else self.rate_at(self.applied)
+
+    def tick_at(self, t_s: float) -> _Tick | None:
+        """Return the newest tick at or before `t_s` [s], or None."""
+        ticks = self.ticks
+        if ticks and t_s >= ticks[-1].time_s:  # the usual case: the newest tick
+            return ticks[-1]
+        index = bisect.bisect_right(ticks, t_s, key=_time_of)
+        return ticks[index - 1] if index else None
+
+    def rate_at(self, applied: FloatArray) -> float:
+        """Clock rate ω₁(`applied`) / ω₁(0) [-]."""
+        return self._schedule.first_frequency_hz(float(applied[AXIAL_CHANNEL])) / self.ref_hz
+
+    def clock_at(self, t_s: float) -> float:
         """Clock reading at `t_s` [s] (>= the newest sample's stamp, or before any tick)."""
-        ticks = self._ticks
+        ticks = self.ticks
         if not ticks:
             return t_s  # nothing happened yet: clock and real time agree
         tick = ticks[-1]
@@ -655,8 +706,8 @@ class ScheduledFilter:
             tick = ticks[max(0, bisect.bisect_right(ticks, t_s, key=_time_of) - 1)]
         return tick.clock_s + tick.rate * (t_s - tick.time_s)
 
-    def _time_at(self, clock_s: float) -> float:
-        """Real time [s] at which the clock reads `clock_s` (inverse of `_clock_at`)."""
-        index = bisect.bisect_right(self._ticks, clock_s, key=_clock_of)
-        tick = self._ticks[max(0, index - 1)]
+    def time_at(self, clock_s: float) -> float:
+        """Real time [s] at which the clock reads `clock_s` (inverse of `clock_at`)."""
+        index = bisect.bisect_right(self.ticks, clock_s, key=_clock_of)
+        tick = self.ticks[max(0, index - 1)]
         return tick.time_s + (clock_s - tick.clock_s) / tick.rate

@@ -94,25 +94,53 @@ class StreamingShaper(Protocol):
     it; a fixed one ignores it).
     """
 
-    schedule: FrequencySchedule | None  #: the table the part follows, None if fixed
-    n_clamped: int  #: samples and outputs outside the table
-    n_trims: int  #: velocity trims started
-    velocity_trim: bool  #: keep the velocity exact while scheduled (fixed: always exact)
+    @property
+    def schedule(self) -> FrequencySchedule | None:
+        """The table the part follows; None if fixed."""
 
     @property
-    def n_channels(self) -> int: ...
+    def n_clamped(self) -> int:
+        """Samples and outputs outside the table."""
+
     @property
-    def level(self) -> FloatArray: ...
+    def n_trims(self) -> int:
+        """Velocity trims started."""
+
     @property
-    def last_stamp_s(self) -> float: ...
+    def velocity_trim(self) -> bool:
+        """Keep the velocity exact while scheduled (a fixed part is exact without)."""
+
+    @velocity_trim.setter
+    def velocity_trim(self, value: bool) -> None: ...
+
     @property
-    def shaper(self) -> Shaper: ...
+    def n_channels(self) -> int:
+        """Channels per sample."""
+
     @property
-    def tail_end_s(self) -> float: ...
+    def level(self) -> FloatArray:
+        """Raw level: the newest sample (or the initial level)."""
+
     @property
-    def frequencies_now_hz(self) -> FloatArray: ...
+    def last_stamp_s(self) -> float:
+        """Stamp of the newest sample [s]; -inf before the first."""
+
     @property
-    def max_interp_gap_s(self) -> float: ...
+    def shaper(self) -> Shaper:
+        """The shaper in force for new samples (real seconds)."""
+
+    @property
+    def tail_end_s(self) -> float:
+        """Time after which the output is constant [s] (an estimate while scheduled)."""
+
+    @property
+    def frequencies_now_hz(self) -> FloatArray:
+        """The frequencies at the command applied now [Hz]; empty if fixed."""
+
+    @property
+    def max_interp_gap_s(self) -> float:
+        """Largest sample gap interpolated linearly [s]."""
+
     @max_interp_gap_s.setter
     def max_interp_gap_s(self, value: float) -> None: ...
 

@@ -23,9 +23,9 @@ does not have. Two pieces give it back (module docstring of `flexlink_shaper.sch
 """
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -113,9 +113,37 @@ class _Books:
 #: The books of a correction at rest (nothing owed, nothing under way).
 _FRESH = _Books()
 
-#: Callback giving the surplus still to come if no sample changed [m/s] and the span it
-#: comes in [s] (real time).
-HoldSurplus = Callable[[], tuple[float, float]]
+@dataclass(frozen=True)
+class SplitOutput:
+    """One output as `SplitCorrection.commit` accounts for it.
+
+    Attributes
+    ----------
+    t_s, clock_s : float
+        The output's time and clock time [s].
+    period_s : float
+        The interval since the previous output [s] (0 for the first).
+    surplus : float
+        The split's surplus in this output [m/s²].
+    accel : float
+        The uncorrected axial command [m/s²] (where the correction maps to excitation).
+    provisional : bool
+        The output is later than the newest sample: logged, so that `rewind` can undo it.
+    """
+
+    t_s: float
+    clock_s: float
+    period_s: float
+    surplus: float
+    accel: float
+    provisional: bool
+
+
+class SurplusAhead(Protocol):
+    """What knows the surplus still to come (the scheduled filter evaluated ahead)."""
+
+    def surplus_to_come(self, clock_s: float, surplus: float) -> tuple[float, float]:
+        """Return the surplus to come if no sample changed [m/s] and its span [s] (real time)."""
 
 
 class SplitCorrection:
@@ -199,35 +227,26 @@ class SplitCorrection:
         """Put `shaper` in force at `clock_s` [s] (`FilterState.change_shaper`)."""
         self._filter.change_shaper(shaper, max(clock_s, self._filter.last_stamp_s))
 
-    def commit(
-        self, t_s: float, clock_s: float, period_s: float, surplus: float, accel: float,
-        hold: HoldSurplus, enabled: bool, provisional: bool,
-    ) -> bool:
-        """Account for the output at `t_s` [s] and set the correction from it on.
+    def commit(self, output: SplitOutput, ahead: SurplusAhead, *, enabled: bool) -> bool:
+        """Account for `output` and set the correction from it on.
 
         Parameters
         ----------
-        t_s, clock_s : float
-            The output's time and clock time [s].
-        period_s : float
-            The interval since the previous output [s] (0 for the first).
-        surplus : float
-            The split's surplus in this output [m/s²].
-        accel : float
-            The uncorrected axial command [m/s²] (where the correction maps to excitation).
-        hold : callable
-            The surplus still to come and its span (`HoldSurplus`), asked only when a sample
-            changed since the target was last set.
+        output : SplitOutput
+            The output, its surplus and the command it corrects.
+        ahead : SurplusAhead
+            Asked for the surplus still to come only when a sample changed since the target
+            was last set (at ``output.clock_s``, from ``output.surplus``).
         enabled : bool
             False: no correction (it returns to zero) and fresh books when switched on again.
-        provisional : bool
-            The output is later than the newest sample: logged, so that `rewind` can undo it.
 
         Returns
         -------
         bool
             True if the correction changed here (its impulses then play out).
         """
+        t_s, clock_s, period_s = output.t_s, output.clock_s, output.period_s
+        surplus, accel, provisional = output.surplus, output.accel, output.provisional
         books = self._books
         if provisional and self._base is None:
             self._base = (self._filter.copy(), books)
@@ -240,7 +259,7 @@ class SplitCorrection:
             target, limit, stale = books.target, books.limit, books.stale
             if period_s > 0.0:
                 if stale:
-                    to_come, span_s = hold()
+                    to_come, span_s = ahead.surplus_to_come(clock_s, surplus)
                     target, stale = area + to_come, False
                     limit = RATE_LIMIT * max(abs(surplus), abs(to_come) / span_s)
                 rate = (target - delivered) / period_s

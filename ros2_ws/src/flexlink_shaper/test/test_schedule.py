@@ -395,7 +395,7 @@ def test_a_step_is_trimmed_in_the_tail_to_the_lag_at_its_level(schedule):
 
 def sum_held_outputs(f, t):
     """The output's integral from the first sample to t (what the balance integrates)."""
-    return float(f._tick_at(t).out_integral_at(t)[0])
+    return float(f._clock.tick_at(t).out_integral_at(t)[0])
 
 
 def test_a_late_input_supersedes_a_trim_in_the_provisional_tail(schedule):

@@ -108,3 +108,50 @@ def test_fast_toggles_are_bounded_and_end_in_the_last_state(schedule):
     assert most <= MAX_PARTS
     assert not s.pending and s.scheduled == on and s.n_parts == 1
     assert y == pytest.approx([0.0, 0.0], abs=1e-12)
+
+
+def test_evaluate_is_pure_and_commit_is_what_advances(schedule):
+    """Extra evaluations anywhere ahead change nothing; both kinds of part follow one protocol."""
+    shaper = design_shaper('zv', F0_HZ)
+    stamps, raw = move(4.0, RATE_HZ)
+    for make in (lambda: FilterState(shaper, 2), lambda: ScheduledFilter(shaper, schedule, 2)):
+        plain, probed = make(), make()
+        got, want = [], []
+        for t, x in zip(stamps, raw, strict=True):
+            for f in (plain, probed):
+                f.push(t, x)
+            for ahead_s in (0.5, 0.003, 0.0):  # a look ahead, a nearby time, the stamp itself
+                first = probed.evaluate(t + ahead_s)
+                np.testing.assert_array_equal(probed.evaluate(t + ahead_s), first)
+            for f, out in ((plain, want), (probed, got)):
+                y = f.evaluate(t)
+                f.commit(t, y, y)
+                out.append(y)
+        np.testing.assert_array_equal(got, want)
+
+
+def test_split_correction_rewinds_provisional_outputs(schedule):
+    """A late sample undoes what the outputs after it did to the correction, exactly."""
+    from flexlink_shaper.velocity_trim import SplitCorrection, SplitOutput
+
+    class Ahead:
+        def surplus_to_come(self, clock_s, surplus):
+            return 0.4 * surplus, 0.3
+
+    shaper = design_shaper('zv', F0_HZ)
+    split, quick = SplitCorrection(shaper, schedule), None
+    split.note_sample(0.0, changed=True)
+    for k in range(20):
+        t = 0.01 * k
+        if k == 10:
+            quick = split.copy()  # the state a late sample at 0.095 s finds if it comes in time
+        split.commit(SplitOutput(t, t, 0.01 if k else 0.0, 0.5, 10.0, k >= 10), Ahead(),
+                     enabled=True)
+    assert split.value(0.19) != quick.value(0.19)  # the provisional outputs did something
+    for f in (split, quick):
+        f.note_sample(0.095, changed=True)
+    np.testing.assert_array_equal([split.value(0.1 + 0.01 * k) for k in range(40)],
+                                  [quick.value(0.1 + 0.01 * k) for k in range(40)])
+    off = SplitCorrection(shaper, schedule)
+    off.commit(SplitOutput(0.0, 0.0, 0.0, 0.5, 10.0, False), Ahead(), enabled=False)
+    assert off.value(1.0) == 0.0 and off.settled(1.0)  # off: no correction at all
