@@ -22,6 +22,7 @@ setup(
     entry_points={
         'console_scripts': [
             'shaper_node = flexlink_shaper.shaper_node:main',
+            'trajectory_shaper_node = flexlink_shaper.trajectory_shaper_node:main',
         ],
     },
 )

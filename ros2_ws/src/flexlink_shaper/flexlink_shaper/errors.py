@@ -20,3 +20,10 @@ class SampleError(FlexlinkError, ValueError):
 
     The filter state is left unchanged, so a caller can count the sample and drop it.
     """
+
+
+class TrajectoryError(FlexlinkError, ValueError):
+    """A joint trajectory is invalid: empty, lengths that do not match, times, non-finite values.
+
+    The message starts with the offending field (``points[3].time_from_start``, ``joint_names``).
+    """
