@@ -1,0 +1,167 @@
+"""trajectory_shaper_node, the installed executable, through real topics."""
+
+import math
+import re
+
+from builtin_interfaces.msg import Duration
+import numpy as np
+import pytest
+
+from flexlink_shaper.trajectory_config import build_shaper_of, TrajectoryShaperConfig
+from flexlink_shaper.trajectory_shaping import NS_PER_S, RawTrajectory, TrajectoryShaper
+
+TIMEOUT_S = 30.0
+JOINTS = ('shoulder', 'axial', 'wrist')
+
+
+def _msg(points, names=JOINTS, stamp_ns=0, frame_id='base'):
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    msg = JointTrajectory()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, NS_PER_S)
+    msg.header.frame_id = frame_id
+    msg.joint_names = list(names)
+    for p, v, a, t_ns in points:
+        sec, nanosec = divmod(t_ns, NS_PER_S)
+        msg.points.append(JointTrajectoryPoint(positions=list(p), velocities=list(v),
+                                               accelerations=list(a),
+                                               time_from_start=Duration(sec=sec,
+                                                                        nanosec=nanosec)))
+    return msg
+
+
+def _move(scale=1.0, duration_s=1.5, n=4):
+    """A rest-to-rest cubic move (positions and velocities), as a time parametrisation gives."""
+    t = np.linspace(0.0, duration_s, n)
+    s = 0.5 - 0.5 * np.cos(np.pi * t / duration_s)
+    ds = 0.5 * np.pi / duration_s * np.sin(np.pi * t / duration_s)
+    ds[[0, -1]] = 0.0
+    gains = scale * np.array([0.5, 1.0, -0.3])
+    return [(s[k] * gains, ds[k] * gains, [], round(t[k] * NS_PER_S)) for k in range(n)]
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def _arrays(msg):
+    tfs = np.array([_ns(p.time_from_start) for p in msg.points])
+    return (tfs, np.array([p.positions for p in msg.points]),
+            np.array([p.velocities for p in msg.points]),
+            np.array([p.accelerations for p in msg.points]))
+
+
+def _raw(points, start_ns):
+    return RawTrajectory.from_points(JOINTS, start_ns, [(p, v, a, t) for p, v, a, t in points])
+
+
+class Link:
+    """The test's side of a running trajectory_shaper_node."""
+
+    def __init__(self, ros_node, proc) -> None:
+        from flexlink_msgs.msg import ShaperStatus
+        from trajectory_msgs.msg import JointTrajectory
+
+        self.ros, self.proc = ros_node, proc
+        self.shaped: list = []
+        self.status: list = []
+        ros_node.node.create_subscription(JointTrajectory, 'joint_trajectory',
+                                          self.shaped.append, 10)
+        ros_node.node.create_subscription(ShaperStatus, 'trajectory_shaper_status',
+                                          self.status.append, 100)
+        self.pub = ros_node.node.create_publisher(JointTrajectory, 'joint_trajectory_raw', 10)
+        self.wait_for(lambda: self.pub.get_subscription_count() > 0 and bool(self.status))
+
+    def wait_for(self, condition) -> None:
+        assert self.ros.spin_until(condition, TIMEOUT_S), self.proc.log()
+
+    def send(self, msg) -> None:
+        self.pub.publish(msg)
+
+
+SHAPED = 'axial wrist'
+
+
+@pytest.fixture
+def link(start_executable, ros_node):
+    proc = start_executable('flexlink_shaper', 'trajectory_shaper_node', '-p',
+                            f'shaped_joints:={SHAPED}', '-p', 'shaper_type:=zvd')
+    return Link(ros_node, proc)
+
+
+def _config() -> TrajectoryShaperConfig:
+    return TrajectoryShaperConfig(shaped_joints=SHAPED, shaper_type='zvd')
+
+
+def test_a_trajectory_comes_back_shaped_and_a_replacement_splices_in(link) -> None:
+    config = _config()
+    shaper = build_shaper_of(config)
+    link.send(_msg(_move()))  # zero stamp: start now
+    link.wait_for(lambda: len(link.shaped) == 1)
+    out = link.shaped[0]
+    assert tuple(out.joint_names) == JOINTS and out.header.frame_id == 'base'
+    start_ns = _ns(out.header.stamp)  # "now", as the node resolved the zero stamp
+    assert abs(start_ns - link.ros.node.get_clock().now().nanoseconds) < 10 * NS_PER_S
+    tfs, pos, vel, acc = _arrays(out)
+    # the end: the last waypoint, exactly, later by the shaper's duration
+    last_ns = round(1.5 * NS_PER_S)
+    assert tfs[-1] == last_ns + math.ceil(shaper.duration_s * NS_PER_S)
+    assert np.array_equal(pos[-1], _move()[-1][0])
+    assert np.all(np.diff(tfs[:-1]) == round(config.sample_period_s * NS_PER_S))
+    # the node's numbers are the core's for the same start
+    core = TrajectoryShaper()
+    want = core.shape(_raw(_move(), start_ns), start_ns, shaper,
+                      np.array([False, True, True]), round(config.sample_period_s * NS_PER_S))
+    np.testing.assert_array_equal(tfs, want.times_from_start_ns)
+    np.testing.assert_allclose(pos, want.positions, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(vel, want.velocities, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(acc, want.accelerations, rtol=0, atol=1e-12)
+    # shoulder is not shaped: it arrives at its last waypoint 1.5 s in, the others later
+    done = tfs >= last_ns
+    assert np.all(pos[done, 0] == pos[-1, 0]) and not np.any(vel[done, 0])
+    assert not np.isclose(pos[np.argmax(done), 1], pos[-1, 1], rtol=0, atol=1e-3)
+    # a replacement while it runs: spliced at its arrival, continuous, exact at its end
+    link.send(_msg(_move(scale=-0.5, duration_s=1.0)))
+    link.wait_for(lambda: len(link.shaped) == 2)
+    second = link.shaped[1]
+    now_ns = _ns(second.header.stamp)
+    assert start_ns < now_ns < start_ns + tfs[-1]  # arrived while the first ran
+    got = core.shape(_raw(_move(scale=-0.5, duration_s=1.0), now_ns), now_ns, shaper,
+                     np.array([False, True, True]), round(config.sample_period_s * NS_PER_S))
+    assert got.spliced
+    tfs2, pos2, vel2, _ = _arrays(second)
+    np.testing.assert_allclose(pos2, got.positions, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(vel2, got.velocities, rtol=0, atol=1e-12)
+    assert np.array_equal(pos2[-1], _move(scale=-0.5, duration_s=1.0)[-1][0])
+    link.wait_for(lambda: link.status[-1].accepted_inputs == 2)
+    status = link.status[-1]
+    assert status.rejected_inputs == 0
+    assert status.shaper_type == 'zvd'
+
+
+BAD = [
+    ('empty', lambda: _msg([]), '^dropped trajectory: points must hold at least one'),
+    ('lengths', lambda: _msg([([0.0, 0.0], [], [], 0)]),
+     r'^dropped trajectory: points\[0\]\.positions must have 3 entries'),
+    ('velocities', lambda: _msg([([0.0] * 3, [0.0], [], 0)]),
+     r'^dropped trajectory: points\[0\]\.velocities must have 0 or 3'),
+    ('time', lambda: _msg([([0.0] * 3, [], [], 5), ([1.0] * 3, [], [], 5)]),
+     r'^dropped trajectory: points\[1\]\.time_from_start must be later'),
+    ('nan', lambda: _msg([([0.0, math.nan, 0.0], [], [], 0)]),
+     r'^dropped trajectory: points\[0\]\.positions must be finite'),
+    ('unknown joint', lambda: _msg([([0.0] * 3, [], [], 0)], names=('a', 'b', 'wrist')),
+     r"^dropped trajectory: shaped_joints names \['axial'\]"),
+]
+
+
+def test_bad_trajectories_are_dropped_counted_and_the_node_goes_on(link) -> None:
+    for k, (_, make, match) in enumerate(BAD, start=1):
+        link.send(make())
+        link.wait_for(lambda k=k: bool(link.status) and link.status[-1].rejected_inputs == k)
+        assert re.match(match, link.status[-1].last_rejection), \
+            link.status[-1].last_rejection
+    assert not link.shaped
+    assert link.proc.running()
+    link.send(_msg(_move()))  # still shaping
+    link.wait_for(lambda: len(link.shaped) == 1 and link.status[-1].accepted_inputs == 1)
+    assert link.status[-1].rejected_inputs == len(BAD)
