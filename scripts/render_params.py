@@ -11,6 +11,7 @@ import re
 import sys
 
 from flexlink_shaper import config as shaper_config
+from flexlink_shaper import trajectory_config
 from flexlink_shaper.param_table import markdown_table, ParamSpec, to_yaml
 from flexlink_sim import config as sim_config
 from flexlink_tools import generator_config, recorder_config, replay_config
@@ -23,6 +24,7 @@ README = ROOT / 'README.md'
 NODES: dict[str, tuple[str, tuple[ParamSpec, ...]]] = {
     'sim_node': ('flexlink_sim', sim_config.PARAMS),
     'shaper_node': ('flexlink_shaper', shaper_config.PARAMS),
+    'trajectory_shaper_node': ('flexlink_shaper', trajectory_config.PARAMS),
     'command_generator': ('flexlink_tools', generator_config.PARAMS),
     'recorder': ('flexlink_tools', recorder_config.PARAMS),
     'replay': ('flexlink_tools', replay_config.PARAMS),

@@ -128,9 +128,18 @@ def config_from_params(params: Mapping[str, object]) -> TrajectoryShaperConfig:
     return TrajectoryShaperConfig(**params)  # type: ignore[arg-type]  # checked on build
 
 
+#: Rows of the shaper node's table whose description says another thing here.
+_DESCRIPTIONS = {
+    'enabled': 'Shape trajectories; false passes them through (from the next trajectory that '
+               'starts at rest).',
+    'status_rate_hz': 'Rate of the trajectory_shaper_status messages.',
+}
+
 #: The trajectory shaper node's parameters, in `TrajectoryShaperConfig` field order.
 PARAMS: tuple[ParamSpec, ...] = (
-    *(SHAPER_PARAMS[name] for name in SHAPER_FIELDS),
+    *(dataclasses.replace(SHAPER_PARAMS[name],
+                          description=_DESCRIPTIONS.get(name, SHAPER_PARAMS[name].description))
+      for name in SHAPER_FIELDS),
     ParamSpec(name='shaped_joints', default='',
               description='Joints to shape, separated by commas or spaces; empty: every joint. '
               'The others keep their raw motion.',

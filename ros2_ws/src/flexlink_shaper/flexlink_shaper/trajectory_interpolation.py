@@ -92,7 +92,7 @@ class Waypoints:
         steps = np.diff(times)
         if np.any(steps <= 0.0):
             k = int(np.argmax(steps <= 0.0)) + 1
-            msg = (f'points[{k}].time_from_start must be later than points[{k - 1}]\'s, got '
+            msg = (f"points[{k}].time_from_start must be later than points[{k - 1}]'s, got "
                    f'{times[k]!r} s after {times[k - 1]!r} s')
             raise TrajectoryError(msg)
         arrays = {}
@@ -107,14 +107,14 @@ class Waypoints:
                 raise TrajectoryError(msg)
             value.setflags(write=False)
             arrays[field] = value
-        flags = {}
+        flags: dict[str, BoolArray] = {}
         for field in ('has_velocities', 'has_accelerations'):
-            value = np.asarray(getattr(self, field), dtype=np.bool_).reshape(-1)
-            if value.shape != (m,):
-                msg = f'{field} must have {m} entries, got {value.size}'
+            flag = np.asarray(getattr(self, field), dtype=np.bool_).reshape(-1)
+            if flag.shape != (m,):
+                msg = f'{field} must have {m} entries, got {flag.size}'
                 raise TrajectoryError(msg)
-            value.setflags(write=False)
-            flags[field] = value
+            flag.setflags(write=False)
+            flags[field] = flag
         bad = flags['has_accelerations'] & ~flags['has_velocities']
         if np.any(bad):
             k = int(np.argmax(bad))
@@ -124,8 +124,10 @@ class Waypoints:
         times.setflags(write=False)
         object.__setattr__(self, 'joint_names', names)
         object.__setattr__(self, 'times_s', times)
-        for field, value in (*arrays.items(), *flags.items()):
-            object.__setattr__(self, field, value)
+        for name, array in arrays.items():
+            object.__setattr__(self, name, array)
+        for name, flag in flags.items():
+            object.__setattr__(self, name, flag)
 
     @property
     def n_joints(self) -> int:
@@ -136,6 +138,7 @@ class Waypoints:
 def segment_coefficients(
     h_s: npt.ArrayLike, p_a: FloatArray, v_a: FloatArray, a_a: FloatArray,
     p_b: FloatArray, v_b: FloatArray, a_b: FloatArray, degree: npt.ArrayLike,
+    out: FloatArray | None = None,
 ) -> FloatArray:
     """Return the controller's polynomials from waypoints a to b, for many segments at once.
 
@@ -152,29 +155,39 @@ def segment_coefficients(
         waypoint has none: `degree` says which are used).
     degree : array_like of int, shape (k,)
         1 (linear), 3 (cubic) or 5 (quintic), per segment.
+    out : ndarray, shape (DEGREE + 1, k, n), optional
+        Array to write into (zeros where a lower degree has no term).
 
     Returns
     -------
-    ndarray, shape (k, DEGREE + 1, n)
-        Coefficient of τ^j of segment i in ``[i, j]``, τ = t - t_a [s].
+    ndarray, shape (DEGREE + 1, k, n)
+        Coefficient of τ^j of segment i in ``[j, i]``, τ = t - t_a [s].
     """
     h = np.asarray(h_s, dtype=np.float64).reshape(-1, 1)
-    kind = np.asarray(degree).reshape(-1, 1)
-    c = np.zeros((h.shape[0], DEGREE + 1, p_a.shape[1]))
-    dp = p_b - p_a
-    c[:, 0] = p_a
-    c[:, 1] = np.where(kind == 1, dp / h, v_a)
-    cubic, quintic = kind == 3, kind == 5
-    c[:, 2] = np.where(cubic, (3.0 * dp - 2.0 * v_a * h - v_b * h) / h**2,
-                       np.where(quintic, 0.5 * a_a, 0.0))
-    c[:, 3] = np.where(cubic, (-2.0 * dp + v_a * h + v_b * h) / h**3,
-                       np.where(quintic, (20.0 * dp - 3.0 * a_a * h**2 + a_b * h**2
-                                          - 12.0 * v_a * h - 8.0 * v_b * h) / (2.0 * h**3),
-                                0.0))
-    c[:, 4] = np.where(quintic, (-30.0 * dp + 3.0 * a_a * h**2 - 2.0 * a_b * h**2
-                                 + 16.0 * v_a * h + 14.0 * v_b * h) / (2.0 * h**4), 0.0)
-    c[:, 5] = np.where(quintic, (12.0 * dp - a_a * h**2 + a_b * h**2
-                                 - 6.0 * v_a * h - 6.0 * v_b * h) / (2.0 * h**5), 0.0)
+    kind = np.asarray(degree).reshape(-1)
+    c = np.zeros((DEGREE + 1, h.shape[0], p_a.shape[1])) if out is None else out
+    for deg in (1, 3, 5):
+        rows = kind == deg
+        if not np.any(rows):
+            continue
+        sel: slice | npt.NDArray[np.bool_] = slice(None) if np.all(rows) else rows
+        hh, dp = h[sel], p_b[sel] - p_a[sel]
+        c[0, sel] = p_a[sel]
+        if deg == 1:
+            c[1, sel] = dp / hh
+            continue
+        va, vb = v_a[sel], v_b[sel]
+        c[1, sel] = va
+        if deg == 3:
+            c[2, sel] = (3.0 * dp - (2.0 * va + vb) * hh) / hh**2
+            c[3, sel] = (-2.0 * dp + (va + vb) * hh) / hh**3
+            continue
+        aa, ab = a_a[sel] * hh**2, a_b[sel] * hh**2
+        c[2, sel] = 0.5 * a_a[sel]
+        c[3, sel] = (20.0 * dp - 3.0 * aa + ab - (12.0 * va + 8.0 * vb) * hh) / (2.0 * hh**3)
+        c[4, sel] = (-30.0 * dp + 3.0 * aa - 2.0 * ab + (16.0 * va + 14.0 * vb) * hh) \
+            / (2.0 * hh**4)
+        c[5, sel] = (12.0 * dp - aa + ab - 6.0 * (va + vb) * hh) / (2.0 * hh**5)
     return c
 
 
@@ -197,8 +210,9 @@ class JointSpline:
     breaks_s : ndarray, shape (k + 1,)
         Segment boundaries [s], strictly ascending (k >= 0 segments; a single waypoint is a
         hold: one break and no segment).
-    coefficients : ndarray, shape (k, DEGREE + 1, n)
-        Coefficient of τ^j of segment i in ``[i, j]``, τ = t - breaks_s[i].
+    coefficients : ndarray, shape (DEGREE + 1, k, n)
+        Coefficient of τ^j of segment i in ``[j, i]``, τ = t - breaks_s[i] (power-major: a
+        gather of segments gives each power's values contiguously).
     start_positions, end_positions : ndarray, shape (n,)
         Positions held before the first and after the last break.
     """
@@ -206,10 +220,18 @@ class JointSpline:
     def __init__(self, breaks_s: FloatArray, coefficients: FloatArray,
                  start_positions: FloatArray, end_positions: FloatArray) -> None:
         self.breaks_s = np.asarray(breaks_s, dtype=np.float64)
-        self.coefficients = np.asarray(coefficients, dtype=np.float64)
         self.start_positions = np.asarray(start_positions, dtype=np.float64)
         self.end_positions = np.asarray(end_positions, dtype=np.float64)
-        self._extended: FloatArray | None = None
+        c = np.asarray(coefficients, dtype=np.float64)
+        # segment i is row i + 1; row 0 holds the start position, the last row the end one
+        self._rows = np.zeros((DEGREE + 1, c.shape[1] + 2, self.start_positions.size))
+        self._rows[:, 1:-1] = c
+        self._rows[0, 0], self._rows[0, -1] = self.start_positions, self.end_positions
+
+    @property
+    def coefficients(self) -> FloatArray:
+        """Coefficients of the segments, shape (DEGREE + 1, k, n) (see the class)."""
+        return self._rows[:, 1:-1]
 
     @classmethod
     def from_waypoints(cls, points: Waypoints) -> 'JointSpline':
@@ -218,9 +240,13 @@ class JointSpline:
         p, v, a = points.positions, points.velocities, points.accelerations
         hv, ha = points.has_velocities, points.has_accelerations
         degree = segment_degree(hv[:-1], ha[:-1], hv[1:], ha[1:])
-        coefficients = segment_coefficients(np.diff(t), p[:-1], v[:-1], a[:-1], p[1:], v[1:],
-                                            a[1:], degree)
-        return cls(t.copy(), coefficients, p[0].copy(), p[-1].copy())
+        spline = cls(t.copy(), np.zeros((DEGREE + 1, 0, points.n_joints)), p[0], p[-1])
+        rows = np.zeros((DEGREE + 1, t.size + 1, points.n_joints))
+        segment_coefficients(np.diff(t), p[:-1], v[:-1], a[:-1], p[1:], v[1:], a[1:], degree,
+                             out=rows[:, 1:-1])
+        rows[0, 0], rows[0, -1] = p[0], p[-1]
+        spline._rows = rows
+        return spline
 
     @property
     def n_joints(self) -> int:
@@ -236,16 +262,6 @@ class JointSpline:
     def end_s(self) -> float:
         """Time of the last break [s]: from it on, the end position is held."""
         return float(self.breaks_s[-1])
-
-    def _held(self) -> FloatArray:
-        """Coefficients with a hold segment before the first and after the last break."""
-        if self._extended is None:
-            holds = np.zeros((2, DEGREE + 1, self.n_joints))
-            holds[0, 0], holds[1, 0] = self.start_positions, self.end_positions
-            rows = np.concatenate([holds[:1], self.coefficients, holds[1:]])
-            # coefficient-major: a gather of rows gives each power's values contiguously
-            self._extended = np.ascontiguousarray(rows.transpose(1, 0, 2))
-        return self._extended
 
     def evaluate(self, times_s: npt.ArrayLike,
                  columns: npt.ArrayLike | None = None) -> tuple[FloatArray, ...]:
@@ -267,12 +283,10 @@ class JointSpline:
         positions, velocities, accelerations : ndarray, shape (q, len(columns))
         """
         t = np.asarray(times_s, dtype=np.float64).reshape(-1)
-        held = self._held()
-        if columns is not None:
-            held = held[:, :, np.asarray(columns)]
+        held = self._rows if columns is None else self._rows[:, :, np.asarray(columns)]
         # segment i of the spline is row i + 1; row 0 holds the start, the last the end
         row = np.searchsorted(self.breaks_s, t, side='right')
-        if self.coefficients.shape[0] == 0:  # a single waypoint: a hold throughout
+        if self.breaks_s.size == 1:  # a single waypoint: a hold throughout
             row = np.where(row > 0, 2, 0)
         local = (t - self.breaks_s[np.clip(row - 1, 0, self.breaks_s.size - 1)])[:, None]
         c = np.take(held, row, axis=1)  # (DEGREE + 1, q, c)
@@ -346,24 +360,24 @@ class JointSpline:
                 points.positions[first][None], points.velocities[first][None],
                 points.accelerations[first][None], degree)
             breaks = np.append(breaks, t0)
-            coefficients = np.concatenate([coefficients, link])
+            coefficients = np.concatenate([coefficients, link], axis=1)
         all_breaks = np.concatenate([breaks, new.breaks_s[1:]])
-        all_coefficients = np.concatenate([coefficients, new.coefficients])
+        all_coefficients = np.concatenate([coefficients, new.coefficients], axis=1)
         start = self.start_positions if all_breaks[0] == self.start_s else \
             self.state(float(all_breaks[0]))[0]
         return JointSpline(all_breaks, all_coefficients, start, new.end_positions)
 
     def _up_to(self, time_s: float) -> tuple[FloatArray, FloatArray]:
-        """Breaks (ending at `time_s`) and coefficients of this spline before `time_s`."""
+        """Return the breaks (ending at `time_s`) and coefficients of the part before it."""
         if time_s <= self.start_s:
-            return np.array([time_s]), np.empty((0, DEGREE + 1, self.n_joints))
+            return np.array([time_s]), np.empty((DEGREE + 1, 0, self.n_joints))
         n_before = int(np.searchsorted(self.breaks_s, time_s, side='left'))
         breaks = np.append(self.breaks_s[:n_before], time_s)
-        coefficients = self.coefficients[:n_before]
-        if coefficients.shape[0] < breaks.size - 1:  # after the end: a hold segment
-            hold = np.zeros((1, DEGREE + 1, self.n_joints))
+        coefficients = self.coefficients[:, :n_before]
+        if coefficients.shape[1] < breaks.size - 1:  # after the end: a hold segment
+            hold = np.zeros((DEGREE + 1, 1, self.n_joints))
             hold[0, 0] = self.end_positions
-            coefficients = np.concatenate([coefficients, hold])
+            coefficients = np.concatenate([coefficients, hold], axis=1)
         return breaks, coefficients
 
     def trimmed(self, since_s: float) -> 'JointSpline':
@@ -377,12 +391,12 @@ class JointSpline:
             return self
         first = min(first, self.breaks_s.size - 1)
         start = self.state(float(self.breaks_s[first]))[0]
-        return JointSpline(self.breaks_s[first:], self.coefficients[first:], start,
+        return JointSpline(self.breaks_s[first:], self.coefficients[:, first:], start,
                            self.end_positions)
 
 
 def _tail(points: Waypoints, first: int) -> Waypoints:
-    """The waypoints of `points` from index `first` on."""
+    """Return the waypoints of `points` from index `first` on."""
     return Waypoints(points.joint_names, points.times_s[first:], points.positions[first:],
                      points.velocities[first:], points.accelerations[first:],
                      points.has_velocities[first:], points.has_accelerations[first:])

@@ -1,4 +1,4 @@
-"""trajectory_shaper_node: input-shapes joint trajectories (joint_trajectory_raw -> joint_trajectory).
+"""trajectory_shaper_node: shapes joint trajectories (joint_trajectory_raw -> joint_trajectory).
 
 Each ``trajectory_msgs/JointTrajectory`` is evaluated as joint_trajectory_controller
 interpolates it, its ``shaped_joints`` are shaped exactly (position, velocity and acceleration
@@ -144,7 +144,7 @@ class TrajectoryShaperNode(Node):
 
 
 def _message(shaped: ShapedTrajectory, frame_id: str) -> JointTrajectory:
-    """The JointTrajectory of a shaped trajectory (header stamp: its start)."""
+    """Return the JointTrajectory of a shaped trajectory (header stamp: its start)."""
     msg = JointTrajectory()
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(shaped.start_ns, NS_PER_S)
     msg.header.frame_id = frame_id
@@ -161,9 +161,10 @@ def _message(shaped: ShapedTrajectory, frame_id: str) -> JointTrajectory:
 
 
 def _changed(config: TrajectoryShaperConfig, changes: Any) -> TrajectoryShaperConfig:
-    """A validated configuration with ``changes`` applied (raises ShaperConfigError)."""
+    """Return `config` with ``changes`` applied, validated (raises ShaperConfigError)."""
     return dataclasses.replace(config, **changes)
 
 
 def main(args: list[str] | None = None) -> None:
+    """Run the node (``ros2 run flexlink_shaper trajectory_shaper_node``)."""
     run_node(TrajectoryShaperNode, 'trajectory_shaper_node', args)

@@ -249,7 +249,7 @@ class TrajectoryShaper:
         self._end_ns = 0
 
     def running(self, now_ns: int) -> bool:
-        """True while the last shaped output has not ended at `now_ns`."""
+        """Return True while the last shaped output has not ended at `now_ns` [ns]."""
         return self._spline is not None and now_ns < self._end_ns
 
     @property
