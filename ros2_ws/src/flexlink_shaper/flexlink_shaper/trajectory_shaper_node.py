@@ -23,6 +23,7 @@ in ``trajectory_shaper_status`` (flexlink_msgs/ShaperStatus: ``rejected_inputs``
 it. The effort field is not carried: a feed-forward effort belongs to the raw motion.
 """
 
+import array
 import dataclasses
 from typing import Any
 
@@ -30,7 +31,6 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from builtin_interfaces.msg import Duration
 from flexlink_msgs.msg import ShaperStatus
 from flexlink_shaper import ros_qos as qos
 from flexlink_shaper.errors import FlexlinkError, TrajectoryError
@@ -143,19 +143,29 @@ class TrajectoryShaperNode(Node):
         self._status_pub.publish(status)
 
 
+def _doubles(row: np.ndarray) -> array.array:
+    """Return a float64 row as the array.array rclpy stores float64[] fields in (no checks)."""
+    out = array.array('d')
+    out.frombytes(np.ascontiguousarray(row, dtype=np.float64).tobytes())
+    return out
+
+
 def _message(shaped: ShapedTrajectory, frame_id: str) -> JointTrajectory:
     """Return the JointTrajectory of a shaped trajectory (header stamp: its start)."""
     msg = JointTrajectory()
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(shaped.start_ns, NS_PER_S)
     msg.header.frame_id = frame_id
     msg.joint_names = list(shaped.joint_names)
-    secs, nanos = np.divmod(shaped.times_from_start_ns, NS_PER_S)
+    times = np.divmod(shaped.times_from_start_ns, NS_PER_S)
     points = []
-    for k, (p, v, a) in enumerate(zip(shaped.positions, shaped.velocities,
-                                      shaped.accelerations, strict=True)):
-        points.append(JointTrajectoryPoint(
-            positions=p, velocities=v, accelerations=a,
-            time_from_start=Duration(sec=int(secs[k]), nanosec=int(nanos[k]))))
+    for p, v, a, sec, nanosec in zip(shaped.positions, shaped.velocities,
+                                     shaped.accelerations, times[0].tolist(),
+                                     times[1].tolist(), strict=True):
+        point = JointTrajectoryPoint()
+        point.positions, point.velocities, point.accelerations = (_doubles(p), _doubles(v),
+                                                                  _doubles(a))
+        point.time_from_start.sec, point.time_from_start.nanosec = sec, nanosec
+        points.append(point)
     msg.points = points
     return msg
 

@@ -35,6 +35,7 @@ starts after the output came to rest. It must name the same joints, in any order
 Pure: numpy and scipy only.
 """
 
+import array
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -55,6 +56,22 @@ NS_PER_S = 1_000_000_000
 _FIELDS = ('positions', 'velocities', 'accelerations')
 #: A waypoint as messages hold it: positions, velocities, accelerations, time_from_start [ns].
 PointFields = tuple[Sequence[float], Sequence[float], Sequence[float], int]
+
+
+def _rows(rows: Sequence[Sequence[float]], n: int) -> FloatArray:
+    """Stack equally long rows of numbers into shape (len(rows), n).
+
+    Rows that expose float64 buffers (the ``array.array('d')`` of rclpy's messages) are joined
+    as bytes, four times faster than converting them one by one; others (lists) are converted.
+    """
+    if all(isinstance(row, array.array) and row.typecode == 'd' for row in rows):
+        data = b''.join([row.tobytes() for row in rows])  # type: ignore[attr-defined]
+        return np.frombuffer(data, dtype=np.float64).reshape(len(rows), n).copy()
+    try:
+        return np.array(rows, dtype=np.float64).reshape(len(rows), n)
+    except (TypeError, ValueError):
+        msg = 'points[].positions, velocities and accelerations must hold numbers'
+        raise TrajectoryError(msg) from None
 
 
 @dataclass(frozen=True)
@@ -115,24 +132,27 @@ class RawTrajectory:
         if m == 0:
             msg = 'points must hold at least one waypoint, got an empty trajectory'
             raise TrajectoryError(msg)
-        arrays = {f: np.zeros((m, n)) for f in _FIELDS}
-        present = {f: np.zeros(m, dtype=np.bool_) for f in _FIELDS}
-        times_ns = np.empty(m, dtype=np.int64)
-        for k, point in enumerate(points):
-            for field, values in zip(_FIELDS, point[:3], strict=True):
-                size = len(values)
-                if size == n:
-                    arrays[field][k] = values
-                    present[field][k] = True
-                elif size or field == 'positions':
-                    allowed = f'{n}' if field == 'positions' else f'0 or {n}'
-                    msg = (f'points[{k}].{field} must have {allowed} entries (one per '
-                           f'joint_names entry), got {size}')
-                    raise TrajectoryError(msg)
-            times_ns[k] = int(point[3])
-            if times_ns[k] < 0:
-                msg = f'points[{k}].time_from_start must be >= 0, got {times_ns[k]} ns'
+        arrays, present = {}, {}
+        for i, field in enumerate(_FIELDS):
+            column: list[Sequence[float]] = [point[i] for point in points]  # type: ignore[misc]
+            sizes = np.fromiter(map(len, column), dtype=np.int64, count=m)
+            allowed = sizes == n if field == 'positions' else (sizes == n) | (sizes == 0)
+            if not np.all(allowed):
+                k = int(np.argmax(~allowed))
+                what = f'{n}' if field == 'positions' else f'0 or {n}'
+                msg = (f'points[{k}].{field} must have {what} entries (one per joint_names '
+                       f'entry), got {sizes[k]}')
                 raise TrajectoryError(msg)
+            full = sizes == n
+            values = np.zeros((m, n))
+            if n and np.any(full):
+                values[full] = _rows([column[k] for k in np.flatnonzero(full)], n)
+            arrays[field], present[field] = values, full
+        times_ns = np.fromiter((int(point[3]) for point in points), dtype=np.int64, count=m)
+        if np.any(times_ns < 0):
+            k = int(np.argmax(times_ns < 0))
+            msg = f'points[{k}].time_from_start must be >= 0, got {times_ns[k]} ns'
+            raise TrajectoryError(msg)
         raw = cls(names, int(start_ns), times_ns, arrays['positions'], arrays['velocities'],
                   arrays['accelerations'], present['velocities'], present['accelerations'])
         raw.waypoints(raw.start_ns)  # the rest: names, finiteness, order of the times
