@@ -30,7 +30,7 @@ def _msg(points, names=JOINTS, stamp_ns=0, frame_id='base'):
     return msg
 
 
-def _move(scale=1.0, duration_s=1.5, n=4):
+def _move(scale=1.0, duration_s=4.0, n=5):
     """A rest-to-rest cubic move (positions and velocities), as a time parametrisation gives."""
     t = np.linspace(0.0, duration_s, n)
     s = 0.5 - 0.5 * np.cos(np.pi * t / duration_s)
@@ -104,7 +104,7 @@ def test_a_trajectory_comes_back_shaped_and_a_replacement_splices_in(link) -> No
     assert abs(start_ns - link.ros.node.get_clock().now().nanoseconds) < 10 * NS_PER_S
     tfs, pos, vel, acc = _arrays(out)
     # the end: the last waypoint, exactly, later by the shaper's duration
-    last_ns = round(1.5 * NS_PER_S)
+    last_ns = round(4.0 * NS_PER_S)
     assert tfs[-1] == last_ns + math.ceil(shaper.duration_s * NS_PER_S)
     assert np.array_equal(pos[-1], _move()[-1][0])
     assert np.all(np.diff(tfs[:-1]) == round(config.sample_period_s * NS_PER_S))
@@ -116,11 +116,12 @@ def test_a_trajectory_comes_back_shaped_and_a_replacement_splices_in(link) -> No
     np.testing.assert_allclose(pos, want.positions, rtol=0, atol=1e-12)
     np.testing.assert_allclose(vel, want.velocities, rtol=0, atol=1e-12)
     np.testing.assert_allclose(acc, want.accelerations, rtol=0, atol=1e-12)
-    # shoulder is not shaped: it arrives at its last waypoint 1.5 s in, the others later
+    # shoulder is not shaped: it arrives at its last waypoint 4 s in, the others later
     done = tfs >= last_ns
     assert np.all(pos[done, 0] == pos[-1, 0]) and not np.any(vel[done, 0])
     assert not np.isclose(pos[np.argmax(done), 1], pos[-1, 1], rtol=0, atol=1e-3)
-    # a replacement while it runs: spliced at its arrival, continuous, exact at its end
+    # a replacement while it runs (4.7 s long: a loaded machine delivers within that): spliced
+    # at its arrival, continuous, exact at its end
     link.send(_msg(_move(scale=-0.5, duration_s=1.0)))
     link.wait_for(lambda: len(link.shaped) == 2)
     second = link.shaped[1]
@@ -165,3 +166,23 @@ def test_bad_trajectories_are_dropped_counted_and_the_node_goes_on(link) -> None
     link.send(_msg(_move()))  # still shaping
     link.wait_for(lambda: len(link.shaped) == 1 and link.status[-1].accepted_inputs == 1)
     assert link.status[-1].rejected_inputs == len(BAD)
+
+
+def test_a_parameter_change_applies_to_the_next_trajectory(link) -> None:
+    from rclpy.parameter import Parameter
+
+    results = link.ros.set_remote('trajectory_shaper_node', [
+        Parameter('shaper_type', Parameter.Type.STRING, 'zv'),
+        Parameter('frequencies_hz', Parameter.Type.DOUBLE_ARRAY, [2.0])])
+    assert all(r.successful for r in results), results
+    refused = link.ros.set_remote('trajectory_shaper_node', [
+        Parameter('shaped_joints', Parameter.Type.STRING, 'axial axial')])
+    assert not refused[0].successful and 'shaped_joints' in refused[0].reason
+    link.send(_msg(_move(duration_s=1.0)))
+    link.wait_for(lambda: len(link.shaped) == 1)
+    tfs, pos, _, _ = _arrays(link.shaped[0])
+    zv = build_shaper_of(TrajectoryShaperConfig(shaper_type='zv', frequencies_hz=(2.0,)))
+    assert tfs[-1] == NS_PER_S + math.ceil(zv.duration_s * NS_PER_S)  # 0.25 s: ZV at 2 Hz
+    assert np.array_equal(pos[-1], _move(duration_s=1.0)[-1][0])
+    link.wait_for(lambda: link.status[-1].shaper_type == 'zv'
+                  and link.status[-1].rejected_parameter_changes == 1)
