@@ -152,6 +152,8 @@ BAD = [
      r'^dropped trajectory: points\[0\]\.positions must be finite'),
     ('unknown joint', lambda: _msg([([0.0] * 3, [], [], 0)], names=('a', 'b', 'wrist')),
      r"^dropped trajectory: shaped_joints names \['axial'\]"),
+    ('huge', lambda: _msg([([0.0] * 3, [], [], 0), ([1e308] * 3, [], [], 1)]),
+     r'^dropped trajectory: points\[\]\.\w+: values too large'),
 ]
 
 

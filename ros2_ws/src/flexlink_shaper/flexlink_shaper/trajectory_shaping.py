@@ -56,6 +56,9 @@ NS_PER_S = 1_000_000_000
 _FIELDS = ('positions', 'velocities', 'accelerations')
 #: A waypoint as messages hold it: positions, velocities, accelerations, time_from_start [ns].
 PointFields = tuple[Sequence[float], Sequence[float], Sequence[float], int]
+#: Most points one shaped trajectory may have: 1000 s at 1 kHz (80 MB of float64 for 6
+#: joints); a longer output is a stamp or time_from_start mistake, not a motion.
+MAX_OUTPUT_POINTS = 1_000_000
 
 
 def _rows(rows: Sequence[Sequence[float]], n: int) -> FloatArray:
@@ -279,6 +282,12 @@ class TrajectoryShaper:
 
     def shape(self, raw: RawTrajectory, now_ns: int, shaper: Shaper, shaped: BoolArray,
               sample_period_ns: int) -> ShapedTrajectory:
+        """Shape `raw`, received at `now_ns`; see `_shape` (overflows are refused there)."""
+        with np.errstate(over='ignore', invalid='ignore'):
+            return self._shape(raw, now_ns, shaper, shaped, sample_period_ns)
+
+    def _shape(self, raw: RawTrajectory, now_ns: int, shaper: Shaper, shaped: BoolArray,
+               sample_period_ns: int) -> ShapedTrajectory:
         """Shape `raw`, received at `now_ns`; see the module docstring.
 
         Parameters
@@ -338,6 +347,13 @@ class TrajectoryShaper:
             spliced = False
         duration_ns = math.ceil(active.duration_s * NS_PER_S) if np.any(mask) else 0
         end_ns = raw.start_ns + int(raw.times_from_start_ns[-1]) + duration_ns
+        n_points = (end_ns - first_ns) // sample_period_ns + 2
+        if n_points > MAX_OUTPUT_POINTS:
+            msg = (f'points[{len(raw.times_from_start_ns) - 1}].time_from_start: the shaped '
+                   f'trajectory would last {(end_ns - first_ns) / NS_PER_S:.6g} s, '
+                   f'{n_points} points at {sample_period_ns / NS_PER_S:g} s, more than '
+                   f'{MAX_OUTPUT_POINTS}')
+            raise TrajectoryError(msg)
         times_ns = sample_times_ns(first_ns, end_ns, sample_period_ns)
         times_s = (times_ns - origin_ns) / NS_PER_S
         n = len(names)
@@ -351,6 +367,12 @@ class TrajectoryShaper:
             pos[:, still], vel[:, still], acc[:, still] = spline.evaluate(times_s, still)
         # at the end every delayed copy holds the final waypoint: the exact values
         pos[-1], vel[-1], acc[-1] = spline.end_positions, 0.0, 0.0
+        for field, values in (('positions', pos), ('velocities', vel),
+                              ('accelerations', acc)):
+            if not np.all(np.isfinite(values)):
+                msg = (f'points[].{field}: values too large, their interpolation overflows '
+                       'float64 (the trajectory is refused whole)')
+                raise TrajectoryError(msg)
         self._spline = spline.trimmed(times_s[0] - active.duration_s)
         self._shaper, self._shaped, self._joints = active, mask, tuple(names[i] for i in order)
         self._origin_ns, self._end_ns = origin_ns, end_ns

@@ -276,3 +276,15 @@ def test_a_replacement_with_other_joints_is_refused_and_the_state_kept():
     out = core.shape(swapped, START_NS + 10**8, SHAPER, np.ones(3, bool), PERIOD_NS)
     assert out.joint_names == ('joint_3', 'joint_2', 'joint_1')
     assert np.array_equal(out.positions[-1], p[-1, ::-1])
+
+
+def test_overflowing_or_endless_trajectories_are_refused_and_the_state_kept():
+    core = TrajectoryShaper()
+    huge = RawTrajectory.from_points(('a',), 0, [([0.0], [], [], 0), ([1e308], [], [], 1)])
+    with pytest.raises(TrajectoryError, match=r'^points\[\]\.\w+: values too large'):
+        core.shape(huge, 0, SHAPER, np.ones(1, bool), PERIOD_NS)
+    endless = RawTrajectory.from_points(('a',), 0, [([0.0], [], [], 0),
+                                                    ([1.0], [], [], 10**18)])
+    with pytest.raises(TrajectoryError, match=r'^points\[1\]\.time_from_start: the shaped'):
+        core.shape(endless, 0, SHAPER, np.ones(1, bool), PERIOD_NS)
+    assert not core.running(0)
