@@ -16,12 +16,13 @@ change live (:class:`flexlink_shaper.ros_params.LiveParameters`); a change appli
 trajectory that starts at rest.
 
 Bad input is refused whole: an empty trajectory, lengths that do not match ``joint_names``, a
-non-increasing ``time_from_start``, a non-finite value, values so large that their interpolation overflows, an output longer
-than a million points, a ``shaped_joints`` name the trajectory lacks, a replacement with other
-joints. Each is logged in one line naming the field, counted
-in ``trajectory_shaper_status`` (flexlink_msgs/ShaperStatus: ``rejected_inputs``,
-``last_rejection``; ``accepted_inputs`` counts the shaped ones) and nothing is published from
-it. The effort field is not carried: a feed-forward effort belongs to the raw motion.
+non-increasing ``time_from_start``, a non-finite value, values so large that their
+interpolation overflows, an output longer than a million points, a ``shaped_joints`` name the
+trajectory lacks, a replacement with other joints. Each is logged in one line naming the
+field, counted in ``trajectory_shaper_status`` (flexlink_msgs/ShaperStatus:
+``rejected_inputs``, ``last_rejection``; ``accepted_inputs`` counts the shaped ones) and
+nothing is published from it. The effort field is not carried: a feed-forward effort belongs
+to the raw motion.
 """
 
 import array
