@@ -288,3 +288,30 @@ def test_overflowing_or_endless_trajectories_are_refused_and_the_state_kept():
     with pytest.raises(TrajectoryError, match=r'^points\[1\]\.time_from_start: the shaped'):
         core.shape(endless, 0, SHAPER, np.ones(1, bool), PERIOD_NS)
     assert not core.running(0)
+
+
+def test_a_chain_of_replacements_stays_continuous():
+    """Three replanned trajectories, each from the raw state at its arrival (cubic)."""
+    t, p, v, _ = _waypoints('cubic')
+    arrivals_ns = [START_NS, START_NS + 500_000_000, START_NS + 1_100_000_000]
+    coarse, fine = TrajectoryShaper(), TrajectoryShaper()
+    spline = None
+    previous = None
+    for k, now_ns in enumerate(arrivals_ns):
+        target = p * (1.0 - 0.4 * k)
+        pk, vk = target.copy(), v * (1.0 - 0.4 * k)
+        if spline is not None:  # start at the raw state now, as a replanner does
+            state = spline.state((now_ns - START_NS) / NS_PER_S)
+            pk[0], vk[0] = state[0], state[1]
+        raw = _raw(t, pk, vk, None, start_ns=now_ns)
+        out = coarse.shape(raw, now_ns, SHAPER, np.ones(3, bool), PERIOD_NS)
+        if previous is not None:  # the previous output's motion at this arrival
+            i = int(np.flatnonzero(previous.start_ns + previous.times_from_start_ns
+                                   == now_ns)[0])
+            assert_allclose(out.positions[0], previous.positions[i], rtol=0, atol=1e-12)
+            assert_allclose(out.velocities[0], previous.velocities[i], rtol=0, atol=1e-12)
+        previous = fine.shape(raw, now_ns, SHAPER, np.ones(3, bool), 1_000_000)
+        points = raw.waypoints(START_NS)
+        spline = JointSpline.from_waypoints(points) if spline is None else \
+            spline.splice((now_ns - START_NS) / NS_PER_S, points)
+    assert np.array_equal(out.positions[-1], target[-1])  # the last one ends exactly
