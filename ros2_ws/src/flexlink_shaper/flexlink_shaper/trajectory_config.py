@@ -18,11 +18,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import cast
 
+from flexlink_common.param_table import ParamSpec, to_yaml
+
 from flexlink_shaper.config import PARAMS_BY_NAME as SHAPER_PARAMS
 from flexlink_shaper.config import ShaperConfig, build_shaper
 from flexlink_shaper.config import check_field as check_shaper_field
 from flexlink_shaper.errors import ShaperConfigError
-from flexlink_shaper.param_table import ParamSpec, to_yaml
 from flexlink_shaper.shapers import Shaper
 from flexlink_shaper.validation import Bounds, checked
 

@@ -34,10 +34,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from flexlink_msgs.msg import ShaperStatus
-from flexlink_shaper import ros_qos as qos
+from flexlink_common import ros_qos as qos
 from flexlink_shaper.errors import FlexlinkError, TrajectoryError
-from flexlink_shaper.ros_executor import run_node
-from flexlink_shaper.ros_params import declare_table, LiveParameters
+from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_params import declare_table, LiveParameters
 from flexlink_shaper.trajectory_config import build_shaper_of, check_field, config_from_params
 from flexlink_shaper.trajectory_config import PARAMS, TrajectoryShaperConfig
 from flexlink_shaper.trajectory_shaping import NS_PER_S, RawTrajectory, ShapedTrajectory
