@@ -9,7 +9,7 @@ range.
 
 from flexlink_common.errors import ConfigError, FlexlinkError
 
-__all__ = ['FlexlinkError', 'SampleError', 'ShaperConfigError']
+__all__ = ['FlexlinkError', 'SampleError', 'ShaperConfigError', 'TrajectoryError']
 
 
 class ShaperConfigError(ConfigError):
@@ -20,4 +20,11 @@ class SampleError(FlexlinkError, ValueError):
     """A streamed input sample is invalid: non-finite, wrong shape, or its stamp is not later.
 
     The filter state is left unchanged, so a caller can count the sample and drop it.
+    """
+
+
+class TrajectoryError(FlexlinkError, ValueError):
+    """A joint trajectory is invalid: empty, lengths that do not match, times, non-finite values.
+
+    The message starts with the offending field (``points[3].time_from_start``, ``joint_names``).
     """
