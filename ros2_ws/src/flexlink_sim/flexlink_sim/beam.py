@@ -101,6 +101,15 @@ class ModalState:
         """Number of modal coordinates N [-]."""
         return int(self.q_m.size)
 
+    def _vector(self) -> FloatArray:
+        """Return z = [q, q̇] [m, m/s], shape (2N,): kept by states the model computed."""
+        vector = self.__dict__.get('_z')
+        if vector is None:
+            vector = np.concatenate([self.q_m, self.qd_mps])
+            vector.flags.writeable = False
+            object.__setattr__(self, '_z', vector)
+        return vector
+
     @classmethod
     def _computed(
         cls,
@@ -111,15 +120,15 @@ class ModalState:
         """Wrap a state the model computed from a valid one, skipping re-validation.
 
         `step` runs at the node's rate; re-checking values that exact, finite transitions
-        produced from a validated state would cost more than the step itself.
+        produced from a validated state would cost more than the step itself. The vector
+        z = `modal` is kept, so the next step needs no concatenation.
         """
         state = object.__new__(cls)
         modal.flags.writeable = False
         size = modal.size // 2
-        object.__setattr__(state, 'q_m', modal[:size])
-        object.__setattr__(state, 'qd_mps', modal[size:])
-        object.__setattr__(state, 'base_position_m', base_position_m)
-        object.__setattr__(state, 'base_velocity_mps', base_velocity_mps)
+        state.__dict__.update(q_m=modal[:size], qd_mps=modal[size:], _z=modal,
+                              base_position_m=base_position_m,
+                              base_velocity_mps=base_velocity_mps)
         return state
 
 
@@ -176,6 +185,7 @@ class BeamModel:
 
     def __init__(self, spec: BeamSpec) -> None:
         self._spec = spec
+        self._num_modes = int(spec.num_modes)
         self._matrices = assemble_modal_matrices(spec)
         self._discretiser = Discretiser(self._matrices)
         # Buckling: K_E v = a K_G v with K_G positive definite; the smallest a is critical.
@@ -463,15 +473,26 @@ class BeamModel:
         UnstableLinkError
             If the acceleration is at or beyond `critical_accel_mps2`.
         """
-        accel = self._require_stable(accel_mps2)
-        dt = checked_range('dt_s', dt_s, 's', above=0.0, error=InvalidInputError)
-        self._check_state(state)
-        phi, gamma = self._discretiser.transition(accel, dt)
-        modal = phi @ np.concatenate([state.q_m, state.qd_mps]) + gamma
+        # Fast path for the node's loop: plain finite floats, stable, a state of N modes.
+        # Anything else takes the checked path below, which raises with the reason.
+        if not (
+            isinstance(accel_mps2, float)
+            and isinstance(dt_s, float)
+            and -math.inf < accel_mps2 < self._critical_accel_mps2
+            and 0.0 < dt_s < math.inf
+            and state.q_m.shape[0] == self._num_modes
+        ):
+            accel_mps2 = self._require_stable(accel_mps2)
+            dt_s = checked_range('dt_s', dt_s, 's', above=0.0, error=InvalidInputError)
+            self._check_state(state)
+        phi, gamma = self._discretiser.transition(accel_mps2, dt_s)
+        modal = phi @ state._vector()
+        modal += gamma
+        velocity_mps = state.base_velocity_mps
         return ModalState._computed(
             modal,
-            state.base_position_m + state.base_velocity_mps * dt + 0.5 * accel * dt * dt,
-            state.base_velocity_mps + accel * dt,
+            state.base_position_m + velocity_mps * dt_s + 0.5 * accel_mps2 * dt_s * dt_s,
+            velocity_mps + accel_mps2 * dt_s,
         )
 
     def state_derivative(self, state_vector: ArrayLike, accel_mps2: float) -> FloatArray:

@@ -22,10 +22,11 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.time import Time
 
+from builtin_interfaces.msg import Time as TimeMsg
 from flexlink_msgs.msg import LinkState
 from flexlink_shaper import ros_qos as qos
 from flexlink_shaper.ros_executor import run_node
@@ -35,6 +36,7 @@ from flexlink_sim.command_schedule import BaseCommand, CommandSchedule
 from flexlink_sim.config import beam_model_from_config, check_field, config_from_params
 from flexlink_sim.config import PARAMS, SimConfig
 from flexlink_sim.errors import BeamConfigError, FlexlinkError
+from flexlink_sim.sim_clock import SimClock
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -42,7 +44,10 @@ NS_PER_S = 1_000_000_000
 WARN_THROTTLE_S = 2.0
 SIM_START_TIME_NS = NS_PER_S  # ROS reads time 0 as "unset", so simulated time starts at 1 s
 WALL_TICK_S = 0.002  # wall period of the stepping loop when the node is the time source [s]
-MAX_TICK_WALL_NS = 100_000_000  # a stalled tick advances at most 0.1 s of wall time [ns]
+# Batches at least this long go through BeamModel.simulate, shorter ones step by step: the
+# batch path's fixed cost is that of a few dozen steps (docs/design/simulation.md).
+BATCH_MIN_STEPS = 32
+FREQUENCY_CACHE_SIZE = 4096  # accelerations whose natural frequencies are kept [-]
 
 
 class SimNode(Node):
@@ -57,11 +62,11 @@ class SimNode(Node):
         self._state = self._model.static_state(0.0)
         self._schedule = CommandSchedule(self._config.command_timeout_s)
         self._dt_ns = round(NS_PER_S / self._config.publish_rate_hz)
-        self._clock_period_ns = round(NS_PER_S / self._config.clock_rate_hz)
         self._late_seen = 0
         self._dropped = 0
         self._accel_mps2 = 0.0  # command of the last step [m/s^2]
         self._timed_out = False
+        self._frequencies_hz: dict[float, list[float]] = {}  # of self._model, by accel
         self._link_pub = self.create_publisher(LinkState, 'link_state', qos.STATE_QOS,
                                                qos_overriding_options=qos.overridable())
         depth = qos.command_qos()
@@ -74,23 +79,29 @@ class SimNode(Node):
                                  qos_overriding_options=qos.overridable(),
                                  event_callbacks=qos.lost_counter(
                                      lambda n: self._on_lost('base_force', n)))
-        if self._config.publish_clock:
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        config = self._config
+        self._sim_clock = SimClock(
+            self._dt_ns, round(NS_PER_S / config.clock_rate_hz), self._delay_ns(config),
+            SIM_START_TIME_NS if config.publish_clock else self.get_clock().now().nanoseconds,
+            self._wall.now().nanoseconds, time_source=config.publish_clock,
+            lockstep=config.lockstep, lockstep_timeout_ns=self._timeout_ns(config),
+            real_time_factor=config.real_time_factor)
+        if config.publish_clock:
             self._clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK_QOS)
-            self._wall = Clock(clock_type=ClockType.STEADY_TIME)
-            self._wall_last_ns = self._wall.now().nanoseconds
-            self._command_wall_ns = self._clock_wall_ns = self._wall_last_ns
-            self._clock_ns = SIM_START_TIME_NS
             self.create_timer(WALL_TICK_S, self._tick, clock=self._wall)
         else:
-            self._clock_ns = self.get_clock().now().nanoseconds
             self.create_timer(self._dt_ns / NS_PER_S, self._tick)
-        self._physics_ns = self._clock_ns - self._delay_ns()
-        self._target_ns = self._physics_ns
         self._params = LiveParameters(self, PARAMS, self._config, self._changed, check_field,
                                       self._commit)
 
-    def _delay_ns(self) -> int:
-        return round(self._config.input_delay_s * NS_PER_S)
+    @staticmethod
+    def _delay_ns(config: SimConfig) -> int:
+        return round(config.input_delay_s * NS_PER_S)
+
+    @staticmethod
+    def _timeout_ns(config: SimConfig) -> int:
+        return round(config.lockstep_timeout_s * NS_PER_S)
 
     # ------------------------------------------------------------------ commands
     def _on_accel(self, msg: AccelStamped) -> None:
@@ -104,14 +115,13 @@ class SimNode(Node):
     def _push(self, stamp, accel_mps2: float, force_n: float) -> None:
         stamp_ns = stamp.sec * NS_PER_S + stamp.nanosec
         if stamp_ns == 0:  # an unset header: the command holds from now
-            stamp_ns = self._physics_ns
+            stamp_ns = self._sim_clock.physics_ns
         reason = self._refusal(stamp_ns, accel_mps2)
         if not reason:
             try:
                 self._schedule.push(BaseCommand(stamp_ns / NS_PER_S, accel_mps2, force_n),
-                                    now_s=self._physics_ns / NS_PER_S)
-                if self._config.publish_clock:
-                    self._command_wall_ns = self._wall.now().nanoseconds
+                                    now_s=self._sim_clock.physics_ns / NS_PER_S)
+                self._sim_clock.note_command(self._wall.now().nanoseconds)
                 return
             except FlexlinkError as err:
                 reason = str(err)
@@ -119,7 +129,7 @@ class SimNode(Node):
 
     def _refusal(self, stamp_ns: int, accel_mps2: float) -> str:
         """Why a command cannot be queued ('' if it can)."""
-        clock_ns = (self._clock_ns if self._config.publish_clock
+        clock_ns = (self._sim_clock.clock_ns if self._config.publish_clock
                     else self.get_clock().now().nanoseconds)
         tolerance_ns = round(self._config.stamp_tolerance_s * NS_PER_S)
         if tolerance_ns and abs(stamp_ns - clock_ns) > tolerance_ns:
@@ -148,27 +158,14 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ stepping
     def _tick(self) -> None:
-        if self._config.publish_clock:
-            wall_ns = self._wall.now().nanoseconds
-            elapsed_ns = min(wall_ns - self._wall_last_ns, MAX_TICK_WALL_NS)
-            self._wall_last_ns = wall_ns
-            self._target_ns = max(self._target_ns, self._physics_ns) \
-                + round(elapsed_ns * self._config.real_time_factor)
-            target_ns = self._target_ns
-        else:
-            target_ns = self.get_clock().now().nanoseconds - self._delay_ns()
-        while self._physics_ns + self._dt_ns <= target_ns:
-            if self._held_by_lockstep():
-                self._target_ns = self._physics_ns  # paused: no catching up afterwards
-                if wall_ns - self._clock_wall_ns > self._clock_period_ns:
-                    # Held time still has to reach nodes that start now: repeat it.
-                    self._publish_clock(self._clock_ns, wall_ns)
-                break
-            self._step()
-            clock_ns = self._physics_ns + self._delay_ns()
-            if self._config.publish_clock and clock_ns >= self._clock_ns + self._clock_period_ns:
-                # At clock_rate_hz, not per step: every node on simulated time receives it.
-                self._publish_clock(clock_ns, self._wall.now().nanoseconds)
+        clock, wall = self._sim_clock, self._wall
+        clock.begin_tick(wall.now().nanoseconds,
+                         None if self._config.publish_clock else self.get_clock().now().nanoseconds)
+        while steps := clock.next_steps(self._newest_stamp_ns(), wall.now().nanoseconds):
+            self._run(steps)
+        held_ns = clock.held_clock(wall.now().nanoseconds)
+        if held_ns is not None:
+            self._publish_clock(held_ns)
         if self._schedule.late_count > self._late_seen:
             self._late_seen = self._schedule.late_count
             self.get_logger().warning(
@@ -176,31 +173,45 @@ class SimNode(Node):
                 f'raise input_delay_s (now {self._config.input_delay_s} s; it is live)',
                 throttle_duration_sec=WARN_THROTTLE_S)
 
-    def _publish_clock(self, clock_ns: int, wall_ns: int) -> None:
-        self._clock_ns, self._clock_wall_ns = clock_ns, wall_ns
+    def _newest_stamp_ns(self) -> int | None:
+        newest_s = self._schedule.newest_stamp_s
+        return None if newest_s is None else round(newest_s * NS_PER_S)
+
+    def _publish_clock(self, clock_ns: int) -> None:
         self._clock_pub.publish(ClockMsg(clock=_time_msg(clock_ns)))
 
-    def _held_by_lockstep(self) -> bool:
-        """True if lockstep waits for a command covering the next step.
+    def _run(self, steps: int) -> None:
+        """Take ``steps`` steps from the physics time on; publish each state, and the clock."""
+        start_ns, dt_ns = self._sim_clock.physics_ns, self._dt_ns
+        dt_s = dt_ns / NS_PER_S
+        held = [self._applied(start_ns + k * dt_ns) for k in range(steps)]
+        model = self._model
+        if steps >= BATCH_MIN_STEPS:
+            result = model.simulate(np.array([h[0] for h in held]), dt_s, self._state)
+            rows = zip(result.q_m[1:].tolist(), result.qd_mps[1:].tolist(),
+                       result.base_position_m[1:].tolist(), result.base_velocity_mps[1:].tolist(),
+                       result.tip_deflection_m[1:].tolist(),
+                       result.tip_velocity_mps[1:].tolist(), strict=True)
+            self._state = result.final_state()
+        else:
+            rows = []
+            for accel_mps2, _ in held:
+                state = self._state = model.step(self._state, accel_mps2, dt_s)
+                rows.append((state.q_m.tolist(), state.qd_mps.tolist(), state.base_position_m,
+                             state.base_velocity_mps, model.tip_deflection_m(state.q_m),
+                             model.tip_velocity_mps(state.qd_mps)))
+        publish_clock = self._config.publish_clock
+        for k, ((accel_mps2, force_n), row) in enumerate(zip(held, rows, strict=True)):
+            self._link_pub.publish(self._link_state(start_ns + (k + 1) * dt_ns, accel_mps2,
+                                                    force_n, *row))
+            clock_ns = self._sim_clock.advance(1, self._wall.now().nanoseconds)
+            if publish_clock and clock_ns is not None:
+                # At clock_rate_hz, not per step: every node on simulated time receives it.
+                self._publish_clock(clock_ns)
 
-        Commands of one stream arrive in stamp order, so once a stamp at or after the physics
-        time has arrived, no earlier command can still come: stepping is safe. Time also waits
-        for the first command, however long it takes, so a controller that starts late (a slow
-        start on a loaded machine) misses nothing; once no command has come for
-        lockstep_timeout_s (wall time), time runs free (the stream has ended).
-        """
-        if not (self._config.publish_clock and self._config.lockstep):
-            return False
-        newest_s = self._schedule.newest_stamp_s
-        if newest_s is None:
-            return True
-        if round(newest_s * NS_PER_S) >= self._physics_ns:
-            return False
-        silent_ns = self._wall.now().nanoseconds - self._command_wall_ns
-        return silent_ns < self._config.lockstep_timeout_s * NS_PER_S
-
-    def _step(self) -> None:
-        applied = self._schedule.at(self._physics_ns / NS_PER_S)
+    def _applied(self, time_ns: int) -> tuple[float, float]:
+        """The (acceleration [m/s^2], force [N]) of the step that starts at ``time_ns``."""
+        applied = self._schedule.at(time_ns / NS_PER_S)
         if applied.timed_out and not self._timed_out:
             self.get_logger().warning(
                 f'no command for {self._config.command_timeout_s} s (simulated time): base '
@@ -213,23 +224,32 @@ class SimNode(Node):
                        'acceleration 0 instead')
             accel_mps2 = force_n = 0.0
         self._accel_mps2 = accel_mps2
-        self._state = self._model.step(self._state, accel_mps2, self._dt_ns / NS_PER_S)
-        self._physics_ns += self._dt_ns
-        self._link_pub.publish(self._link_state(accel_mps2, force_n))
+        return accel_mps2, force_n
 
-    def _link_state(self, accel_mps2: float, force_n: float) -> LinkState:
-        state, model = self._state, self._model
+    def _link_state(self, stamp_ns: int, accel_mps2: float, force_n: float, q_m: list[float],
+                    qd_mps: list[float], position_m: float, velocity_mps: float, tip_m: float,
+                    tip_mps: float) -> LinkState:
+        """The state message; its values are finite floats the core computed (no checks)."""
+        model = self._model
         msg = LinkState(
-            base_position=state.base_position_m, base_velocity=state.base_velocity_mps,
-            base_acceleration=accel_mps2, base_force=force_n,
-            tip_deflection=model.tip_deflection_m(state.q_m),
-            tip_velocity=model.tip_velocity_mps(state.qd_mps),
-            modal_coordinates=state.q_m.tolist(), modal_velocities=state.qd_mps.tolist(),
-            natural_frequencies=model.natural_frequencies_hz(accel_mps2).tolist(),
+            check_fields=False, base_position=position_m, base_velocity=velocity_mps,
+            base_acceleration=accel_mps2, base_force=force_n, tip_deflection=tip_m,
+            tip_velocity=tip_mps, modal_coordinates=q_m, modal_velocities=qd_mps,
+            natural_frequencies=self._natural_frequencies_hz(accel_mps2),
             critical_acceleration=model.critical_accel_mps2, stable=model.is_stable(accel_mps2))
-        msg.header.stamp = _time_msg(self._physics_ns)
+        msg.header.stamp = _time_msg(stamp_ns)
         msg.header.frame_id = 'fork_base'
         return msg
+
+    def _natural_frequencies_hz(self, accel_mps2: float) -> list[float]:
+        """The model's natural frequencies at ``accel_mps2`` [Hz], cached (one eigh each)."""
+        cached = self._frequencies_hz.get(accel_mps2)
+        if cached is None:
+            if len(self._frequencies_hz) >= FREQUENCY_CACHE_SIZE:
+                self._frequencies_hz.clear()
+            cached = self._model.natural_frequencies_hz(accel_mps2).tolist()
+            self._frequencies_hz[accel_mps2] = cached
+        return cached
 
     # ------------------------------------------------------------------ parameters
     def _changed(self, config: SimConfig, changes: Mapping[str, Any]) -> SimConfig:
@@ -258,11 +278,16 @@ class SimNode(Node):
         self._config = new
         self._model = built[1] if built is not None and built[0] == new \
             else beam_model_from_config(new)
+        self._frequencies_hz = {}
         self._schedule.timeout_s = new.command_timeout_s
+        self._sim_clock.delay_ns = self._delay_ns(new)
+        self._sim_clock.lockstep_timeout_ns = self._timeout_ns(new)
+        self._sim_clock.real_time_factor = new.real_time_factor
 
 
-def _time_msg(stamp_ns: int):
-    return Time(nanoseconds=stamp_ns).to_msg()
+def _time_msg(stamp_ns: int) -> TimeMsg:
+    sec, nanosec = divmod(stamp_ns, NS_PER_S)
+    return TimeMsg(sec=sec, nanosec=nanosec)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -83,6 +83,8 @@ class Discretiser:
             OrderedDict()
         )
         self._cache_size = max(1, int(cache_size))
+        self._last_key: tuple[float, float] | None = None  # the newest transition used
+        self._last: tuple[FloatArray, FloatArray] = (np.empty((0, 0)), np.empty(0))
 
     def derivative(self, state: FloatArray, accel_mps2: float) -> FloatArray:
         """Return ż = A(a) z + b [m/s, m/s²] for the state z = [q [m], q̇ [m/s]], (2N,)."""
@@ -111,9 +113,12 @@ class Discretiser:
             (Φ, γ), read-only, cached per (accel_mps2, dt_s).
         """
         key = (float(accel_mps2), float(dt_s))
+        if key == self._last_key:  # a held command: the same map step after step
+            return self._last
         cached = self._cache.get(key)
         if cached is not None:
             self._cache.move_to_end(key)
+            self._last_key, self._last = key, cached
             return cached
         exponential = self._exact(np.array([key[0]]), key[1])[0]
         phi = exponential[: self._state_size, : self._state_size].copy()
@@ -121,6 +126,7 @@ class Discretiser:
         phi.flags.writeable = False
         gamma.flags.writeable = False
         self._cache[key] = (phi, gamma)
+        self._last_key, self._last = key, (phi, gamma)
         if len(self._cache) > self._cache_size:
             self._cache.popitem(last=False)
         return phi, gamma
@@ -141,8 +147,13 @@ class Discretiser:
             (Φ [mixed units], γ [m, m/s]); exact to `_CHEBYSHEV_RTOL` or better.
         """
         values = np.asarray(accels_mps2, dtype=float)
+        if values.size < _CHEBYSHEV_MIN_VALUES:
+            # Few values (a node's batch of steps): the cached exact maps of `transition`,
+            # equal to a batched expm (scipy's expm treats each matrix of a stack alike).
+            pairs = [self.transition(value, dt_s) for value in values.tolist()]
+            return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
         exponentials = None
-        if values.size >= _CHEBYSHEV_MIN_VALUES and np.ptp(values) > 0.0:
+        if np.ptp(values) > 0.0:
             exponentials = self._chebyshev(values, dt_s)
         if exponentials is None:
             exponentials = self._exact(values, dt_s)
