@@ -5,9 +5,11 @@ Shin & Rhim (2015), sec. 5: a κ = 0.10 fork (L = 1.8 m) accelerates along its a
 namespace: no shaper, ZV on the first two modes, two-hump EI with V = 0.001 on the first two
 modes (design frequencies: the model's base frequencies ω1,b, ω2,b, as in the paper). Each run
 is command_generator -> shaper_node -> sim_node with the recorder on every topic
-(:mod:`flexlink_tools.ros_pipeline`), on simulated time, faster than real time. The bags are
-then analysed like ``scripts/flexlink analyze`` does, next to the pure-core twin of the same
-run (``scripts/flexlink simulate``), and checked against the paper's claims: EI leaves less
+(:mod:`flexlink_tools.ros_pipeline`), on simulated time, in lockstep (sim_node steps no
+further than the newest command), as fast as the nodes keep up with at most
+``--real-time-factor``. Each bag is analysed like ``scripts/flexlink analyze`` does, in worker
+processes while the next run goes, next to the pure-core twin of the same run
+(``scripts/flexlink simulate``), and checked against the paper's claims: EI leaves less
 than 10 % of the unshaped residual vibration, and less than ZV. With ``--two-hosts`` every case
 runs a second time across two network namespaces joined by a veth pair, shaper_node on one
 "host" and the rest on the other (:func:`flexlink_tools.ros_pipeline.run_across_hosts`), and
@@ -16,28 +18,42 @@ its residual is shown next to the one-host figure.
 
 import datetime
 import json
+import multiprocessing
 import os
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 from analyze import load_run
-from cli_common import OneLineArgumentParser
+from cli_common import OneLineArgumentParser, save_figure
 from flexlink_shaper.config import ShaperConfig, build_shaper
+from flexlink_sim.beam import BeamModel
 from flexlink_sim.config import SimConfig, beam_model_from_config
-from flexlink_tools.analysis import analyze_run
+from flexlink_tools.analysis import RunMetrics, analyze_run
 from flexlink_tools.errors import FlexlinkError
 from flexlink_tools.generator_config import GeneratorConfig
 from flexlink_tools.netns import NamespaceError, TwoHosts
+from flexlink_tools.profiles import Profile
 from flexlink_tools.ros_pipeline import RunSpec, run_across_hosts, run_closed_loop
 from flexlink_tools.simulation import run_pipeline
-from plot import plot_runs
+from plot import DPI, draw_runs, load_plot_run
 
 ROOT = Path(__file__).resolve().parent.parent
 EI_TOLERANCE = 0.001  # the paper's V for the two-hump EI shaper (sec. 5)
 PAPER_EI_MAX_RATIO = 0.10  # "less than 10 % of the original amplitude" (sec. 6)
 RESIDUAL_WINDOW_S = 10.0  # residual measured over 10 s after the shaped command settles [s]
 MARGIN_S = 0.5  # recorded beyond the window's end [s]
+DEFAULT_REAL_TIME_FACTOR = 10.0  # lockstep keeps the result independent of it [-]
+# A finished run's bag is read and analysed in worker processes while the next run goes: the
+# runs mostly wait on their nodes, the analysis is CPU work.
+ANALYSIS_WORKERS = 2
+# In lockstep sim_node's clock leads the newest command by input_delay_s; the generator polls
+# that clock every command period of wall time, so the lead bounds the speed: at most
+# input_delay_s of simulated time per poll. shaper_node must not read that lead as the end of
+# the stream: its max_interp_gap_s stays above it.
+LOCKSTEP_SIM = {'input_delay_s': 0.2}  # [s]
+LOCKSTEP_SHAPER = {'max_interp_gap_s': 0.3}  # [s]
 TWO_HOSTS_DIR = 'two-hosts'  # run folder's subfolder of the bags recorded across two hosts
 
 
@@ -85,8 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = OneLineArgumentParser(prog='flexlink demo', description=__doc__.splitlines()[0])
     parser.add_argument('-o', '--out', type=Path, default=None,
                         help='run folder to create (default runs/demo-<date>-<time>)')
-    parser.add_argument('--real-time-factor', type=float, default=2.0,
-                        help='simulated seconds per wall second (default 2)')
+    parser.add_argument('--real-time-factor', type=float, default=DEFAULT_REAL_TIME_FACTOR,
+                        help='simulated seconds per wall second, an upper bound: in lockstep '
+                             'the nodes set the pace (default %(default)g)')
     parser.add_argument('--two-hosts', action='store_true',
                         help='also run every case across two network namespaces joined by a '
                              'veth pair: shaper_node on one, the rest on the other (root only)')
@@ -121,27 +138,32 @@ def main(argv: list[str] | None = None) -> int:
               'shaper_node), joined by a veth pair')
     print(f'  writing to {out}')
     out.mkdir(parents=True)
-    rows = []
     total = len(runs) * (1 if hosts is None else 2)
+    workers = ProcessPoolExecutor(ANALYSIS_WORKERS, mp_context=multiprocessing.get_context('spawn'))
+    pending = []
     try:
         try:
             for i, case in enumerate(runs, 1):
-                spec = RunSpec(case.name, shaper=case.shaper, record_s=record_s,
+                spec = RunSpec(case.name, shaper={**case.shaper, **LOCKSTEP_SHAPER},
+                               sim=LOCKSTEP_SIM, record_s=record_s,
                                real_time_factor=args.real_time_factor)
                 bag = run_closed_loop(spec, out, progress_bar(case.label, i, total))
                 _end_bar()
-                analysis = analyze_run(load_run(bag).record)
-                shaper = build_shaper(ShaperConfig(**_config(case.shaper)))
-                twin = run_pipeline(model, profile, shaper)
+                analysis = workers.submit(analyse, bag, model, profile, case.shaper)
+                plotted = workers.submit(load_plot_run, bag, case.label)
                 across = None
                 if hosts is not None:
                     bar = progress_bar(f'{case.label}, two hosts', len(runs) + i, total)
-                    across = analyze_run(load_run(run_across_hosts(
-                        spec, out / TWO_HOSTS_DIR, hosts, _domain_id(), bar)).record).metrics
+                    across = workers.submit(analyse, run_across_hosts(
+                        spec, out / TWO_HOSTS_DIR, hosts, _domain_id(), bar), model, profile,
+                        None)
                     _end_bar()
-                rows.append((case, bag, shaper.duration_s, analysis.metrics, twin.metrics,
-                             across))
+                pending.append((case, bag, analysis, plotted, across))
+            rows = [(case, bag, *analysis.result(), plotted.result(),
+                     None if across is None else across.result()[1])
+                    for case, bag, analysis, plotted, across in pending]
         finally:
+            workers.shutdown(cancel_futures=True)
             if hosts is not None:
                 hosts.close()
     except FlexlinkError as err:
@@ -149,6 +171,22 @@ def main(argv: list[str] | None = None) -> int:
         msg = f'flexlink demo: {err}'
         raise SystemExit(msg) from None
     return report(out, rows)
+
+
+def analyse(bag: Path, model: BeamModel, profile: Profile,
+            shaper_params: dict[str, object] | None,
+            ) -> tuple[float | None, RunMetrics, RunMetrics | None]:
+    """Return (shaper duration [s], metrics of the bag, metrics of the pure-core twin).
+
+    The twin is ``model`` under ``profile`` through the shaper; without ``shaper_params`` it
+    is not run (duration and twin are None). Runs in a worker process.
+    """
+    metrics = analyze_run(load_run(bag).record).metrics
+    if shaper_params is None:
+        return None, metrics, None
+    shaper = build_shaper(ShaperConfig(**_config(shaper_params)))
+    twin = run_pipeline(model, profile, shaper)
+    return shaper.duration_s, metrics, twin.metrics
 
 
 def _end_bar() -> None:
@@ -173,12 +211,12 @@ def _config(shaper_params: dict[str, object]) -> dict[str, object]:
 def report(out: Path, rows: list) -> int:
     """Print the table, check the paper's claims, write the files; return the exit status."""
     none_m = rows[0][3].residual_p2p_m
-    two_hosts = rows[0][5] is not None
+    two_hosts = rows[0][6] is not None
     lines = [f'{"case":<36}{"delay [s]":>10}{"residual [mm]":>15}{"vs none":>9}'
              f'{"simulate [mm]":>15}{"w1/w1b range":>16}'
              + (f'{"two hosts [mm]":>16}' if two_hosts else '')]
     summary = []
-    for case, bag, delay_s, live, twin, across in rows:
+    for case, bag, delay_s, live, twin, _, across in rows:
         ratio = live.residual_p2p_m / none_m
         lines.append(f'{case.label:<36}{delay_s:>10.3f}{1e3 * live.residual_p2p_m:>15.4f}'
                      f'{100 * ratio:>8.2f}%{1e3 * twin.residual_p2p_m:>15.4f}'
@@ -214,9 +252,9 @@ def report(out: Path, rows: list) -> int:
     print()
     print(table)
     png = out / 'comparison.png'
-    plot_runs([s['bag'] for s in summary], png,
-              labels=[s['label'] for s in summary],
-              title='Shin & Rhim (2015) Fig. 7 through ROS 2: kappa = 0.10, ramp to 1.08 g')
+    save_figure(draw_runs([row[5] for row in rows],
+                          'Shin & Rhim (2015) Fig. 7 through ROS 2: kappa = 0.10, ramp to 1.08 g'),
+                png, dpi=DPI)
     (out / 'summary.txt').write_text(table + '\n')
     (out / 'summary.json').write_text(json.dumps(
         {'runs': summary, 'claims': [{'claim': t, 'held': h} for t, h in claims]}, indent=2))
