@@ -1,29 +1,51 @@
-"""Benchmark of the beam simulator core: steps per second, real-time factor, solve_ivp check.
+"""Benchmark of the beam simulator: steps per second as ratios to real time, solve_ivp check.
 
-Runs N = 2 and N = 8 modes at dt = 1 ms on two profiles:
+Examples
+--------
+    scripts/flexlink bench-sim                       # N = 2 and 8, dt = 1 ms, the node at 50x
+    scripts/flexlink bench-sim --modes 2 --node-real-time-factor 20 50 100
 
-- ``ramp-hold``: a move whose acceleration ramps up, holds, ramps down, coasts, decelerates
-  the same way and rests; the acceleration changes every sample on the ramps;
-- ``constant``: a constant acceleration.
+1. The core. Runs N modes at ``--dt-s`` on two profiles:
 
-For each it times the per-step path (`BeamModel.step` in a Python loop, what the ROS node
-does at 500 Hz) and the batch path (`BeamModel.simulate`), and integrates the same equations
-(`BeamModel.state_derivative`) with `scipy.integrate.solve_ivp` (RK45, rtol = 1e-6, one call
-over the whole profile with the piecewise-constant acceleration looked up per sample). It
-prints the speed ratio and the largest tip-deflection difference against that solve_ivp run,
-and states whether the goals hold: batch >= 20x faster than solve_ivp, >= 500x real time at
-N = 2. Timings are the best of a few repeats; nothing is asserted.
+   - ``ramp-hold``: a move whose acceleration ramps up, holds, ramps down, coasts, decelerates
+     the same way and rests; the acceleration changes every sample on the ramps;
+   - ``constant``: a constant acceleration.
 
-Usage: ``PYTHONPATH=ros2_ws/src/flexlink_sim python scripts/bench_sim.py``
+   For each it times the per-step path (`BeamModel.step` in a Python loop, what sim_node does
+   for a few steps per tick; a fresh model, so every distinct acceleration pays its matrix
+   exponential) and the batch path (`BeamModel.simulate`, what sim_node does for a longer
+   batch), and integrates the same equations (`BeamModel.state_derivative`) with
+   `scipy.integrate.solve_ivp` (RK45, rtol = 1e-6, one call over the whole profile with the
+   piecewise-constant acceleration looked up per sample). It prints each path's rate as a
+   ratio to real time (simulated seconds per wall second), its speed against that solve_ivp
+   run and the largest tip-deflection difference, and states whether the goals hold: batch
+   >= 20x faster than solve_ivp, >= 500x real time at N = 2. Timings are the best of a few
+   repeats, all in this one run.
+2. The node (``--node-real-time-factor``, 0 to skip): sim_node, the installed executable, as
+   the time source at each factor (500 Hz steps, no lockstep, no command), in a ROS domain of
+   its own. Over ``--node-window-s`` of wall time it reports the simulated time /clock
+   advanced per wall second (the factor achieved) and the node's CPU time per wall second
+   (from /proc: 1.0 = one core busy).
+
+Nothing is asserted.
 """
 
+import argparse
+import contextlib
+import math
+import os
 import sys
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+from cli_common import OneLineArgumentParser
 from flexlink_sim.beam import BeamModel, BeamSpec, ModalState
+from flexlink_sim.beam_spec import MAX_NUM_MODES
+from flexlink_sim.config import PARAMS_BY_NAME, SimConfig
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
@@ -38,10 +60,19 @@ SOLVE_IVP_ATOL_M = 1e-9
 SPEEDUP_GOAL = 20.0
 REAL_TIME_GOAL = 500.0
 REPEATS = 3
+NODE_REAL_TIME_FACTORS = (50.0,)
+NODE_WINDOW_S = 5.0  # wall time the node's rates are measured over [s]
+NODE_START_TIMEOUT_S = 30.0  # wall time allowed for the node's first /clock [s]
+NS_PER_S = 1_000_000_000
+#: Shortest ramp-hold segment [s]: a step no longer than it keeps every segment sampled.
+SHORTEST_SEGMENT_S = 0.5
 
 
 def ramp_hold_profile_mps2(dt_s: float) -> NDArray[np.float64]:
-    """Return the ramp-hold acceleration profile [m/s^2], one value per step (8 s)."""
+    """Return the ramp-hold acceleration profile [m/s^2], one value per step (8 s).
+
+    Its segments last `SHORTEST_SEGMENT_S` or more: `dt_s` must not exceed that.
+    """
 
     def segment(start: float, end: float, duration_s: float) -> NDArray[np.float64]:
         count = round(duration_s / dt_s)
@@ -72,25 +103,27 @@ def best_time_s(run: Callable[[], object], repeats: int = REPEATS) -> float:
     return best
 
 
-def step_loop_tip_m(model: BeamModel, accels: NDArray[np.float64]) -> NDArray[np.float64]:
+def step_loop_tip_m(model: BeamModel, accels: NDArray[np.float64],
+                    dt_s: float) -> NDArray[np.float64]:
     """Run the per-step path over `accels`; return the tip deflection [m] after each step."""
     state: ModalState = model.static_state()
     tips = np.empty(accels.size)
     for index, accel in enumerate(accels.tolist()):
-        state = model.step(state, accel, DT_S)
+        state = model.step(state, accel, dt_s)
         tips[index] = model.tip_deflection_m(state.q_m)
     return tips
 
 
-def solve_ivp_tip_m(model: BeamModel, accels: NDArray[np.float64]) -> NDArray[np.float64]:
+def solve_ivp_tip_m(model: BeamModel, accels: NDArray[np.float64],
+                    dt_s: float) -> NDArray[np.float64]:
     """Integrate the same profile with solve_ivp (rtol 1e-6); return tip deflection [m]."""
     state = model.static_state()
     last = accels.size - 1
 
     def rhs(t_s: float, z: NDArray[np.float64]) -> NDArray[np.float64]:
-        return model.state_derivative(z, float(accels[min(int(t_s / DT_S), last)]))
+        return model.state_derivative(z, float(accels[min(int(t_s / dt_s), last)]))
 
-    times_s = DT_S * np.arange(accels.size + 1)
+    times_s = dt_s * np.arange(accels.size + 1)
     solution = solve_ivp(
         rhs,
         (0.0, float(times_s[-1])),
@@ -116,17 +149,18 @@ class Row:
     vs_simulate_m: float | None = None
 
 
-def bench_profile(model: BeamModel, name: str, accels: NDArray[np.float64]) -> list[Row]:
+def bench_profile(model: BeamModel, name: str, accels: NDArray[np.float64], dt_s: float,
+                  repeats: int) -> list[Row]:
     """Time step(), simulate() and solve_ivp on one profile; return the rows."""
     steps = accels.size
-    result = model.simulate(accels, DT_S)
-    batch_s = best_time_s(lambda: model.simulate(accels, DT_S))
+    result = model.simulate(accels, dt_s)
+    batch_s = best_time_s(lambda: model.simulate(accels, dt_s), repeats)
     # Fresh model per repeat for step(): a warm transition cache would hide the expm cost.
     spec = model.spec
-    step_s = best_time_s(lambda: step_loop_tip_m(BeamModel(spec), accels), repeats=1)
-    step_tip_m = step_loop_tip_m(model, accels)
-    ivp_s = best_time_s(lambda: solve_ivp_tip_m(model, accels), repeats=1)
-    ivp_tip_m = solve_ivp_tip_m(model, accels)
+    step_s = best_time_s(lambda: step_loop_tip_m(BeamModel(spec), accels, dt_s), repeats)
+    step_tip_m = step_loop_tip_m(model, accels, dt_s)
+    ivp_s = best_time_s(lambda: solve_ivp_tip_m(model, accels, dt_s), repeats=1)
+    ivp_tip_m = solve_ivp_tip_m(model, accels, dt_s)
     batch_error_m = float(np.abs(result.tip_deflection_m - ivp_tip_m).max())
     step_error_m = float(np.abs(step_tip_m - ivp_tip_m[1:]).max())
     consistency_m = float(np.abs(result.tip_deflection_m[1:] - step_tip_m).max())
@@ -143,13 +177,55 @@ def verdict(value: float, goal: float) -> str:
     return f'{"MET" if value >= goal else "NOT MET"} ({value:,.0f}x, goal {goal:,.0f}x)'
 
 
-def main() -> int:
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    """Return the options; refuse, in one line, settings the benchmark cannot honour."""
+    parser = OneLineArgumentParser(prog='flexlink bench-sim',
+                                   description=__doc__.splitlines()[0])
+    parser.add_argument('--modes', type=int, nargs='+', default=list(MODE_COUNTS),
+                        help='mode counts N to run (default %(default)s)')
+    parser.add_argument('--dt-s', type=float, default=DT_S,
+                        help='core step [s] (default %(default)g)')
+    parser.add_argument('--repeats', type=int, default=REPEATS,
+                        help='timings are the best of this many runs (default %(default)s)')
+    parser.add_argument('--node-real-time-factor', type=float, nargs='+',
+                        default=list(NODE_REAL_TIME_FACTORS),
+                        help="sim_node's real_time_factor values to measure, 0 to skip the "
+                             'node (default %(default)s)')
+    parser.add_argument('--node-window-s', type=float, default=NODE_WINDOW_S,
+                        help='wall time each node rate is measured over [s] '
+                             '(default %(default)g)')
+    args = parser.parse_args(argv)
+    bad = [n for n in args.modes if not 1 <= n <= MAX_NUM_MODES]
+    if bad:
+        parser.error(f'--modes must be within 1..{MAX_NUM_MODES} (the limit of the model), '
+                     f'got {bad[0]}')
+    if not 0.0 < args.dt_s <= SHORTEST_SEGMENT_S:
+        parser.error(f'--dt-s must be > 0 and <= {SHORTEST_SEGMENT_S} s (the shortest '
+                     f'segment of the ramp-hold profile), got {args.dt_s}')
+    if args.repeats < 1:
+        parser.error(f'--repeats must be >= 1, got {args.repeats}')
+    rtf = PARAMS_BY_NAME['real_time_factor']
+    factors = [f for f in args.node_real_time_factor if f != 0.0]
+    bad_rtf = [f for f in factors if not rtf.min_value <= f <= rtf.max_value]
+    if bad_rtf:
+        parser.error(f'--node-real-time-factor must be 0 (skip) or within the '
+                     f'sim_node real_time_factor range {rtf.min_value}..{rtf.max_value}, '
+                     f'got {bad_rtf[0]}')
+    if not 0.5 <= args.node_window_s <= 600.0 or not math.isfinite(args.node_window_s):
+        parser.error(f'--node-window-s must be within 0.5..600 s, got {args.node_window_s}')
+    args.node_real_time_factor = factors
+    return args
+
+
+def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark and print its figures."""
-    ramp = ramp_hold_profile_mps2(DT_S)
+    args = parse_args(argv)
+    dt_s = args.dt_s
+    ramp = ramp_hold_profile_mps2(dt_s)
     constant = np.full(ramp.size, CONSTANT_ACCEL_MPS2)
     print(
-        f'flexlink_sim benchmark: dt = {1e3 * DT_S:g} ms, {ramp.size} steps '
-        f'({ramp.size * DT_S:g} s simulated) per run, damping ratio {DAMPING_RATIO}'
+        f'flexlink_sim benchmark: dt = {1e3 * dt_s:g} ms, {ramp.size} steps '
+        f'({ramp.size * dt_s:g} s simulated) per run, damping ratio {DAMPING_RATIO}'
     )
     print(
         f"profiles: 'ramp-hold' (+/-{PEAK_ACCEL_MPS2} m/s^2, {np.unique(ramp).size} distinct "
@@ -160,10 +236,10 @@ def main() -> int:
         "profile; 'tip err' is the largest tip-deflection difference against that run"
     )
     rows: list[Row] = []
-    for modes in MODE_COUNTS:
+    for modes in args.modes:
         model = BeamModel(BeamSpec(num_modes=modes, modal_damping_ratios=(DAMPING_RATIO,)))
-        rows += bench_profile(model, 'ramp-hold', ramp)
-        rows += bench_profile(model, 'constant', constant)
+        rows += bench_profile(model, 'ramp-hold', ramp, dt_s, args.repeats)
+        rows += bench_profile(model, 'constant', constant, dt_s, args.repeats)
     header = (
         f'{"N":>2}  {"profile":<10} {"path":<11} {"steps/s":>12} {"real-time x":>12} '
         f'{"vs solve_ivp":>13} {"max |tip err| [m]":>18}'
@@ -175,7 +251,7 @@ def main() -> int:
         error = f'{row.tip_error_m:.2e}' if row.tip_error_m is not None else '(reference)'
         print(
             f'{row.modes:>2}  {row.profile:<10} {row.path:<11} {row.steps_per_s:>12,.0f} '
-            f'{row.steps_per_s * DT_S:>11,.1f}x {speedup:>13} {error:>18}'
+            f'{row.steps_per_s * dt_s:>11,.1f}x {speedup:>13} {error:>18}'
         )
     print()
     for row in rows:
@@ -184,17 +260,90 @@ def main() -> int:
                 f'N = {row.modes} {row.profile}: step() and simulate() differ by at most '
                 f'{row.vs_simulate_m:.1e} m at the tip'
             )
-    print()
-    print('goals (N = 2):')
-    for profile in ('ramp-hold', 'constant'):
-        for path in ('simulate()', 'step()'):
-            row = next(r for r in rows if (r.modes, r.profile, r.path) == (2, profile, path))
-            print(
-                f'  {profile:<10} {path:<11} speed vs solve_ivp: '
-                f'{verdict(row.speedup or 0.0, SPEEDUP_GOAL)}; '
-                f'real time: {verdict(row.steps_per_s * DT_S, REAL_TIME_GOAL)}'
-            )
+    if 2 in args.modes:
+        print()
+        print('goals (N = 2):')
+        for profile in ('ramp-hold', 'constant'):
+            for path in ('simulate()', 'step()'):
+                row = next(r for r in rows if (r.modes, r.profile, r.path) == (2, profile, path))
+                print(
+                    f'  {profile:<10} {path:<11} speed vs solve_ivp: '
+                    f'{verdict(row.speedup or 0.0, SPEEDUP_GOAL)}; '
+                    f'real time: {verdict(row.steps_per_s * dt_s, REAL_TIME_GOAL)}'
+                )
+    if args.node_real_time_factor:
+        bench_node(args.node_real_time_factor, args.node_window_s)
     return 0
+
+
+# ---------------------------------------------------------------------------- the node
+
+@contextlib.contextmanager
+def ros_domain() -> Iterator[int]:
+    """Reserve a ROS domain of this run's own and keep discovery on the loopback."""
+    import domain_coordinator
+
+    with domain_coordinator.domain_id() as domain:
+        os.environ['ROS_DOMAIN_ID'] = str(domain)
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        yield domain
+
+
+def cpu_time_s(pid: int) -> float:
+    """Return the user + system CPU time of process ``pid`` so far [s] (/proc/<pid>/stat)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def bench_node(factors: Sequence[float], window_s: float) -> None:
+    """Run sim_node as the time source at each factor; print the factor achieved and CPU."""
+    import rclpy
+    from flexlink_tools.processes import RosProcess
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    rate_hz = SimConfig().publish_rate_hz
+    print()
+    print(f'sim_node (installed executable) as the time source, {rate_hz:g} Hz steps, '
+          f'N = {SimConfig().num_modes}, no command, {window_s:g} s of wall time each:')
+    print(f'  {"real_time_factor":>16} {"achieved x":>11} {"steps/s":>10} {"CPU [cores]":>12}')
+    with ros_domain(), tempfile.TemporaryDirectory() as logs:
+        for factor in factors:
+            rclpy.init()
+            node = rclpy.create_node('bench_sim_clock')
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            latest: list[int] = []
+            node.create_subscription(
+                Clock, '/clock',
+                lambda m: latest.append(m.clock.sec * NS_PER_S + m.clock.nanosec),
+                QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+            proc = RosProcess('flexlink_sim', 'sim_node',
+                              ['-p', 'publish_clock:=true', '-p', f'real_time_factor:={factor!r}'],
+                              Path(logs) / f'sim_node-{factor:g}.log')
+            try:
+                deadline = time.monotonic() + NODE_START_TIMEOUT_S
+                while not latest and time.monotonic() < deadline and proc.running():
+                    executor.spin_once(timeout_sec=0.05)
+                if not latest:
+                    print(f'  {factor:>16g} sim_node published no /clock within '
+                          f'{NODE_START_TIMEOUT_S:g} s: {proc.log()[-300:]!r}')
+                    continue
+                clock0_ns, wall0_s, cpu0_s = latest[-1], time.monotonic(), cpu_time_s(
+                    proc.popen.pid)
+                while time.monotonic() < wall0_s + window_s:
+                    executor.spin_once(timeout_sec=0.05)
+                wall_s = time.monotonic() - wall0_s
+                cpu_s = cpu_time_s(proc.popen.pid) - cpu0_s
+                achieved = (latest[-1] - clock0_ns) / NS_PER_S / wall_s
+                print(f'  {factor:>16g} {achieved:>10.1f}x {achieved * rate_hz:>10,.0f} '
+                      f'{cpu_s / wall_s:>12.2f}')
+            finally:
+                proc.stop()
+                executor.shutdown()
+                node.destroy_node()
+                rclpy.try_shutdown()
 
 
 if __name__ == '__main__':

@@ -8,8 +8,10 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>flexlink_msgs</exec_depend>
   <!-- shared parameter-table and QoS helpers of the node wrappers -->
   <exec_depend>flexlink_shaper</exec_depend>

@@ -39,6 +39,7 @@ from flexlink_sim.errors import BeamConfigError, FlexlinkError
 from flexlink_sim.sim_clock import SimClock
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Header
 
 NS_PER_S = 1_000_000_000
 WARN_THROTTLE_S = 2.0
@@ -67,6 +68,8 @@ class SimNode(Node):
         self._accel_mps2 = 0.0  # command of the last step [m/s^2]
         self._timed_out = False
         self._frequencies_hz: dict[float, list[float]] = {}  # of self._model, by accel
+        self._msg = LinkState(check_fields=False, header=Header(
+            check_fields=False, frame_id='fork_base', stamp=TimeMsg(check_fields=False)))
         self._link_pub = self.create_publisher(LinkState, 'link_state', qos.STATE_QOS,
                                                qos_overriding_options=qos.overridable())
         depth = qos.command_qos()
@@ -200,11 +203,11 @@ class SimNode(Node):
                 rows.append((state.q_m.tolist(), state.qd_mps.tolist(), state.base_position_m,
                              state.base_velocity_mps, model.tip_deflection_m(state.q_m),
                              model.tip_velocity_mps(state.qd_mps)))
-        publish_clock = self._config.publish_clock
+        publish_clock, wall_ns = self._config.publish_clock, self._wall.now().nanoseconds
         for k, ((accel_mps2, force_n), row) in enumerate(zip(held, rows, strict=True)):
             self._link_pub.publish(self._link_state(start_ns + (k + 1) * dt_ns, accel_mps2,
                                                     force_n, *row))
-            clock_ns = self._sim_clock.advance(1, self._wall.now().nanoseconds)
+            clock_ns = self._sim_clock.advance(1, wall_ns)
             if publish_clock and clock_ns is not None:
                 # At clock_rate_hz, not per step: every node on simulated time receives it.
                 self._publish_clock(clock_ns)
@@ -229,16 +232,19 @@ class SimNode(Node):
     def _link_state(self, stamp_ns: int, accel_mps2: float, force_n: float, q_m: list[float],
                     qd_mps: list[float], position_m: float, velocity_mps: float, tip_m: float,
                     tip_mps: float) -> LinkState:
-        """The state message; its values are finite floats the core computed (no checks)."""
-        model = self._model
-        msg = LinkState(
-            check_fields=False, base_position=position_m, base_velocity=velocity_mps,
-            base_acceleration=accel_mps2, base_force=force_n, tip_deflection=tip_m,
-            tip_velocity=tip_mps, modal_coordinates=q_m, modal_velocities=qd_mps,
-            natural_frequencies=self._natural_frequencies_hz(accel_mps2),
-            critical_acceleration=model.critical_accel_mps2, stable=model.is_stable(accel_mps2))
-        msg.header.stamp = _time_msg(stamp_ns)
-        msg.header.frame_id = 'fork_base'
+        """The state message, refilled: publish() serialises it at once, so one is reused.
+
+        Its values are finite floats the core computed: rclpy's per-field checks are off.
+        """
+        model, msg = self._model, self._msg
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, NS_PER_S)
+        msg.base_position, msg.base_velocity = position_m, velocity_mps
+        msg.base_acceleration, msg.base_force = accel_mps2, force_n
+        msg.tip_deflection, msg.tip_velocity = tip_m, tip_mps
+        msg.modal_coordinates, msg.modal_velocities = q_m, qd_mps
+        msg.natural_frequencies = self._natural_frequencies_hz(accel_mps2)
+        msg.critical_acceleration = model.critical_accel_mps2
+        msg.stable = model.is_stable(accel_mps2)
         return msg
 
     def _natural_frequencies_hz(self, accel_mps2: float) -> list[float]:
