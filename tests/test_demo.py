@@ -1,4 +1,4 @@
-"""The main demo, end to end through real processes, in a quicker form (3x real time)."""
+"""The main demo, end to end through real processes, as ``scripts/flexlink demo`` runs it."""
 
 import json
 from pathlib import Path
@@ -11,8 +11,7 @@ AGREEMENT = 0.02  # ROS pipeline vs pure-core simulate on the same scenario [-]
 
 def test_demo_reproduces_the_papers_claims(tmp_path: Path) -> None:
     out = tmp_path / 'demo'
-    done = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'demo.py'), '-o', str(out),
-                           '--real-time-factor', '3'],
+    done = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'demo.py'), '-o', str(out)],
                           capture_output=True, text=True, timeout=600, check=False)
     assert done.returncode == 0, done.stdout + done.stderr
     summary = json.loads((out / 'summary.json').read_text())

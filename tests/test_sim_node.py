@@ -54,8 +54,35 @@ def test_tip_deflection_matches_the_core(sim, ros_node) -> None:
     commands = [(start_s + offset_s, accel) for offset_s, accel in COMMANDS]
     for stamp_s, accel in commands:
         pub.publish(_accel_msg(stamp_s, accel))
-    end_ns = (start_s + END_OFFSET_S) * NS_PER_S
-    assert ros_node.spin_until(lambda: _stamp_ns(states[-1]) > end_ns, TIMEOUT_S), proc.log()
+    _assert_matches_the_core(proc, ros_node, states, commands, start_s + END_OFFSET_S)
+
+
+def test_batches_in_lockstep_at_50x_match_the_core(start_executable, ros_node) -> None:
+    """At 50x real time a tick takes dozens of steps: the batch path (BeamModel.simulate)."""
+    from flexlink_msgs.msg import LinkState
+    from geometry_msgs.msg import AccelStamped
+
+    proc = start_executable('flexlink_sim', 'sim_node', *SIM_ARGS, '-p', 'lockstep:=true',
+                            '-p', 'real_time_factor:=50.0')  # overrides SIM_ARGS'
+    states: list = []
+    ros_node.node.create_subscription(LinkState, 'link_state', states.append, 10000)
+    pub = ros_node.node.create_publisher(AccelStamped, 'cmd_accel', 10)
+    assert ros_node.spin_until(lambda: pub.get_subscription_count() > 0, TIMEOUT_S), proc.log()
+    assert not states  # lockstep: nothing is simulated before the first command
+    # the physics starts input_delay_s (default) behind the first clock value, 1 s
+    start_s = 1.0 - SimConfig().input_delay_s
+    commands = [(start_s + 0.02 + offset_s, accel) for offset_s, accel in COMMANDS]
+    for stamp_s, accel in commands:
+        pub.publish(_accel_msg(stamp_s, accel))
+    _assert_matches_the_core(proc, ros_node, states, commands, start_s + END_OFFSET_S)
+
+
+def _assert_matches_the_core(proc, ros_node, states: list, commands: list,
+                             end_s: float) -> None:
+    """Every state received matches BeamModel.simulate of the commands, held from their stamps."""
+    end_ns = end_s * NS_PER_S
+    assert ros_node.spin_until(lambda: bool(states) and _stamp_ns(states[-1]) > end_ns,
+                               TIMEOUT_S), proc.log()
     # Reference: a state before the first command is the static sag at rest.
     model = beam_model_from_config(SimConfig(publish_clock=True, command_timeout_s=5.0))
     first_cmd_ns = round(commands[0][0] * NS_PER_S)
