@@ -40,6 +40,7 @@ ROS_PACKAGES = frozenset({'rclpy', 'ament_index_python', 'launch', 'launch_ros',
 ROS_THROUGH_SUBPROCESS = {
     'tests/test_demo.py': 'scripts/demo.py starts the nodes',
     'tests/test_bench_shaper.py': 'scripts/bench_shaper.py starts the nodes',
+    'tests/test_bench_sim.py': 'scripts/bench_sim.py starts sim_node',
 }
 # Tests that need no ROS but whose verdict does not carry over to the --no-ros lane's libraries.
 NOT_ON_STOCK_LIBS = {
