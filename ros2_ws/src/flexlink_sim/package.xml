@@ -8,8 +8,10 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>flexlink_msgs</exec_depend>
   <exec_depend>flexlink_common</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
