@@ -22,6 +22,7 @@ setup(
     entry_points={
         'console_scripts': [
             'command_generator = flexlink_tools.command_generator_node:main',
+            'identifier_node = flexlink_tools.identifier_node:main',
             'recorder = flexlink_tools.recorder_node:main',
             'replay = flexlink_tools.replay_node:main',
         ],

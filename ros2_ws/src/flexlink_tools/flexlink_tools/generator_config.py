@@ -22,6 +22,8 @@ class GeneratorConfig:
     accel_mps2: float = 10.576  # 1.078 g: the paper's Fig. 7 ramp (Shin & Rhim 2015, sec. 5)
     ramp_s: float = 1.0
     hold_s: float = 1.0
+    moves: int = 1
+    move_period_s: float = 10.0
     rate_hz: float = 100.0
     start_delay_s: float = 0.5
     duration_s: float = 15.0
@@ -36,10 +38,12 @@ class GeneratorConfig:
         if self.rate_hz <= 0.0:
             msg = f'rate_hz must be > 0 [Hz], got {self.rate_hz!r}'
             raise ToolConfigError(msg)
+        self.make_profile()  # the profile's own checks (moves of a trapezoid, no overlap)
 
     def make_profile(self) -> Profile:
         """Return the acceleration profile these parameters describe."""
-        return Profile(ProfileKind(self.profile), self.accel_mps2, self.ramp_s, self.hold_s)
+        return Profile(ProfileKind(self.profile), self.accel_mps2, self.ramp_s, self.hold_s,
+                       self.moves, self.move_period_s)
 
 
 _DEFAULTS = field_defaults(GeneratorConfig)
@@ -53,6 +57,11 @@ PARAMS: tuple[ParamSpec, ...] = (
               read_only=True),
     ParamSpec('hold_s', _DEFAULTS['hold_s'], 'Plateau duration of the trapezoid.', 's',
               0.0, 3600.0, read_only=True),
+    ParamSpec('moves', _DEFAULTS['moves'], 'How many times the trapezoid repeats.', 'moves',
+              1, 100000, read_only=True),
+    ParamSpec('move_period_s', _DEFAULTS['move_period_s'],
+              'Start-to-start time of repeated moves (moves > 1).', 's', 0.0, 86400.0,
+              read_only=True),
     ParamSpec('rate_hz', _DEFAULTS['rate_hz'], 'Publication rate of cmd_accel_raw.', 'Hz',
               0.0, 10000.0, read_only=True),
     ParamSpec('start_delay_s', _DEFAULTS['start_delay_s'],

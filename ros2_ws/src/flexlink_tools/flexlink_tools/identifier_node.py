@@ -1,0 +1,172 @@
+"""identifier_node: the fork's modes from the free vibration after every move; optional retune.
+
+Subscribes the shaped command ``cmd_accel`` (the end of each move), the signal (``link_state``'s
+tip deflection, or one axis of a ``sensor_msgs/Imu`` on ``imu_topic``) and ``shaper_status``
+(the design in force). Each free-vibration window (:mod:`flexlink_tools.move_windows`) is
+identified (:mod:`flexlink_tools.window_fit`) and reported on ``modal_estimate``, accepted or
+with the reason it was not. With ``auto_retune``, trusted estimates go through the hysteresis
+of :mod:`flexlink_tools.retune_policy`; a retune sets ``frequencies_hz`` and ``damping_ratios``
+of ``shaper_node`` in one ``set_parameters_atomically`` request, never while one is pending.
+"""
+
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.time import Time
+
+from flexlink_msgs.msg import LinkState, ModalEstimate, ShaperStatus
+from flexlink_shaper import ros_qos as qos
+from flexlink_shaper.ros_executor import run_node
+from flexlink_shaper.ros_params import declare_table, LiveParameters
+from flexlink_tools.identifier_config import changed, check_field, IdentifierConfig, PARAMS
+from flexlink_tools.move_windows import MoveWindows, Window
+from flexlink_tools.retune_policy import decide, History, ShaperDesign
+from flexlink_tools.window_fit import identify
+from geometry_msgs.msg import AccelStamped
+from sensor_msgs.msg import Imu
+
+NS_PER_S = 1_000_000_000
+WARN_THROTTLE_S = 2.0
+
+
+def _stamp_s(stamp: Any) -> float:
+    return stamp.sec + stamp.nanosec / NS_PER_S
+
+
+class IdentifierNode(Node):
+    """Cut, identify and report every window; retune the shaper when the policy says so."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        """Build the node; ``kwargs`` are rclpy Node's (``namespace``, ``context``, ...)."""
+        super().__init__('identifier_node', **kwargs)
+        config = IdentifierConfig(**declare_table(self, PARAMS))  # invalid: no start
+        self._windows = MoveWindows(config.window)
+        self._design: ShaperDesign | None = None
+        self._history: History = ()
+        self._pending = False
+        self._counts = {'windows': 0, 'rejected': 0, 'lost': 0, 'retunes': 0}
+        self._pub = self.create_publisher(ModalEstimate, 'modal_estimate', qos.command_qos())
+        depth = qos.command_qos(config.queue_depth)
+        self._lost_by_topic = {'signal': 0, 'cmd_accel': 0}  # middleware totals
+        lost = qos.lost_counter(lambda n: self._on_lost('signal', n))
+        if config.imu_topic:
+            self._signal = f'imu.linear_acceleration.{config.imu_axis}'
+            self.create_subscription(Imu, config.imu_topic, self._on_imu, depth,
+                                     event_callbacks=lost)
+        else:
+            self._signal = 'tip_deflection'
+            self.create_subscription(LinkState, 'link_state', self._on_link_state, depth,
+                                     event_callbacks=lost)
+        self.create_subscription(AccelStamped, 'cmd_accel', self._on_command, depth,
+                                 event_callbacks=qos.lost_counter(
+                                     lambda n: self._on_lost('cmd_accel', n)))
+        self.create_subscription(ShaperStatus, 'shaper_status', self._on_status, 10)
+        self._client = AsyncParameterClient(self, config.shaper_node)
+        self._params = LiveParameters(self, PARAMS, config, changed, check_field,
+                                      lambda old, new: None)
+
+    @property
+    def config(self) -> IdentifierConfig:
+        """The parameters in force."""
+        return self._params.config
+
+    # ------------------------------------------------------------------ inputs
+    def _on_command(self, msg: AccelStamped) -> None:
+        self._handle(self._windows.add_command(_stamp_s(msg.header.stamp), msg.accel.linear.x))
+
+    def _on_link_state(self, msg: LinkState) -> None:
+        self._handle(self._windows.add_sample(_stamp_s(msg.header.stamp), msg.tip_deflection))
+
+    def _on_imu(self, msg: Imu) -> None:
+        value = getattr(msg.linear_acceleration, self.config.imu_axis)
+        self._handle(self._windows.add_sample(_stamp_s(msg.header.stamp), value))
+
+    def _on_lost(self, topic: str, total: int) -> None:
+        new = total - self._lost_by_topic[topic]
+        if new > 0:
+            self._lost_by_topic[topic] = total
+            self._counts['lost'] += new
+            self._windows.note_lost(new)
+
+    def _on_status(self, msg: ShaperStatus) -> None:
+        if self._pending:
+            return  # the reply of the request in flight says what is in force
+        self._design = ShaperDesign(msg.shaper_type, tuple(msg.design_frequencies),
+                                    tuple(msg.damping_ratios), msg.vibration_tolerance,
+                                    msg.enabled and not msg.scheduled)
+
+    # ------------------------------------------------------------------ windows
+    def _handle(self, windows: list[Window]) -> None:
+        for window in windows:
+            self._report(window)
+
+    def _report(self, window: Window) -> None:
+        cfg = self.config
+        self._counts['windows'] += 1
+        fit, reason = None, window.rejection
+        if not reason:
+            fit, reason = identify(window.time_s, window.values, cfg.n_modes, cfg.min_quality,
+                                   cfg.max_frequency_rel_std)
+        msg = ModalEstimate(signal=self._signal, accepted=not reason, rejection=reason)
+        msg.header.stamp = Time(nanoseconds=round(window.end_s * NS_PER_S)).to_msg()
+        msg.header.frame_id = 'fork_base'
+        msg.window_start = Time(nanoseconds=round(window.start_s * NS_PER_S)).to_msg()
+        msg.window_end = msg.header.stamp
+        if window.values.size:
+            msg.peak_to_peak = float(window.values.max() - window.values.min())
+        if fit is not None:
+            msg.quality = fit.quality
+        if reason:
+            self._counts['rejected'] += 1
+            self.get_logger().warning(
+                f'window {window.start_s:.3f} s to {window.end_s:.3f} s not used '
+                f'({self._counts["rejected"]} so far): {reason}')
+        elif fit is not None:
+            msg.frequencies, msg.damping_ratios = list(fit.frequencies_hz), list(fit.damping_ratios)
+            msg.frequency_std, msg.damping_ratio_std = (list(fit.frequency_std_hz),
+                                                        list(fit.damping_std))
+            msg.moves_used, msg.retuned = self._consider(fit.frequencies_hz, fit.damping_ratios)
+        msg.windows, msg.rejected_windows = self._counts['windows'], self._counts['rejected']
+        msg.bad_samples, msg.lost_messages = self._windows.bad_inputs, self._counts['lost']
+        msg.retunes = self._counts['retunes']
+        self._pub.publish(msg)
+
+    # ------------------------------------------------------------------ retune
+    def _consider(self, freqs: tuple[float, ...], dampings: tuple[float, ...]) -> tuple[int, bool]:
+        """Run the policy on a trusted estimate; start a retune if it decides so."""
+        if self._design is None:
+            self.get_logger().info('estimate not weighed: no shaper_status seen yet',
+                                   throttle_duration_sec=WARN_THROTTLE_S)
+            return 0, False
+        decision, self._history = decide(self._history, self._design, freqs, dampings,
+                                         self.config.policy)
+        self.get_logger().info(f'estimate {freqs} Hz, zeta {dampings}: {decision.reason}')
+        if not (decision.retune and self.config.auto_retune) or self._pending:
+            return decision.moves_used, False
+        new = ShaperDesign(self._design.shaper_type, decision.frequencies_hz,
+                           decision.damping_ratios, self._design.vibration_tolerance)
+        self._pending = True
+        self._client.set_parameters_atomically(
+            [Parameter('frequencies_hz', Parameter.Type.DOUBLE_ARRAY, list(new.frequencies_hz)),
+             Parameter('damping_ratios', Parameter.Type.DOUBLE_ARRAY, list(new.damping_ratios))],
+            callback=lambda future: self._retuned(future, new))
+        return decision.moves_used, True
+
+    def _retuned(self, future: Any, new: ShaperDesign) -> None:
+        self._pending = False
+        result = future.result()
+        if result is not None and result.result.successful:
+            self._counts['retunes'] += 1
+            self._design = new
+            self.get_logger().info(f'retuned {self.config.shaper_node}: frequencies_hz '
+                                   f'{list(new.frequencies_hz)}, damping_ratios '
+                                   f'{list(new.damping_ratios)}')
+        else:
+            reason = 'no reply' if result is None else result.result.reason
+            self.get_logger().warning(f'retune of {self.config.shaper_node} refused: {reason}')
+
+
+def main(args: list[str] | None = None) -> None:
+    run_node(IdentifierNode, 'identifier_node', args)
