@@ -30,6 +30,7 @@ import time
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from flexlink_tools.errors import FlexlinkError
@@ -75,6 +76,13 @@ class RunSpec:
         Simulated time recorded after the motion starts [s], > 0.
     real_time_factor : float
         Simulated seconds per wall second [-], > 0.
+    extra_nodes : tuple of (package, executable, parameters)
+        Further nodes of the run, started with shaper_node (on simulated time, in the run's
+        namespace).
+    extra_subscribers : mapping
+        Subscribers they add, by relative topic, that must be connected before the motion.
+    record_topics : str
+        The recorder's ``topics``; '' for its default.
     """
 
     name: str
@@ -83,6 +91,9 @@ class RunSpec:
     sim: Mapping[str, object] = field(default_factory=dict)
     record_s: float = 12.0
     real_time_factor: float = 2.0
+    extra_nodes: tuple[tuple[str, str, Mapping[str, object]], ...] = ()
+    extra_subscribers: Mapping[str, int] = field(default_factory=dict)
+    record_topics: str = ''
 
 
 @dataclass(frozen=True)
@@ -161,7 +172,8 @@ class _Graph:
 
 def run_closed_loop(spec: RunSpec, run_dir: Path,
                     progress: Callable[[float], None] | None = None,
-                    placement: Mapping[str, Placement] | None = None) -> Path:
+                    placement: Mapping[str, Placement] | None = None,
+                    during: Callable[[Node, float, float], None] | None = None) -> Path:
     """Run ``spec`` and return its bag folder ``run_dir / spec.name``.
 
     Parameters
@@ -176,6 +188,9 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
         :class:`Placement` by executable name (``recorder``, ``shaper_node``, ``sim_node``,
         ``command_generator``); default: here, with this process's environment. This process
         must reach all of them over DDS (it watches the graph and the clock).
+    during : callable, optional
+        Called while the run goes with this process's node, the physics time and the motion
+        start [s], e.g. to change a parameter of a node mid-run.
 
     Raises
     ------
@@ -216,8 +231,11 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
     graph = _Graph()
     graph.watch_commands(f'{ns}/cmd_accel_raw')
     try:
-        start('flexlink_tools', 'recorder', {'output_dir': str(bag)}, sim_time)
+        topics = {'topics': spec.record_topics} if spec.record_topics else {}
+        start('flexlink_tools', 'recorder', {'output_dir': str(bag), **topics}, sim_time)
         start('flexlink_shaper', 'shaper_node', spec.shaper, sim_time)
+        for package, exe, params in spec.extra_nodes:
+            start(package, exe, params, sim_time)
         sim = {'publish_clock': True, 'real_time_factor': spec.real_time_factor,
                'input_delay_s': SIM_INPUT_DELAY_S, 'command_timeout_s': COMMAND_TIMEOUT_S,
                'clock_rate_hz': SIM_CLOCK_RATE_HZ, 'lockstep': True,
@@ -229,7 +247,10 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
         connected = graph.spin_until(
             lambda: count(f'{ns}/cmd_accel') >= 2 and count(f'{ns}/shaper_status') >= 1
             and count(f'{ns}/link_state') >= 1
-            and graph.node.count_publishers(f'{ns}/cmd_accel') >= 1, CONNECT_TIMEOUT_S, check)
+            and graph.node.count_publishers(f'{ns}/cmd_accel') >= 1
+            and all(count(f'{ns}/{topic}') >= {'cmd_accel': 2, 'link_state': 1, 'shaper_status': 1}.get(topic, 0) + n
+                    for topic, n in spec.extra_subscribers.items()),
+            CONNECT_TIMEOUT_S, check)
         if not connected:
             msg = f'{ns}: recorder, shaper_node and sim_node did not connect'
             raise PipelineError(msg)
@@ -246,6 +267,8 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
             if start_s is None:
                 return False
             physics_s = graph.clock_s - float(sim['input_delay_s'])
+            if during is not None:
+                during(graph.node, physics_s, start_s)
             if progress is not None:
                 progress(min(1.0, max(0.0, (physics_s - start_s) / spec.record_s)))
             return physics_s >= start_s + spec.record_s
