@@ -81,6 +81,8 @@ def identify(time_s: npt.ArrayLike, values: npt.ArrayLike, n_modes: int, min_qua
     """Return (fit, '') for a trusted fit, else (fit or None, why not)."""
     try:
         fit = fit_window(time_s, values, n_modes)
-    except AnalysisError as err:
+    except (AnalysisError, ValueError, ArithmeticError, np.linalg.LinAlgError) as err:
+        # not only AnalysisError: a numerical failure inside the fit (an overflow that reaches
+        # a least-squares solve as inf) is a window that cannot be identified, not a crash
         return None, f'identification failed: {err}'
     return fit, judge(fit, min_quality, max_frequency_rel_std)

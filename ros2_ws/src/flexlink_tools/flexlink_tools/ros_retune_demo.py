@@ -97,7 +97,7 @@ def spec(name: str, auto_retune: bool, real_time_factor: float) -> RunSpec:
                    'hold_s': HOLD_S, 'moves': MOVES, 'move_period_s': MOVE_PERIOD_S,
                    'rate_hz': RATE_HZ},
         sim={'modal_damping_ratios': [DAMPING_RATIO], 'publish_rate_hz': SIM_RATE_HZ},
-        record_s=one.end_s + WINDOW_S + 2.0, real_time_factor=real_time_factor,
+        record_s=one.end_s + WINDOW_S + 4.0, real_time_factor=real_time_factor,
         extra_nodes=(('flexlink_tools', 'identifier_node', identifier),),
         extra_subscribers={'cmd_accel': 1, 'link_state': 1, 'shaper_status': 1},
         record_topics=TOPICS)

@@ -1,0 +1,216 @@
+"""identifier_node through ROS topics and the parameter service.
+
+In-process: synthetic moves (cmd_accel) and free decays (link_state, or a tip Imu) go to the
+node; a stand-in shaper_node holds the parameters it may set. Bad input of every kind is named
+in the estimate, counted, and retunes nothing. Through real processes (the demo's scenario):
+after a panel goes on the fork, the residual is back within 2x of a shaper tuned on the true
+frequency within 3 moves, and nothing changes while the fork does not.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from flexlink_msgs.msg import LinkState, ModalEstimate, ShaperStatus
+from flexlink_tools import ros_retune_demo as demo
+from flexlink_tools.identifier_node import IdentifierNode
+from geometry_msgs.msg import AccelStamped
+from sensor_msgs.msg import Imu
+
+RATE_HZ = 100.0  # synthetic command and signal rate [Hz]
+FORK_HZ, ZETA = 0.9, 0.03  # the synthetic fork after the change [Hz], [-]
+DESIGN_HZ = 1.46  # the stand-in shaper's design frequency [Hz]
+MOVE_S, PERIOD_S, WINDOW_S = 1.0, 8.0, 5.0  # synthetic moves [s]
+TIMEOUT_S = 60.0  # wall time for the node to answer [s]
+NOISE_M = 1e-5  # sensor noise on the synthetic tip deflection [m]
+DEPTH = 10000  # queues deeper than any synthetic run: nothing is dropped on the way
+
+
+def stamp(t_s: float):
+    """A header stamp of t_s [s]."""
+    from rclpy.time import Time
+    return Time(nanoseconds=round(t_s * 1e9)).to_msg()
+
+
+def decay(since_s: float, fork_hz: float = FORK_HZ) -> float:
+    """Tip deflection of a synthetic fork `since_s` after a move's end [m]."""
+    omega = 2.0 * math.pi * fork_hz
+    return 0.02 * math.exp(-ZETA * omega * since_s) * math.cos(
+        omega * math.sqrt(1.0 - ZETA ** 2) * since_s)
+
+
+class Harness:
+    """The identifier, a stand-in shaper_node, and publishers, on one executor."""
+
+    def __init__(self, ros_node, **params: object) -> None:
+        ctx = ros_node.node.context
+        overrides = {'auto_retune': True, 'window_s': WINDOW_S, 'min_window_s': 3.0,
+                     'queue_depth': DEPTH, **params}
+        self.identifier = IdentifierNode(context=ctx, parameter_overrides=[
+            Parameter(k, value=v) for k, v in overrides.items()])
+        self.shaper = Node('shaper_node', context=ctx)
+        self.shaper.declare_parameter('frequencies_hz', [DESIGN_HZ])
+        self.shaper.declare_parameter('damping_ratios', [0.0])
+        self.ros = ros_node
+        for node in (self.identifier, self.shaper):
+            ros_node.executor.add_node(node)
+        qos = QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        node = ros_node.node
+        self.cmd = node.create_publisher(AccelStamped, 'cmd_accel', qos)
+        self.link = node.create_publisher(LinkState, 'link_state', qos)
+        self.imu = node.create_publisher(Imu, 'tip_imu', qos)
+        self.status = node.create_publisher(ShaperStatus, 'shaper_status', 10)
+        self.estimates: list[ModalEstimate] = []
+        node.create_subscription(ModalEstimate, 'modal_estimate', self.estimates.append, 100)
+        assert ros_node.spin_until(lambda: self.cmd.get_subscription_count() >= 1
+                                   and self.status.get_subscription_count() >= 1
+                                   and self.identifier.count_publishers('modal_estimate') >= 1
+                                   and node.count_publishers('modal_estimate') >= 1, TIMEOUT_S)
+        self.status.publish(ShaperStatus(shaper_type='zv', enabled=True,
+                                         design_frequencies=[DESIGN_HZ], damping_ratios=[0.0],
+                                         vibration_tolerance=0.05))
+        assert ros_node.spin_until(lambda: self.identifier._design is not None, TIMEOUT_S)
+
+    def run(self, moves: int, signal=lambda k, t, y: y, command=lambda t, a: a,
+            imu: bool = False, fork_hz: float = FORK_HZ) -> list[ModalEstimate]:
+        """Publish `moves` moves and their decays; return the estimates of their windows."""
+        per_period, per_move = round(PERIOD_S * RATE_HZ), round(MOVE_S * RATE_HZ)
+        rng = np.random.default_rng(1)
+        for k in range(round((moves * PERIOD_S + WINDOW_S) * RATE_HZ)):
+            t_s, phase = k / RATE_HZ, k % per_period  # integer phase: exact move edges
+            moving = phase < per_move and k < moves * per_period
+            self.cmd.publish(AccelStamped(header=_header(t_s),
+                                          accel=_accel(command(t_s, 1.0 if moving else 0.0))))
+            since = (phase - per_move) / RATE_HZ
+            clean = decay(since, fork_hz) if since >= 0.0 else 0.0
+            y = signal(k, t_s, clean + float(rng.normal(0.0, NOISE_M)))
+            if y is not None and imu:
+                msg = Imu(header=_header(t_s))
+                msg.linear_acceleration.z = y
+                self.imu.publish(msg)
+            elif y is not None:
+                self.link.publish(LinkState(header=_header(t_s), tip_deflection=y))
+            self.ros.executor.spin_once(timeout_sec=0.0)
+        assert self.ros.spin_until(lambda: len(self.estimates) >= moves, TIMEOUT_S), \
+            f'{len(self.estimates)} estimates for {moves} moves'
+        return self.estimates
+
+    def shaper_frequencies(self) -> list[float]:
+        return list(self.shaper.get_parameter('frequencies_hz').value)
+
+    def close(self) -> None:
+        for node in (self.identifier, self.shaper):
+            self.ros.executor.remove_node(node)
+            node.destroy_node()
+
+
+def _header(t_s: float):
+    from std_msgs.msg import Header
+    return Header(stamp=stamp(t_s), frame_id='fork_base')
+
+
+def _accel(a: float):
+    from geometry_msgs.msg import Accel
+    out = Accel()
+    out.linear.x = a
+    return out
+
+
+@pytest.fixture
+def harness(ros_node):
+    made: list[Harness] = []
+
+    def make(**params: object) -> Harness:
+        made.append(Harness(ros_node, **params))
+        return made[-1]
+    yield make
+    for h in made:
+        h.close()
+
+
+@pytest.mark.parametrize('imu', [False, True])
+def test_a_lasting_change_retunes_the_shaper_atomically_once(harness, imu):
+    h = harness(**({'imu_topic': 'tip_imu'} if imu else {}))
+    estimates = h.run(3, imu=imu)
+    assert all(e.accepted for e in estimates), [e.rejection for e in estimates]
+    for e in estimates:
+        assert e.frequencies[0] == pytest.approx(FORK_HZ, rel=1e-3)
+        assert e.damping_ratios[0] == pytest.approx(ZETA, rel=0.05)
+        assert e.window_end.sec + e.window_end.nanosec * 1e-9 - (
+            e.window_start.sec + e.window_start.nanosec * 1e-9) == pytest.approx(WINDOW_S)
+    assert [e.retuned for e in estimates] == [False, True, False]
+    assert h.ros.spin_until(lambda: h.shaper_frequencies()[0] != DESIGN_HZ, TIMEOUT_S)
+    assert h.shaper_frequencies()[0] == pytest.approx(FORK_HZ, rel=1e-3)
+    assert h.shaper.get_parameter('damping_ratios').value[0] == pytest.approx(ZETA, rel=0.05)
+    assert estimates[-1].signal == ('imu.linear_acceleration.z' if imu else 'tip_deflection')
+
+
+def test_no_change_no_retune(harness):
+    h = harness()
+    estimates = h.run(3, fork_hz=DESIGN_HZ * 1.003)  # well inside ZV's 3 % half band
+    assert all(e.accepted and not e.retuned for e in estimates)
+    assert estimates[-1].retunes == 0
+    assert h.shaper_frequencies() == [DESIGN_HZ]
+
+
+BAD = {
+    'nan samples': (lambda k, t, y: math.nan if 3.0 < t % PERIOD_S < 3.05 else y, None,
+                    'non-finite sample'),
+    'gap (dropped messages)': (lambda k, t, y: None if 3.0 < t % PERIOD_S < 3.5 else y, None,
+                               'gap of'),
+    'clipped': (lambda k, t, y: max(min(y, 0.01), -0.01), None, 'clipped signal'),
+    'no free vibration': (lambda k, t, y: 1e-8 * y, None, 'no free vibration'),
+    'pure noise': (lambda k, t, y: 1e-3 * math.sin(1e4 * k * k), None, 'noise'),
+    'nan command': (None, lambda t, a: math.nan if 0.5 < t % PERIOD_S < 0.52 else a,
+                    'non-finite command'),
+}
+
+
+@pytest.mark.parametrize('case', list(BAD))
+def test_bad_input_is_named_counted_and_retunes_nothing(harness, case):
+    signal, command, words = BAD[case]
+    h = harness()
+    estimates = h.run(2, **({'signal': signal} if signal else {}),
+                      **({'command': command} if command else {}))
+    assert len(estimates) == 2
+    for e in estimates:
+        assert not e.accepted and words in e.rejection, e.rejection
+        assert '\n' not in e.rejection and len(e.rejection) < 300
+        assert list(e.frequencies) == [] and math.isfinite(e.peak_to_peak)
+    assert estimates[-1].rejected_windows == estimates[-1].windows == 2
+    if 'nan' in case:
+        assert estimates[-1].bad_samples > 0
+    assert estimates[-1].retunes == 0
+    assert h.shaper_frequencies() == [DESIGN_HZ]
+
+
+def test_invalid_override_stops_the_node(ros_node):
+    from flexlink_tools.errors import ToolConfigError
+    with pytest.raises(ToolConfigError, match='^min_window_s'):
+        IdentifierNode(context=ros_node.node.context, parameter_overrides=[
+            Parameter('window_s', value=2.0), Parameter('min_window_s', value=3.0)])
+
+
+def test_through_the_nodes_the_retune_brings_the_residual_back(tmp_path: Path):
+    result = demo.run(tmp_path, auto_retune=True, real_time_factor=3.0)
+    rows = result.rows
+    assert len(rows) == demo.MOVES
+    before = [r for r in rows if r.payload_kg == 0.0]
+    after = [r for r in rows if r.payload_kg > 0.0]
+    assert len(before) == demo.CHANGE_AFTER_MOVE
+    # the fork does not change: no parameter change, the shaper stays at the bare frequency
+    assert not any(r.retuned for r in before)
+    assert all(r.design_hz == pytest.approx(result.bare_hz) for r in before + after[:1])
+    # the fixed shaper's residual grows on the loaded fork
+    assert after[1].residual_p2p_m > 5.0 * result.reference_p2p_m
+    # back within 2x of a shaper tuned on the true frequency within 3 moves
+    assert min(r.residual_p2p_m for r in after[:3]) <= 2.0 * result.reference_p2p_m
+    assert after[2].design_hz == pytest.approx(result.loaded_hz, rel=0.01)
+    # one retune, no chatter afterwards
+    assert sum(r.retuned for r in rows) == 1
+    assert all(r.design_hz == after[-1].design_hz for r in after[2:])
