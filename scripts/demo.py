@@ -30,6 +30,7 @@ from flexlink_tools.errors import FlexlinkError
 from flexlink_tools.generator_config import GeneratorConfig
 from flexlink_tools.netns import NamespaceError, TwoHosts
 from flexlink_tools.ros_pipeline import RunSpec, run_across_hosts, run_closed_loop
+from flexlink_tools.ros_retune_demo import demo as retune_demo
 from flexlink_tools.simulation import run_pipeline
 from plot import plot_runs
 
@@ -90,6 +91,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--two-hosts', action='store_true',
                         help='also run every case across two network namespaces joined by a '
                              'veth pair: shaper_node on one, the rest on the other (root only)')
+    parser.add_argument('--auto-retune', action='store_true',
+                        help='instead: a panel goes on the fork mid-run and identifier_node '
+                             'retunes shaper_node (flexlink_tools.ros_retune_demo)')
     args = parser.parse_args(argv)
     if not args.real_time_factor > 0.0:
         parser.error(f'--real-time-factor must be > 0, got {args.real_time_factor}')
@@ -97,6 +101,13 @@ def main(argv: list[str] | None = None) -> int:
     if out.exists():
         msg = f'flexlink demo: {out} exists already, not overwriting'
         raise SystemExit(msg)
+    if args.auto_retune:
+        try:
+            return retune_demo(out, args.real_time_factor,
+                               progress_bar('auto-retune run', 1, 1))
+        except FlexlinkError as err:
+            msg = f'flexlink demo --auto-retune: {err}'
+            raise SystemExit(msg) from None
     sim_config = SimConfig()
     model = beam_model_from_config(sim_config)
     base_hz = [float(f) for f in model.base_frequencies_hz]

@@ -7,8 +7,11 @@ after a panel goes on the fork, the residual is back within 2x of a shaper tuned
 frequency within 3 moves, and nothing changes while the fork does not.
 """
 
+import json
 import math
 from pathlib import Path
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -28,6 +31,7 @@ DESIGN_HZ = 1.46  # the stand-in shaper's design frequency [Hz]
 MOVE_S, PERIOD_S, WINDOW_S = 1.0, 8.0, 5.0  # synthetic moves [s]
 TIMEOUT_S = 60.0  # wall time for the node to answer [s]
 NOISE_M = 1e-5  # sensor noise on the synthetic tip deflection [m]
+ROOT = Path(__file__).resolve().parents[1]
 DEPTH = 10000  # queues deeper than any synthetic run: nothing is dropped on the way
 
 
@@ -196,21 +200,28 @@ def test_invalid_override_stops_the_node(ros_node):
             Parameter('window_s', value=2.0), Parameter('min_window_s', value=3.0)])
 
 
-def test_through_the_nodes_the_retune_brings_the_residual_back(tmp_path: Path):
-    result = demo.run(tmp_path, auto_retune=True, real_time_factor=3.0)
-    rows = result.rows
+def test_through_the_nodes_the_retune_brings_the_residual_back(tmp_path: Path, ros_domain):
+    out = tmp_path / 'demo'
+    done = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'demo.py'), '-o', str(out),
+                           '--auto-retune', '--real-time-factor', '3'],
+                          capture_output=True, text=True, timeout=900, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    summary = json.loads((out / 'summary.json').read_text())
+    rows, reference = summary['moves'], summary['reference_p2p_m']
     assert len(rows) == demo.MOVES
-    before = [r for r in rows if r.payload_kg == 0.0]
-    after = [r for r in rows if r.payload_kg > 0.0]
+    before = [r for r in rows if r['payload_kg'] == 0.0]
+    after = [r for r in rows if r['payload_kg'] > 0.0]
     assert len(before) == demo.CHANGE_AFTER_MOVE
     # the fork does not change: no parameter change, the shaper stays at the bare frequency
-    assert not any(r.retuned for r in before)
-    assert all(r.design_hz == pytest.approx(result.bare_hz) for r in before + after[:1])
+    assert not any(r['retuned'] for r in before)
+    assert all(r['design_hz'] == pytest.approx(summary['bare_hz']) for r in before + after[:1])
     # the fixed shaper's residual grows on the loaded fork
-    assert after[1].residual_p2p_m > 5.0 * result.reference_p2p_m
+    assert after[1]['residual_p2p_m'] > 5.0 * reference
     # back within 2x of a shaper tuned on the true frequency within 3 moves
-    assert min(r.residual_p2p_m for r in after[:3]) <= 2.0 * result.reference_p2p_m
-    assert after[2].design_hz == pytest.approx(result.loaded_hz, rel=0.01)
+    assert min(r['residual_p2p_m'] for r in after[:3]) <= 2.0 * reference
+    assert after[2]['design_hz'] == pytest.approx(summary['loaded_hz'], rel=0.01)
     # one retune, no chatter afterwards
-    assert sum(r.retuned for r in rows) == 1
-    assert all(r.design_hz == after[-1].design_hz for r in after[2:])
+    assert sum(r['retuned'] for r in rows) == 1
+    assert all(r['design_hz'] == after[-1]['design_hz'] for r in after[2:])
+    assert all(c['held'] for c in summary['claims'])
+    assert 'residual [mm]' in done.stdout

@@ -18,6 +18,8 @@ pure-core twin (:func:`flexlink_tools.simulation.run_pipeline`) of one move of t
 under a ZV shaper at its true first frequency and damping, cut the same way.
 """
 
+import dataclasses
+import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -33,7 +35,8 @@ from rclpy.parameter_client import AsyncParameterClient
 from flexlink_tools.bag_reader import accel_arrays, link_state_arrays, read_bag
 from flexlink_tools.move_windows import MoveWindows, Window, WindowConfig
 from flexlink_tools.profiles import Profile, ProfileKind
-from flexlink_tools.ros_pipeline import RunSpec, run_closed_loop
+from flexlink_tools.errors import BagError
+from flexlink_tools.ros_pipeline import PipelineError, RunSpec, run_closed_loop
 from flexlink_tools.simulation import run_pipeline
 
 MOVES = 6
@@ -47,6 +50,8 @@ WINDOW_S = 8.0  # free vibration per move, for the identifier and the residual [
 SIM_RATE_HZ = 200.0  # sim_node's step and link_state rate: the identifier keeps up [Hz]
 RATE_HZ = 100.0  # command rate [Hz]
 CHANGE_DELAY_S = 2.0  # the panel goes on this long after the window of its move [s]
+RETURN_FACTOR = 2.0  # back within this factor of the tuned shaper's residual [-]
+RETURN_MOVES = 3  # ... within this many moves after the change [-]
 TOPICS = 'cmd_accel_raw cmd_accel link_state shaper_status modal_estimate'
 
 
@@ -111,7 +116,15 @@ def change_at_s() -> float:
 
 def run(out: Path, auto_retune: bool = True, real_time_factor: float = 3.0,
         progress: Callable[[float], None] | None = None, name: str = 'retune') -> RetuneRun:
-    """Run the scenario into `out`; return the per-move table (raises PipelineError)."""
+    """Run the scenario into `out`; return the per-move table.
+
+    Raises
+    ------
+    PipelineError
+        If the run fails or sim_node refuses the payload.
+    BagError
+        If the bag lacks a topic of the run.
+    """
     state: dict[str, object] = {}
 
     def during(node: Node, physics_s: float, motion_start_s: float) -> None:
@@ -127,7 +140,7 @@ def run(out: Path, auto_retune: bool = True, real_time_factor: float = 3.0,
     result = future.result() if future is not None and future.done() else None  # type: ignore[attr-defined]
     if result is None or not all(r.successful for r in result.results):
         msg = f'{name}: sim_node did not take payload_kg = {PAYLOAD_KG} kg: {result}'
-        raise RuntimeError(msg)
+        raise PipelineError(msg)
     return table(bag, float(state['at_s']))  # type: ignore[arg-type]
 
 
@@ -188,7 +201,7 @@ def _one(series: dict, name: str):  # type: ignore[no-untyped-def]
     found = [s for topic, s in series.items() if topic.rsplit('/', 1)[-1] == name]
     if not found:
         msg = f'the bag has no {name} topic: {sorted(series)}'
-        raise RuntimeError(msg)
+        raise BagError(msg)
     return found[0]
 
 
@@ -207,3 +220,44 @@ def format_table(result: RetuneRun) -> str:
                  f'on it leaves {1e3 * result.reference_p2p_m:.3f} mm (pure-core twin)')
     return '\n'.join(lines)
 
+
+
+def claims(result: RetuneRun) -> list[tuple[str, bool]]:
+    """What the scenario shows, each with whether it held."""
+    before = [r for r in result.rows if r.payload_kg == 0.0]
+    after = [r for r in result.rows if r.payload_kg > 0.0]
+    limit = RETURN_FACTOR * result.reference_p2p_m
+    return [
+        ('no parameter change while the fork does not change',
+         bool(before) and not any(r.retuned for r in before)),
+        ('the fixed shaper leaves more than 5x the tuned residual on the loaded fork',
+         len(after) > 1 and after[1].residual_p2p_m > 5.0 * result.reference_p2p_m),
+        (f'the residual is back within {RETURN_FACTOR:g}x of a shaper tuned on the true '
+         f'frequency within {RETURN_MOVES} moves',
+         any(r.residual_p2p_m <= limit for r in after[:RETURN_MOVES])),
+        ('one retune, no parameter chatter', sum(r.retuned for r in result.rows) == 1),
+    ]
+
+
+def demo(out: Path, real_time_factor: float,
+         progress: Callable[[float], None] | None = None) -> int:
+    """``scripts/flexlink demo --auto-retune``: run, print and write the table; exit status."""
+    print(f'flexlink demo --auto-retune: {MOVES} moves {MOVE_PERIOD_S:g} s apart (trapezoid '
+          f'to {ACCEL_MPS2} m/s^2); a {PAYLOAD_KG} kg panel goes on the fork after move '
+          f'{CHANGE_AFTER_MOVE}; identifier_node retunes shaper_node (ZV)')
+    print(f'  writing to {out}')
+    out.mkdir(parents=True)
+    result = run(out, True, real_time_factor, progress)
+    held = claims(result)
+    text = '\n'.join([format_table(result), '']
+                     + [f'  [{"ok" if ok else "FAILED"}] {claim}' for claim, ok in held])
+    print()
+    print(text)
+    (out / 'summary.txt').write_text(text + '\n')
+    (out / 'summary.json').write_text(json.dumps({
+        'moves': [dataclasses.asdict(r) for r in result.rows],
+        'reference_p2p_m': result.reference_p2p_m, 'bare_hz': result.bare_hz,
+        'loaded_hz': result.loaded_hz, 'bag': str(result.bag),
+        'claims': [{'claim': c, 'held': ok} for c, ok in held]}, indent=2))
+    print(f'\nwrote:\n  {result.bag}\n  {out / "summary.txt"}\n  {out / "summary.json"}')
+    return 0 if all(ok for _, ok in held) else 1
