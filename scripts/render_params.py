@@ -13,7 +13,7 @@ import sys
 from flexlink_shaper import config as shaper_config
 from flexlink_shaper.param_table import markdown_table, ParamSpec, to_yaml
 from flexlink_sim import config as sim_config
-from flexlink_tools import generator_config, recorder_config, replay_config
+from flexlink_tools import generator_config, identifier_config, recorder_config, replay_config
 
 ROOT = Path(__file__).resolve().parent.parent
 SRC = ROOT / 'ros2_ws' / 'src'
@@ -26,6 +26,7 @@ NODES: dict[str, tuple[str, tuple[ParamSpec, ...]]] = {
     'command_generator': ('flexlink_tools', generator_config.PARAMS),
     'recorder': ('flexlink_tools', recorder_config.PARAMS),
     'replay': ('flexlink_tools', replay_config.PARAMS),
+    'identifier_node': ('flexlink_tools', identifier_config.PARAMS),
 }
 
 

@@ -9,20 +9,19 @@ frequency within 3 moves, and nothing changes while the fork does not.
 
 import json
 import math
-from pathlib import Path
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-
 from flexlink_msgs.msg import LinkState, ModalEstimate, ShaperStatus
 from flexlink_tools import ros_retune_demo as demo
 from flexlink_tools.identifier_node import IdentifierNode
 from geometry_msgs.msg import AccelStamped
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
 
 RATE_HZ = 100.0  # synthetic command and signal rate [Hz]
@@ -195,7 +194,7 @@ def test_bad_input_is_named_counted_and_retunes_nothing(harness, case):
 
 def test_invalid_override_stops_the_node(ros_node):
     from flexlink_tools.errors import ToolConfigError
-    with pytest.raises(ToolConfigError, match='^min_window_s'):
+    with pytest.raises(ToolConfigError, match=r'^min_window_s'):
         IdentifierNode(context=ros_node.node.context, parameter_overrides=[
             Parameter('window_s', value=2.0), Parameter('min_window_s', value=3.0)])
 

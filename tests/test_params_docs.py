@@ -9,6 +9,7 @@ import yaml
 from flexlink_shaper.config import PARAMS as SHAPER_PARAMS
 from flexlink_sim.config import PARAMS as SIM_PARAMS
 from flexlink_tools.generator_config import PARAMS as GENERATOR_PARAMS
+from flexlink_tools.identifier_config import PARAMS as IDENTIFIER_PARAMS
 from flexlink_tools.recorder_config import PARAMS as RECORDER_PARAMS
 from flexlink_tools.replay_config import PARAMS as REPLAY_PARAMS
 
@@ -26,7 +27,8 @@ def test_yaml_defaults_equal_the_tables() -> None:
                                  ('shaper_node', 'flexlink_shaper', SHAPER_PARAMS),
                                  ('command_generator', 'flexlink_tools', GENERATOR_PARAMS),
                                  ('recorder', 'flexlink_tools', RECORDER_PARAMS),
-                                 ('replay', 'flexlink_tools', REPLAY_PARAMS)):
+                                 ('replay', 'flexlink_tools', REPLAY_PARAMS),
+                                 ('identifier_node', 'flexlink_tools', IDENTIFIER_PARAMS)):
         path = ROOT / 'ros2_ws' / 'src' / package / 'config' / f'{node}.yaml'
         values = yaml.safe_load(path.read_text())['/**']['ros__parameters']
         # a node with live parameters: its file loads live (ros2 param load), so a read-only

@@ -8,6 +8,10 @@
     ramp_s: 1.0
     # Plateau duration of the trapezoid. [s]
     hold_s: 1.0
+    # How many times the trapezoid repeats. [moves]
+    moves: 1
+    # Start-to-start time of repeated moves (moves > 1). [s]
+    move_period_s: 10.0
     # Publication rate of cmd_accel_raw. [Hz]
     rate_hz: 100.0
     # Time from the first clock reading to the start of the motion. [s]

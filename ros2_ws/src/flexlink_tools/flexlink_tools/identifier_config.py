@@ -81,7 +81,7 @@ def check_field(name: str, value: object) -> object:
     if spec is None:
         msg = f'unknown identifier parameter {name!r}'
         raise ToolConfigError(msg)
-    if type(value) is not type(spec.default):  # noqa: E721  (bool is an int: exact types)
+    if type(value) is not type(spec.default):  # exact types: a bool is an int
         msg = f'{name} must be a {type(spec.default).__name__}, got {value!r}'
         raise ToolConfigError(msg)
     check_bounds([spec], SimpleNamespace(**{name: value}), ToolConfigError)

@@ -11,21 +11,21 @@ of ``shaper_node`` in one ``set_parameters_atomically`` request, never while one
 
 from typing import Any
 
+from flexlink_msgs.msg import LinkState, ModalEstimate, ShaperStatus
+from flexlink_shaper import ros_qos as qos
+from flexlink_shaper.ros_executor import run_node
+from flexlink_shaper.ros_params import LiveParameters, declare_table
+from geometry_msgs.msg import AccelStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.time import Time
-
-from flexlink_msgs.msg import LinkState, ModalEstimate, ShaperStatus
-from flexlink_shaper import ros_qos as qos
-from flexlink_shaper.ros_executor import run_node
-from flexlink_shaper.ros_params import declare_table, LiveParameters
-from flexlink_tools.identifier_config import changed, check_field, IdentifierConfig, PARAMS
-from flexlink_tools.move_windows import MoveWindows, Window
-from flexlink_tools.retune_policy import decide, History, ShaperDesign
-from flexlink_tools.window_fit import identify
-from geometry_msgs.msg import AccelStamped
 from sensor_msgs.msg import Imu
+
+from flexlink_tools.identifier_config import PARAMS, IdentifierConfig, changed, check_field
+from flexlink_tools.move_windows import MoveWindows, Window
+from flexlink_tools.retune_policy import History, ShaperDesign, decide
+from flexlink_tools.window_fit import identify
 
 NS_PER_S = 1_000_000_000
 WARN_THROTTLE_S = 2.0
@@ -124,7 +124,8 @@ class IdentifierNode(Node):
                 f'window {window.start_s:.3f} s to {window.end_s:.3f} s not used '
                 f'({self._counts["rejected"]} so far): {reason}')
         elif fit is not None:
-            msg.frequencies, msg.damping_ratios = list(fit.frequencies_hz), list(fit.damping_ratios)
+            msg.frequencies = list(fit.frequencies_hz)
+            msg.damping_ratios = list(fit.damping_ratios)
             msg.frequency_std, msg.damping_ratio_std = (list(fit.frequency_std_hz),
                                                         list(fit.damping_std))
             msg.moves_used, msg.retuned = self._consider(fit.frequencies_hz, fit.damping_ratios)
@@ -169,4 +170,5 @@ class IdentifierNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
+    """Run identifier_node (``ros2 run flexlink_tools identifier_node``)."""
     run_node(IdentifierNode, 'identifier_node', args)

@@ -159,7 +159,7 @@ class MoveWindows:
             self._move_faults.append(reason)
 
     def _cut(self, move_start_s: float) -> list[Window]:
-        """A move starts: windows still open end there; too short ones close now."""
+        """End the open windows where a move starts; close the ones left too short."""
         closed = []
         for w in list(self._open):
             if move_start_s >= w.end_s:

@@ -149,9 +149,8 @@ def deviations(design: ShaperDesign, paired: tuple[tuple[float, float] | None, .
                tolerance: float) -> tuple[float, ...]:
     """Return per design mode the deviation d of its estimate (module docstring), NaN if none."""
     out = []
-    for (f_d, (below, above)), est in zip(zip(design.frequencies_hz,
-                                              half_bands_hz(design, tolerance)), paired,
-                                          strict=True):
+    bands = half_bands_hz(design, tolerance)
+    for f_d, (below, above), est in zip(design.frequencies_hz, bands, paired, strict=True):
         if est is None:
             out.append(math.nan)
             continue
@@ -189,14 +188,14 @@ def decide(history: History, design: ShaperDesign, frequencies_hz: tuple[float, 
     if not outside:
         return replace(keep, reason=f'inside the dead band (deviation {_fmt(d)} of the half '
                      'band)'), ()
-    history = _agreeing(history, paired, design, config) + (paired,)
+    history = (*_agreeing(history, paired, design, config), paired)
     if len(history) < config.consistent_moves:
         return replace(keep, moves_used=len(history),
                      reason=f'deviation {_fmt(d)} of the half band: {len(history)} of '
                      f'{config.consistent_moves} moves'), history
     freqs, dampings = [], []
     for j, f_d in enumerate(design.frequencies_hz):
-        seen = [h[j] for h in history if h[j] is not None]
+        seen = [p for p in (h[j] for h in history) if p is not None]
         if not seen:
             freqs.append(f_d)
             dampings.append(keep.damping_ratios[j])

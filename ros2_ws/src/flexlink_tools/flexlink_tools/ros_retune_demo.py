@@ -33,9 +33,9 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
 from flexlink_tools.bag_reader import accel_arrays, link_state_arrays, read_bag
+from flexlink_tools.errors import BagError
 from flexlink_tools.move_windows import MoveWindows, Window, WindowConfig
 from flexlink_tools.profiles import Profile, ProfileKind
-from flexlink_tools.errors import BagError
 from flexlink_tools.ros_pipeline import PipelineError, RunSpec, run_closed_loop
 from flexlink_tools.simulation import run_pipeline
 
@@ -81,18 +81,18 @@ class RetuneRun:
 
 
 def profile() -> Profile:
-    """The repeated trapezoid of the run."""
+    """Return the repeated trapezoid of the run."""
     return Profile(ProfileKind.TRAPEZOID, ACCEL_MPS2, RAMP_S, HOLD_S, MOVES, MOVE_PERIOD_S)
 
 
 def sim_config(payload_kg: float = 0.0) -> SimConfig:
-    """The demo's fork: the paper's, damped at `DAMPING_RATIO`."""
+    """Return the demo's fork: the paper's, damped at `DAMPING_RATIO`."""
     return SimConfig(payload_kg=payload_kg, modal_damping_ratios=(DAMPING_RATIO,),
                      publish_rate_hz=SIM_RATE_HZ)
 
 
 def spec(name: str, auto_retune: bool, real_time_factor: float) -> RunSpec:
-    """The run's RunSpec."""
+    """Return the run's RunSpec."""
     bare_hz = float(beam_model_from_config(sim_config()).base_frequencies_hz[0])
     one = profile()
     identifier = {'auto_retune': auto_retune, 'window_s': WINDOW_S, 'queue_depth': 10000}
@@ -146,7 +146,7 @@ def run(out: Path, auto_retune: bool = True, real_time_factor: float = 3.0,
 
 def cut(command_t: np.ndarray, command: np.ndarray, sample_t: np.ndarray,
         samples: np.ndarray) -> list[Window]:
-    """The free-vibration windows of recorded streams, as the identifier cuts them."""
+    """Cut the free-vibration windows of recorded streams as the identifier does."""
     cutter = MoveWindows(WindowConfig(window_s=WINDOW_S, min_window_s=WINDOW_S / 2))
     windows = []
     for t_s, a in zip(command_t, command, strict=True):
@@ -157,7 +157,7 @@ def cut(command_t: np.ndarray, command: np.ndarray, sample_t: np.ndarray,
 
 
 def reference_p2p_m() -> tuple[float, float]:
-    """The loaded fork's first frequency [Hz] and the twin's residual with ZV tuned on it [m]."""
+    """Return the loaded fork's first frequency [Hz] and the tuned twin's residual [m]."""
     model = beam_model_from_config(sim_config(PAYLOAD_KG))
     loaded_hz = float(model.base_frequencies_hz[0])
     shaper = design_multimode('zv', (loaded_hz,), (DAMPING_RATIO,), 0.05)
@@ -197,7 +197,7 @@ def table(bag: Path, change_s: float) -> RetuneRun:
 
 
 def _one(series: dict, name: str):  # type: ignore[no-untyped-def]
-    """The recorded topic whose base name is `name`."""
+    """Return the recorded topic whose base name is `name`."""
     found = [s for topic, s in series.items() if topic.rsplit('/', 1)[-1] == name]
     if not found:
         msg = f'the bag has no {name} topic: {sorted(series)}'
@@ -206,7 +206,7 @@ def _one(series: dict, name: str):  # type: ignore[no-untyped-def]
 
 
 def format_table(result: RetuneRun) -> str:
-    """The per-move table, as the demo prints it."""
+    """Return the per-move table, as the demo prints it."""
     lines = [f'{"move":>4}{"payload [kg]":>14}{"shaper at [Hz]":>16}{"residual [mm]":>15}'
              f'{"vs tuned":>10}{"estimate [Hz]":>15}  note']
     for r in result.rows:
@@ -223,7 +223,7 @@ def format_table(result: RetuneRun) -> str:
 
 
 def claims(result: RetuneRun) -> list[tuple[str, bool]]:
-    """What the scenario shows, each with whether it held."""
+    """Return what the scenario shows, each with whether it held."""
     before = [r for r in result.rows if r.payload_kg == 0.0]
     after = [r for r in result.rows if r.payload_kg > 0.0]
     limit = RETURN_FACTOR * result.reference_p2p_m

@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-
 from flexlink_tools.move_windows import MoveWindows, WindowConfig
 from flexlink_tools.window_fit import identify
 

@@ -2,7 +2,6 @@ import math
 
 import numpy as np
 import pytest
-
 from flexlink_tools.errors import ToolConfigError
 from flexlink_tools.generator_config import GeneratorConfig
 from flexlink_tools.profiles import Profile, ProfileKind
@@ -50,3 +49,31 @@ def test_generator_default_is_the_papers_fig7_ramp() -> None:
     p = GeneratorConfig().make_profile()
     assert p.kind is ProfileKind.RAMP_HOLD
     assert p.accel_mps2 == pytest.approx(1.078 * 9.81, rel=1e-3)
+
+
+def test_repeated_trapezoid_repeats_each_move_from_rest() -> None:
+    one = Profile(ProfileKind.TRAPEZOID, 2.0, ramp_s=0.5, hold_s=1.0)
+    many = Profile(ProfileKind.TRAPEZOID, 2.0, ramp_s=0.5, hold_s=1.0, moves=3,
+                   move_period_s=5.0)
+    t = np.linspace(0.0, 4.99, 300)  # within one period
+    for k in range(3):
+        np.testing.assert_allclose(many.accel_at(t + 5.0 * k), one.accel_at(t))
+    assert many.accel_at([-0.5]).tolist() == [0.0]
+    assert many.end_s == pytest.approx(12.0)
+    assert many.accel_at([13.0, 100.0]).tolist() == [0.0, 0.0]
+    assert GeneratorConfig(profile='trapezoid', moves=3, move_period_s=5.0,
+                           ramp_s=0.5).make_profile() == Profile(
+        ProfileKind.TRAPEZOID, GeneratorConfig().accel_mps2, 0.5, 1.0, 3, 5.0)
+
+
+@pytest.mark.parametrize(('kwargs', 'field'), [
+    ({'kind': ProfileKind.RAMP_HOLD, 'moves': 2, 'move_period_s': 5.0}, 'moves'),
+    ({'kind': ProfileKind.TRAPEZOID, 'moves': 0}, 'moves'),
+    ({'kind': ProfileKind.TRAPEZOID, 'moves': 2, 'move_period_s': 2.0}, 'move_period_s'),
+])
+def test_bad_repeats(kwargs: dict, field: str) -> None:
+    with pytest.raises(ToolConfigError, match=f'^{field}'):
+        Profile(accel_mps2=1.0, **kwargs)
+    if kwargs['kind'] is ProfileKind.RAMP_HOLD:
+        with pytest.raises(ToolConfigError, match=r'^moves'):
+            GeneratorConfig(moves=2)

@@ -2,9 +2,13 @@
 
 import numpy as np
 import pytest
-
-from flexlink_tools.retune_policy import decide, half_bands_hz, pair_modes, PolicyConfig
-from flexlink_tools.retune_policy import ShaperDesign
+from flexlink_tools.retune_policy import (
+    PolicyConfig,
+    ShaperDesign,
+    decide,
+    half_bands_hz,
+    pair_modes,
+)
 
 ZV = ShaperDesign('zv', (1.46,), (0.0,), 0.05)
 CONFIG = PolicyConfig(band_fraction=0.5, consistent_moves=2)
