@@ -36,3 +36,5 @@
     max_damping_ratio: 0.3
     # Subscription queue depth of the signal and command topics. [messages]
     # queue_depth: 1000  (read-only: set at start-up)
+    # rclpy executor that spins the node.
+    # executor: 'events'  (read-only: set at start-up)

@@ -5,6 +5,7 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any
 
+from flexlink_shaper.config import EXECUTORS
 from flexlink_shaper.param_table import ParamSpec, check_bounds, field_defaults
 
 from flexlink_tools.errors import ToolConfigError
@@ -43,10 +44,14 @@ class IdentifierConfig:
     band_tolerance: float = 0.05  # the customary 5 % (Singer & Seering 1990)
     max_damping_ratio: float = 0.3
     queue_depth: int = 1000  # 2 s of a 500 Hz link_state: a slow callback loses nothing
+    executor: str = 'events'  # less dispatch overhead per message than single_threaded
 
     def __post_init__(self) -> None:
         if self.imu_axis not in IMU_AXES:
             msg = f'imu_axis must be one of {IMU_AXES}, got {self.imu_axis!r}'
+            raise ToolConfigError(msg)
+        if self.executor not in EXECUTORS:
+            msg = f'executor must be one of {EXECUTORS}, got {self.executor!r}'
             raise ToolConfigError(msg)
         if not self.shaper_node.strip():
             msg = 'shaper_node must name the shaper node to retune, got an empty name'
@@ -141,4 +146,6 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('queue_depth', _DEFAULTS['queue_depth'],
               'Subscription queue depth of the signal and command topics.', 'messages', 1,
               100000, read_only=True),
+    ParamSpec('executor', _DEFAULTS['executor'], 'rclpy executor that spins the node.',
+              read_only=True, constraints='one of ' + ', '.join(EXECUTORS)),
 )

@@ -42,6 +42,7 @@ class IdentifierNode(Node):
         """Build the node; ``kwargs`` are rclpy Node's (``namespace``, ``context``, ...)."""
         super().__init__('identifier_node', **kwargs)
         config = IdentifierConfig(**declare_table(self, PARAMS))  # invalid: no start
+        self.executor_name = config.executor  # run_node spins the node with it
         self._windows = MoveWindows(config.window)
         self._design: ShaperDesign | None = None
         self._history: History = ()

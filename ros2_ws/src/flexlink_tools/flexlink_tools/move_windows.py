@@ -14,6 +14,7 @@ clipped samples, too little vibration, too short a rest. Nothing is identified f
 window; the caller reports the reason.
 """
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -141,8 +142,8 @@ class MoveWindows:
         windows = [self._close(w) for w in done]
         keep_from = min([w.start_s for w in self._open],
                         default=stamp_s - self.config.window_s)
-        cut = int(np.searchsorted(self._t, keep_from))
-        if cut:
+        if self._t[0] < keep_from - self.config.window_s:  # trim in blocks, not per sample
+            cut = bisect.bisect_left(self._t, keep_from)
             del self._t[:cut], self._y[:cut]
         return windows
 
