@@ -224,3 +224,10 @@ def test_through_the_nodes_the_retune_brings_the_residual_back(tmp_path: Path, r
     assert all(r['design_hz'] == after[-1]['design_hz'] for r in after[2:])
     assert all(c['held'] for c in summary['claims'])
     assert 'residual [mm]' in done.stdout
+
+
+def test_without_a_shaper_node_the_retune_is_skipped_and_the_node_goes_on(harness):
+    h = harness(shaper_node='no_such_shaper')
+    estimates = h.run(3)
+    assert all(e.accepted and not e.retuned for e in estimates)
+    assert estimates[-1].retunes == 0 and estimates[-1].moves_used == 1

@@ -22,7 +22,7 @@ float64 quality                         # 1 - misfit variance / signal variance 
 float64 peak_to_peak                    # max - min of the window's samples [m or m/s^2]
 
 uint32 moves_used                       # consistent accepted windows behind the retune policy now [-]
-bool retuned                            # true: this estimate set the shaper's parameters
+bool retuned                            # true: this estimate sent the shaper its new parameters
 uint64 windows                          # windows closed since start [-]
 uint64 rejected_windows                 # of windows: not accepted [-]
 uint64 bad_samples                      # samples/commands dropped (non-finite, stamps backwards) [-]

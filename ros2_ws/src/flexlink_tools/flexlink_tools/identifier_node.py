@@ -147,6 +147,10 @@ class IdentifierNode(Node):
         self.get_logger().info(f'estimate {freqs} Hz, zeta {dampings}: {decision.reason}')
         if not (decision.retune and self.config.auto_retune) or self._pending:
             return decision.moves_used, False
+        if not self._client.services_are_ready():
+            self.get_logger().warning(f'retune skipped: the parameter services of '
+                                      f'{self.config.shaper_node} are not available')
+            return decision.moves_used, False
         new = ShaperDesign(self._design.shaper_type, decision.frequencies_hz,
                            decision.damping_ratios, self._design.vibration_tolerance)
         self._pending = True
