@@ -12,7 +12,7 @@ spliced on it). A trajectory that arrives while the previous shaped one still ru
 it as the controller would, continuously; the output then starts at the arrival time.
 
 The shaper design parameters are shaper_node's (:mod:`flexlink_shaper.trajectory_config`) and
-change live (:class:`flexlink_shaper.ros_params.LiveParameters`); a change applies to the next
+change live (:class:`flexlink_common.ros_params.LiveParameters`); a change applies to the next
 trajectory that starts at rest.
 
 Bad input is refused whole: an empty trajectory, lengths that do not match ``joint_names``, a

@@ -5,8 +5,8 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any
 
-from flexlink_shaper.config import EXECUTORS
-from flexlink_shaper.param_table import ParamSpec, check_bounds, field_defaults
+from flexlink_common.executor_names import EXECUTORS
+from flexlink_common.param_table import ParamSpec, check_bounds, field_defaults
 
 from flexlink_tools.errors import ToolConfigError
 from flexlink_tools.move_windows import WindowConfig

@@ -11,10 +11,10 @@ of ``shaper_node`` in one ``set_parameters_atomically`` request, never while one
 
 from typing import Any
 
+from flexlink_common import ros_qos as qos
+from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_params import LiveParameters, declare_table
 from flexlink_msgs.msg import LinkState, ModalEstimate, ShaperStatus
-from flexlink_shaper import ros_qos as qos
-from flexlink_shaper.ros_executor import run_node
-from flexlink_shaper.ros_params import LiveParameters, declare_table
 from geometry_msgs.msg import AccelStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
