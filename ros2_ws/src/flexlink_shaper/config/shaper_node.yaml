@@ -25,7 +25,7 @@
     # Larger sample gaps are steps, smaller ones ramps. [s]
     max_interp_gap_s: 0.05
     # Queue depth of the command topics (a change re-creates them). [messages]
-    qos_depth: 100
+    qos_depth: 1000
     # Rate of the shaper_status messages. [Hz]
     status_rate_hz: 1.0
     # Commands stamped further than this from the node's clock, ahead or behind, are dropped (another time base, or a fault); 0: no check. [s]
@@ -35,4 +35,4 @@
     # After this many consecutive commands stamped before the last accepted one, the stream has a new time base (a controller restart): the node continues on it, bumplessly; 0: never. [messages]
     time_base_reset_count: 10
     # rclpy executor that spins the node (see scripts/bench_shaper.py).
-    # executor: 'single_threaded'  (read-only: set at start-up)
+    # executor: 'events'  (read-only: set at start-up)

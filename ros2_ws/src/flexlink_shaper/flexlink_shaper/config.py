@@ -110,7 +110,9 @@ class ShaperConfig:
     max_delay_s: float = 5.0
     output_rate_hz: float = 100.0
     max_interp_gap_s: float = 0.05  # 5 periods of a 100 Hz command stream
-    qos_depth: int = 100  # 0.1 s of a 1 kHz stream: a scheduling hiccup loses nothing
+    # 0.25 s of a 4 kHz stream, 1 s at 1 kHz: a 100 ms scheduling hiccup at 4 kHz (400
+    # messages) fills 40 %, so a second hiccup before the backlog is worked off loses nothing
+    qos_depth: int = 1000
     status_rate_hz: float = 1.0
     # a command path delays by milliseconds; a stamp a second off is on another time base
     # (wall time into sim time, a controller's own epoch) or a fault
@@ -119,7 +121,8 @@ class ShaperConfig:
     max_abs_command: float = 1e6
     # 10 ms of a 1 kHz stream, 0.1 s at 100 Hz: longer than a reordering, short for a restart
     time_base_reset_count: int = 10
-    executor: str = 'single_threaded'
+    # the fastest correct one: scripts/bench_shaper.py measures it against a relay
+    executor: str = 'events'
 
     def __post_init__(self) -> None:
         """Normalise and check every field on its own, then their combination and design."""
@@ -134,7 +137,11 @@ class ShaperConfig:
                    f'entries with schedule true (one column per shaped mode), got '
                    f'{len(self.schedule_frequencies_hz)}')
             raise ShaperConfigError(msg)
-        shaper = _design(self)
+        shaper = _design(self.shaper_type, design_frequencies_hz(self), self.damping_ratios,
+                         self.vibration_tolerance)
+        # the design goes with the configuration: a live change is designed once, when it is
+        # validated, and the shaper put in force is that design (`build_shaper`)
+        object.__setattr__(self, '_design', shaper)
         # on the schedule, the clock runs slowest (the shaper lasts longest) where mode 1 is
         # lowest, at the table's highest acceleration
         stretch = (table.reference_frequencies_hz[0] / table.lowest_first_frequency_hz
@@ -146,6 +153,12 @@ class ShaperConfig:
                    f'{self.shaper_type!r} {where} lasts {shaper.duration_s * stretch:.4g} s, '
                    f'got max_delay_s={self.max_delay_s!r} [s]')
             raise ShaperConfigError(msg)
+
+
+    @property
+    def design(self) -> Shaper:
+        """The multi-mode design of this configuration, enabled or not, made by validation."""
+        return cast(Shaper, self.__dict__['_design'])
 
 
 _BOOLS = ('enabled', 'schedule', 'schedule_velocity_trim')
@@ -214,10 +227,16 @@ def design_frequencies_hz(config: ShaperConfig) -> tuple[float, ...]:
     return tuple(float(f) for f in table.reference_frequencies_hz)
 
 
-def _design(config: ShaperConfig) -> Shaper:
-    """Return the multi-mode design of `config`, enabled or not (cached in the core)."""
-    return design_multimode(config.shaper_type, design_frequencies_hz(config),
-                            config.damping_ratios, config.vibration_tolerance)
+#: Designs kept [-]: a storm of live changes cycling through a few configurations (or a
+#: schedule switched on and off) designs each once; a design is a few hundred bytes.
+DESIGN_CACHE_SIZE = 256
+
+
+@lru_cache(maxsize=DESIGN_CACHE_SIZE)
+def _design(shaper_type: str, frequencies_hz: tuple[float, ...],
+            damping_ratios: tuple[float, ...], vibration_tolerance: float) -> Shaper:
+    """Return the multi-mode design of validated values (cached: a live change may repeat)."""
+    return design_multimode(shaper_type, frequencies_hz, damping_ratios, vibration_tolerance)
 
 
 def build_schedule(config: ShaperConfig) -> FrequencySchedule | None:
@@ -234,6 +253,10 @@ def build_schedule(config: ShaperConfig) -> FrequencySchedule | None:
     if not (config.schedule and config.enabled and config.shaper_type != ShaperType.NONE.value):
         return None
     return _schedule_of(config.schedule_accelerations_mps2, config.schedule_frequencies_hz)
+
+
+#: The bypass, one object: `FilterState.change_shaper` skips a change to the shaper in force.
+_IDENTITY = Shaper.identity()
 
 
 def build_shaper(config: ShaperConfig) -> Shaper:
@@ -260,7 +283,7 @@ def build_shaper(config: ShaperConfig) -> Shaper:
     ShaperConfigError
         Never for a validated `config`.
     """
-    return _design(config) if config.enabled else Shaper.identity()
+    return config.design if config.enabled else _IDENTITY
 
 
 def config_from_params(params: Mapping[str, object]) -> ShaperConfig:

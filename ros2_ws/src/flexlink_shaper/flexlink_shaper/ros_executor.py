@@ -1,8 +1,11 @@
 """The executors a flexlink node can spin with, by their ``executor`` parameter name.
 
 ``rclpy.experimental.EventsExecutor`` dispatches with less Python overhead than the default
-``SingleThreadedExecutor`` (on a 2-core machine it kept up with about 7 k msg/s where the
-default dropped above about 3 k); scripts/bench_shaper.py measures both on shaper_node.
+``SingleThreadedExecutor``: it waits in C++ and, when a subscription's new-message event fires,
+takes every message the event counts in one wakeup (in rclpy 7.1.6), where the default
+rebuilds a wait set in Python for each one. On a 2-core machine it kept up with about 7 k msg/s
+where the default dropped above about 3 k; shaper_node and the recorder spin with it by
+default, and scripts/bench_shaper.py measures shaper_node against an events relay.
 """
 
 from collections.abc import Callable

@@ -17,8 +17,13 @@ sim_node, lets a command supersede the queued ones stamped at or after it.
 Parameters (:data:`flexlink_shaper.config.PARAMS`) change live, with the semantics of the stock
 tools (:class:`flexlink_shaper.ros_params.LiveParameters`): a ``ros2 param load`` request is
 validated as a whole and committed once, an atomic request as a whole, a ``ros2 param set``
-alone; a refusal names the parameter and the old shaper stays. A new shaper goes in with the
-filter's bumpless handover; during silence the handover, and the tail it makes, start at the
+alone; a refusal names the parameter and the old shaper stays. A change is designed once,
+when it is validated (the configuration carries its design). A new shaper goes in with the
+filter's bumpless handover, at most once per ``CHANGE_SPACING_S`` and per duration of the
+shapers of the last change (every handover keeps the old impulses in play for a shaper
+duration, so a storm of changes would otherwise starve the command path): a change within
+that time of the last one goes in when it has passed, and only the newest of such changes
+does; ``shaper_status`` describes the shaper in force, the parameters the newest values. During silence the handover, and the tail it makes, start at the
 node's current time, so no command is ever stamped before the change. With ``schedule`` the
 shaper runs on the fork's phase clock (:mod:`flexlink_shaper.scheduled`), advanced by every
 output; commands outside the schedule's table are warned about (throttled).
@@ -56,6 +61,14 @@ NS_PER_S = 1_000_000_000
 N_CHANNELS = 6  # linear x, y, z and angular x, y, z of geometry_msgs/Accel
 _COMPONENTS = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
 WARN_THROTTLE_S = 2.0
+#: Shortest spacing of the shaper changes put in force [s]; a change also waits until the
+#: shapers of the last one have lasted their duration. Each change keeps the old shaper's
+#: impulses (or, for a schedule switched, the old filter) in play for a shaper duration
+#: (1.03 s for the default EI2 at 1.46 Hz), so an output costs more the more changes came
+#: within that duration: 38 us per sample without changes, 155 us with one every 0.25 s,
+#: 294 us with one every 0.1 s, 10 ms (ten periods of a 1 kHz stream) with one every 10 ms
+#: (docs/design/shaper_performance.md). Waiting for the duration keeps about two in play.
+CHANGE_SPACING_S = 0.25
 #: Latest stamp a message can carry: builtin_interfaces/Time.sec is an int32 [ns]
 MAX_STAMP_NS = (2**31 - 1) * NS_PER_S
 
@@ -71,6 +84,7 @@ class ShaperNode(Node):
         """Build the node; ``kwargs`` are rclpy Node's (``namespace``, ``context``, ...)."""
         super().__init__('shaper_node', **kwargs)
         self._config = config_from_params(declare_table(self, PARAMS))  # invalid: no start
+        self._shaping = self._config  # the configuration whose shaper is in force
         self._filter = ShapingStream(build_shaper(self._config), N_CHANNELS,
                                      schedule=build_schedule(self._config),
                                      max_interp_gap_s=self._config.max_interp_gap_s,
@@ -83,22 +97,32 @@ class ShaperNode(Node):
         self._offset_ns = 0
         self._last_rejection = ''
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._now = self.get_clock().now  # the node's clock (use_sim_time swaps its source)
         # The filter runs on seconds since this origin: float64 seconds since 1970 resolve only
         # 0.2 us, since the node's start a nanosecond for years.
-        self._origin_ns = self.get_clock().now().nanoseconds // NS_PER_S * NS_PER_S
+        self._origin_ns = self._now().nanoseconds // NS_PER_S * NS_PER_S
         self._frame_id = ''
         self._input_ns: int | None = None  # newest input, stream time [ns]
         self._input_clock_ns = 0  # clock time when it arrived
         self._output_ns = 0  # stream time of the last output: the tail continues after it
+        self._change_due_ns = 0  # steady time from which the next change may go in [ns]
+        self._limits()
         self._status_pub = self.create_publisher(ShaperStatus, 'shaper_status',
                                                  qos.command_qos())
         self._out = AccelStamped()
         self._pub = self._sub = self._tail_timer = self._status_timer = None
         self._open_topics()
         self._start_timers()
+        self._change_timer = self.create_timer(CHANGE_SPACING_S / 5.0, self._on_change_due,
+                                               clock=self._steady)
         self._params = LiveParameters(self, PARAMS, self._config, _changed, check_field,
                                       self._commit, on_refusal=self._note_refusal)
         self._publish_status()
+
+    def _limits(self) -> None:
+        """Hoist what every command checks out of the callback: tolerance [ns] and bound."""
+        self._tolerance_ns = round(self._config.stamp_tolerance_s * NS_PER_S)
+        self._max_abs = self._config.max_abs_command
 
     @property
     def executor_name(self) -> str:
@@ -130,33 +154,23 @@ class ShaperNode(Node):
 
     # ------------------------------------------------------------------ commands
     def _on_command(self, msg: AccelStamped) -> None:
-        now_ns = self.get_clock().now().nanoseconds
-        if now_ns == 0:
-            self._reject('dropped command: the node clock reads 0 (use_sim_time is true and no '
-                         '/clock has arrived), so no command can be timed: start the /clock '
-                         'publisher, or run the node with use_sim_time:=false')
-            return
-        stamp_ns = _to_ns(msg.header.stamp)
-        if stamp_ns == 0:
-            stamp_ns = now_ns
-            self.get_logger().warning(
-                'command with an unset (zero) stamp: using its arrival time; stamp commands '
-                'with the clock of the node that computes them (header.stamp = '
-                'get_clock().now()) so that they are shaped at the time they are meant for',
-                throttle_duration_sec=WARN_THROTTLE_S)
-        tolerance_ns = round(self._config.stamp_tolerance_s * NS_PER_S)
-        if tolerance_ns and abs(stamp_ns - now_ns) > tolerance_ns:
-            self._far_stamped += 1
-            self._reject(f'dropped command: stamp {stamp_ns / NS_PER_S:.6f} s is '
-                         f'{(stamp_ns - now_ns) / NS_PER_S:+.3f} s from the node clock '
-                         f'{now_ns / NS_PER_S:.6f} s, beyond stamp_tolerance_s = '
-                         f'{self._config.stamp_tolerance_s} s: is it on another time base '
-                         '(wall time vs. use_sim_time)?')
-            return
+        # Every input runs this, up to thousands per second: attribute look-ups are hoisted
+        # (_limits) and the checks inlined; the sample tuple is what the filter takes.
+        now_ns = self._now().nanoseconds
+        stamp = msg.header.stamp
+        stamp_ns = stamp.sec * NS_PER_S + stamp.nanosec
+        if now_ns == 0 or stamp_ns == 0 or (self._tolerance_ns
+                                            and abs(stamp_ns - now_ns) > self._tolerance_ns):
+            stamp_ns = self._odd_stamp(stamp_ns, now_ns)
+            if stamp_ns is None:
+                return
         a = msg.accel
-        sample = (a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z)
-        limit = self._config.max_abs_command
-        if not all(abs(v) <= limit for v in sample):  # NaN fails too
+        lin, ang = a.linear, a.angular
+        sample = (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+        limit = self._max_abs
+        if not (abs(sample[0]) <= limit and abs(sample[1]) <= limit  # NaN fails too
+                and abs(sample[2]) <= limit and abs(sample[3]) <= limit
+                and abs(sample[4]) <= limit and abs(sample[5]) <= limit):
             bad = next(i for i, v in enumerate(sample) if not abs(v) <= limit)
             self._reject(f'dropped command: {_COMPONENTS[bad]} = {sample[bad]!r} is not finite '
                          f'or beyond max_abs_command = {limit!r}')
@@ -167,7 +181,7 @@ class ShaperNode(Node):
                 return
             stream_ns = stamp_ns + self._offset_ns  # on the new time base
         try:
-            self._filter.push(self._seconds(stream_ns), sample)
+            self._filter.push((stream_ns - self._origin_ns) / NS_PER_S, sample)
         except FlexlinkError as err:
             self._reject(f'dropped command: {err}')
             return
@@ -176,6 +190,34 @@ class ShaperNode(Node):
         self._frame_id = msg.header.frame_id
         self._input_ns, self._input_clock_ns = stream_ns, now_ns
         self._publish(stream_ns)
+
+    def _odd_stamp(self, stamp_ns: int, now_ns: int) -> int | None:
+        """The stamp to shape a command at whose stamp or clock is odd, or None: dropped.
+
+        A clock at zero (no /clock yet) times nothing; an unset stamp is the arrival time;
+        a stamp beyond ``stamp_tolerance_s`` from the clock is on another time base.
+        """
+        if now_ns == 0:
+            self._reject('dropped command: the node clock reads 0 (use_sim_time is true and no '
+                         '/clock has arrived), so no command can be timed: start the /clock '
+                         'publisher, or run the node with use_sim_time:=false')
+            return None
+        if stamp_ns == 0:
+            stamp_ns = now_ns
+            self.get_logger().warning(
+                'command with an unset (zero) stamp: using its arrival time; stamp commands '
+                'with the clock of the node that computes them (header.stamp = '
+                'get_clock().now()) so that they are shaped at the time they are meant for',
+                throttle_duration_sec=WARN_THROTTLE_S)
+        if self._tolerance_ns and abs(stamp_ns - now_ns) > self._tolerance_ns:
+            self._far_stamped += 1
+            self._reject(f'dropped command: stamp {stamp_ns / NS_PER_S:.6f} s is '
+                         f'{(stamp_ns - now_ns) / NS_PER_S:+.3f} s from the node clock '
+                         f'{now_ns / NS_PER_S:.6f} s, beyond stamp_tolerance_s = '
+                         f'{self._config.stamp_tolerance_s} s: is it on another time base '
+                         '(wall time vs. use_sim_time)?')
+            return None
+        return stamp_ns
 
     def _on_lost(self, total: int) -> None:
         self._lost = self._lost_before + total
@@ -223,7 +265,7 @@ class ShaperNode(Node):
         """
         if self._input_ns is None:
             return None
-        silent_ns = self.get_clock().now().nanoseconds - self._input_clock_ns
+        silent_ns = self._now().nanoseconds - self._input_clock_ns
         if silent_ns < self._config.max_interp_gap_s * NS_PER_S:
             return None
         return self._input_ns + silent_ns
@@ -241,7 +283,7 @@ class ShaperNode(Node):
             next_ns += period_ns
 
     def _publish(self, stream_ns: int) -> None:
-        y = self._filter.output(self._seconds(stream_ns))  # on a schedule: advances its clock
+        y = self._filter.output((stream_ns - self._origin_ns) / NS_PER_S)  # on a schedule: advances its clock
         if self._filter.n_clamped > self._clamped:
             self._clamped = self._filter.n_clamped
             self.get_logger().warning(
@@ -268,8 +310,36 @@ class ShaperNode(Node):
         self._publish_status()
 
     def _commit(self, old: ShaperConfig, new: ShaperConfig) -> None:
-        """Put a validated configuration in force (the post-set step of `LiveParameters`)."""
+        """Put a validated configuration in force (the post-set step of `LiveParameters`).
+
+        Limits, topics and timers change at once; a new shaper or schedule too, unless the
+        last one went in less than ``CHANGE_SPACING_S`` or its shapers' duration ago: then the
+        newest configuration goes in when that has passed (`_on_change_due`), the ones between
+        never.
+        """
         self._config = new
+        self._limits()
+        self._filter.max_interp_gap_s = new.max_interp_gap_s
+        self._filter.velocity_trim = new.schedule_velocity_trim
+        if old.qos_depth != new.qos_depth:
+            self._open_topics()
+        if (old.output_rate_hz, old.status_rate_hz) != (new.output_rate_hz, new.status_rate_hz):
+            self._start_timers()
+        if _same_shaper(new, self._shaping):
+            self._shaping = new
+        elif self._steady.now().nanoseconds >= self._change_due_ns:
+            self._change_shaper(new)
+        self._publish_status()
+
+    def _on_change_due(self) -> None:
+        """Put in the shaper of the newest configuration once the spacing has passed."""
+        if (not _same_shaper(self._config, self._shaping)
+                and self._steady.now().nanoseconds >= self._change_due_ns):
+            self._change_shaper(self._config)
+            self._publish_status()
+
+    def _change_shaper(self, new: ShaperConfig) -> None:
+        """Hand the filter over to the shaper and schedule of ``new`` (designed already)."""
         now_s = max(self._filter.last_stamp_s, self._seconds(self._output_ns))
         silent_ns = self._silent_now_ns()
         if silent_ns is not None and silent_ns > self._output_ns:
@@ -277,20 +347,17 @@ class ShaperNode(Node):
             # (which may be seconds old), so no command goes out stamped before the change
             now_s = max(now_s, self._seconds(silent_ns))
             self._output_ns = silent_ns
+        old_s = self._filter.shaper.duration_s
         self._filter.change(build_shaper(new), build_schedule(new), now_s)
-        self._filter.max_interp_gap_s = new.max_interp_gap_s
-        self._filter.velocity_trim = new.schedule_velocity_trim
-        if old.qos_depth != new.qos_depth:
-            self._open_topics()
-        if (old.output_rate_hz, old.status_rate_hz) != (new.output_rate_hz, new.status_rate_hz):
-            self._start_timers()
+        self._shaping = new
+        hold_s = max(CHANGE_SPACING_S, old_s, self._filter.shaper.duration_s)
+        self._change_due_ns = self._steady.now().nanoseconds + round(hold_s * NS_PER_S)
         self.get_logger().info(f'shaper now {new.shaper_type} at {list(new.frequencies_hz)} Hz'
                                f"{' on the schedule' if self._filter.scheduled else ''}, "
                                f'{self._filter.shaper.duration_s:.3f} s long')
-        self._publish_status()
 
     def _publish_status(self) -> None:
-        shaper, c = self._filter.shaper, self._config
+        shaper, c = self._filter.shaper, self._shaping  # the one in force, with its design
         status = ShaperStatus(
             shaper_type=c.shaper_type, enabled=c.enabled,
             design_frequencies=list(design_frequencies_hz(c)),
@@ -306,6 +373,11 @@ class ShaperNode(Node):
         status.header.stamp = self.get_clock().now().to_msg()
         status.header.frame_id = self._frame_id
         self._status_pub.publish(status)
+
+
+def _same_shaper(a: ShaperConfig, b: ShaperConfig) -> bool:
+    """True if ``a`` and ``b`` shape with the same shaper and schedule (designs are cached)."""
+    return build_shaper(a) is build_shaper(b) and build_schedule(a) is build_schedule(b)
 
 
 def _changed(config: ShaperConfig, changes: Mapping[str, Any]) -> ShaperConfig:
