@@ -48,6 +48,11 @@ WARMUP_PERIOD_S = 0.05  # one warm-up message per this, until one comes back [s]
 DRAIN_S = 1.0  # after the last input, for the stragglers [s]
 STOP_TIMEOUT_S = 10.0
 WRITER_DEPTH = 1000  # publisher and receiver queues: only the node under test may lose [msgs]
+#: Fastest rate the Python publisher paces: one publish took 25 to 80 us on the loaded
+#: 2-core machine (docs/design/shaper_performance.md), and the sleep between them more [Hz]
+MAX_RATE_HZ = 10000.0
+MAX_DURATION_S = 600.0  # the stamps and receive times are kept in memory: 6 M at 10 kHz [s]
+MIN_SAMPLES = 100  # a p99 of fewer messages is their maximum [messages]
 RELAY = 'relay (events)'
 SHAPER = 'shaper_node (default)'
 
@@ -280,6 +285,20 @@ def print_sweep(rates_hz: Sequence[float], duration_s: float) -> None:
               f'{limit / limits[RELAY] if limits[RELAY] else float("nan"):.2f} x the relay')
 
 
+def unfit(rates_hz: Sequence[float], duration_s: float) -> str:
+    """Why runs of ``duration_s`` at ``rates_hz`` cannot be honoured, or '' if they can."""
+    for rate in rates_hz:
+        if not 0.0 < rate <= MAX_RATE_HZ:
+            return (f'rate {rate:g} Hz: must be in (0, {MAX_RATE_HZ:g}] Hz (the publisher is '
+                    'Python and cannot pace faster)')
+        if not 0.0 < duration_s <= MAX_DURATION_S:
+            return f'duration {duration_s:g} s: must be in (0, {MAX_DURATION_S:g}] s'
+        if rate * duration_s < MIN_SAMPLES:
+            return (f'{rate:g} Hz for {duration_s:g} s sends {rate * duration_s:g} messages: '
+                    f'a p99 needs at least {MIN_SAMPLES}')
+    return ''
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmarks; return the batch benchmark's status."""
     parser = argparse.ArgumentParser(prog='flexlink bench-shaper',
@@ -306,8 +325,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             run_receiver(rest[0])
         return 0
-    if any(r <= 0.0 for r in [*args.rates_hz, *args.sweep_hz]) or args.duration_s <= 0.0:
-        parser.error('rates and durations must be > 0')
+    refusal = unfit(args.rates_hz, args.duration_s) or unfit(args.sweep_hz,
+                                                            args.sweep_duration_s)
+    if refusal:
+        parser.error(refusal)
     print_rates(args.rates_hz, args.duration_s)
     if args.sweep_hz:
         print_sweep(args.sweep_hz, args.sweep_duration_s)

@@ -294,3 +294,38 @@ def test_a_time_base_that_jumps_back_is_taken_over_bumplessly(link) -> None:
     assert np.all(np.diff(taken) >= -1e-12) and taken[-1] > 1.0
     assert 'time base jumped back' in link.proc.log()
     link.wait_for(lambda: _vector(link.shaped[-1])[0] == pytest.approx(2.0, abs=1e-12))
+
+
+BEST_EFFORT_INPUT = ('-p', 'qos_overrides./cmd_accel_raw.subscription.reliability:=best_effort')
+
+
+@pytest.mark.parametrize('link', [BEST_EFFORT_INPUT], indirect=True)
+def test_inputs_the_middleware_loses_are_counted(link) -> None:
+    """A best-effort burst of large commands the middleware drops: lost_inputs counts it.
+
+    Through the node's default executor (the events executor): its message-lost events reach
+    the status as they do with the single-threaded one.
+    """
+    from geometry_msgs.msg import AccelStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    pub = link.ros.node.create_publisher(
+        AccelStamped, 'cmd_accel_raw',
+        QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    link.wait_for(lambda: pub.get_subscription_count() > 0)
+    msg = _command(0, (0.5, 0, 0, 0, 0, 0))
+    msg.header.frame_id = 'f' * 32000  # 32 kB: fragments, overflows the middleware's buffers
+    sent, last_ns = 0, 0
+    for _ in range(3):  # bursts: Fast DDS reports the gaps it sees between them
+        for _ in range(2000):
+            last_ns = max(link.now_ns(), last_ns + 1)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(last_ns, NS_PER_S)
+            pub.publish(msg)
+            sent += 1
+        link.ros.spin_until(lambda: False, 0.3)
+    link.wait_for(lambda: link.status[-1].lost_inputs > 0
+                  and link.status[-1].accepted_inputs > 0)
+    last = link.status[-1]
+    print(f'sent {sent}, accepted {last.accepted_inputs}, reported lost {last.lost_inputs}')
+    assert last.accepted_inputs + last.rejected_inputs + last.lost_inputs <= sent
+    assert link.proc.popen.poll() is None
