@@ -21,8 +21,13 @@ Examples
 3. Batch shaping against scipy.signal.oaconvolve and the streaming cost per sample:
    ``bench_shaper_batch.py``.
 
+Rates above ``MAX_RATE_HZ``, durations beyond ``MAX_DURATION_S`` and runs of fewer than
+``MIN_SAMPLES`` messages are refused with one line: the Python publisher cannot pace them, or
+they give no p99. The publisher's achieved rate is printed in the sweep ("sent at").
+
 This benchmark measures nodes, so unlike the other scripts it uses rclpy (in its child
-processes only). It prints figures and asserts nothing.
+processes only). It prints figures and asserts nothing; the figures measured, and what the
+node's time goes to, are in docs/design/shaper_performance.md (sections 2 and 4).
 """
 
 import argparse

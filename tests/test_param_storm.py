@@ -171,7 +171,8 @@ class StormLink:
         """What the test saw, for a failure message."""
         last = self.status[-1] if self.status else None
         counters = (f'accepted {last.accepted_inputs}, rejected {last.rejected_inputs}, lost '
-                    f'{last.lost_inputs}, refused changes {last.rejected_parameter_changes}'
+                    f'{last.lost_inputs}, refused changes {last.rejected_parameter_changes}, '
+                    f'last rejection: {last.last_rejection}'
                     if last else 'no status')
         return (f'{len(self.shaped)} outputs; node status: {counters}; node running: '
                 f'{self.proc.popen.poll() is None}\n{self.proc.log()[-2000:]}')
@@ -212,7 +213,9 @@ def test_a_storm_of_live_changes_loses_no_command(storm_link) -> None:
             storm.kill()
             storm.wait()
     summary = json.loads(out.strip().splitlines()[-1])
-    print(f'storm: {summary}; inputs {len(stamps)}, outputs {len(link.shaped)}')
+    stranded = [line for line in link.proc.log().splitlines() if 'taken from the queue' in line]
+    print(f'storm: {summary}; inputs {len(stamps)}, outputs {len(link.shaped)}; '
+          f'{stranded[-1:] or "no input left in the queue by the executor"}')
     assert summary['answered'] == summary['sent'] == int(CHANGES_HZ * STORM_S)
     assert 0 < summary['refused'] < summary['sent']  # the invalid ones, the valid ones went in
     # every output finite; every input answered once, at its stamp, in order

@@ -25,7 +25,7 @@
     # Larger sample gaps are steps, smaller ones ramps. [s]
     max_interp_gap_s: 0.05
     # Queue depth of the command topics (a change re-creates them). [messages]
-    qos_depth: 1000
+    qos_depth: 4000
     # Rate of the shaper_status messages. [Hz]
     status_rate_hz: 1.0
     # Commands stamped further than this from the node's clock, ahead or behind, are dropped (another time base, or a fault); 0: no check. [s]

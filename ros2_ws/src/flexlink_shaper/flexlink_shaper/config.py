@@ -110,9 +110,10 @@ class ShaperConfig:
     max_delay_s: float = 5.0
     output_rate_hz: float = 100.0
     max_interp_gap_s: float = 0.05  # 5 periods of a 100 Hz command stream
-    # 0.25 s of a 4 kHz stream, 1 s at 1 kHz: a 100 ms scheduling hiccup at 4 kHz (400
-    # messages) fills 40 %, so a second hiccup before the backlog is worked off loses nothing
-    qos_depth: int = 1000
+    # 1 s of a 4 kHz stream, the default stamp_tolerance_s: a 100 ms scheduling hiccup at
+    # 4 kHz (400 messages) fills a tenth, and a backlog older than the tolerance is dropped by
+    # the node, counted, not by the middleware's full queue, silently
+    qos_depth: int = 4000
     status_rate_hz: float = 1.0
     # a command path delays by milliseconds; a stamp a second off is on another time base
     # (wall time into sim time, a controller's own epoch) or a fault

@@ -9,12 +9,14 @@ default, and scripts/bench_shaper.py measures shaper_node against an events rela
 """
 
 from collections.abc import Callable
+from typing import Any
 
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 
 from flexlink_shaper.errors import FlexlinkError
 
@@ -29,6 +31,26 @@ def make_executor(name: str) -> Executor:
         return SingleThreadedExecutor()
     msg = f"executor must be 'single_threaded' or 'events', got {name!r}"
     raise ValueError(msg)
+
+
+def take_pending(subscription: Subscription, callback: Callable[[Any], None]) -> int:
+    """Hand every message waiting in ``subscription``'s queue to ``callback``; return how many.
+
+    rclpy 7.1.6's EventsExecutor takes as many messages as the middleware's new-message events
+    count; on a loaded machine it was seen to leave messages in a reliable subscription's
+    queue with no event to come (a stream that ends with some of its last commands never
+    taken). A node that must answer every message calls this periodically: it takes what is
+    left, the way the executors take (``Subscription.handle.take_message``), and costs one
+    empty take when nothing is.
+    """
+    taken = 0
+    with subscription.handle:
+        while True:
+            got = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+            if got is None:
+                return taken
+            callback(got[0])
+            taken += 1
 
 
 def spin(node: Node, name: str = 'single_threaded') -> None:

@@ -1,5 +1,10 @@
 """shaper_node: input-shapes acceleration commands (cmd_accel_raw -> cmd_accel).
 
+Commands are taken and published serialized (:mod:`flexlink_shaper.cdr_accel`: rclpy's
+conversion to message objects cost more than the shaping), spun by the EventsExecutor (the
+``executor`` parameter), with a look every ``DRAIN_PERIOD_S`` for inputs the executor left in
+the queue; scripts/bench_shaper.py measures the node against a plain relay.
+
 All six components of each ``geometry_msgs/AccelStamped`` are shaped by the streaming
 scatter-form filter of :mod:`flexlink_shaper.filter`. Each input is answered at once with the
 shaped value at its stamp (same header). After the input stops or goes sparse, the shaped tail
@@ -41,6 +46,7 @@ published on the steady clock, so it keeps coming without /clock.
 """
 
 import dataclasses
+import time
 from collections.abc import Mapping
 from typing import Any
 
@@ -48,12 +54,12 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from flexlink_msgs.msg import ShaperStatus
-from flexlink_shaper import ros_qos as qos
+from flexlink_shaper import cdr_accel, ros_qos as qos
 from flexlink_shaper.config import build_schedule, build_shaper, check_field, config_from_params
 from flexlink_shaper.config import design_frequencies_hz, PARAMS, ShaperConfig
 from flexlink_shaper.errors import FlexlinkError
 from flexlink_shaper.stream import ShapingStream
-from flexlink_shaper.ros_executor import run_node
+from flexlink_shaper.ros_executor import run_node, take_pending
 from flexlink_shaper.ros_params import declare_table, LiveParameters
 from geometry_msgs.msg import AccelStamped
 
@@ -61,6 +67,7 @@ NS_PER_S = 1_000_000_000
 N_CHANNELS = 6  # linear x, y, z and angular x, y, z of geometry_msgs/Accel
 _COMPONENTS = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
 WARN_THROTTLE_S = 2.0
+WARN_THROTTLE_NS = round(WARN_THROTTLE_S * NS_PER_S)
 #: Shortest spacing of the shaper changes put in force [s]; a change also waits until the
 #: shapers of the last one have lasted their duration. Each change keeps the old shaper's
 #: impulses (or, for a schedule switched, the old filter) in play for a shaper duration
@@ -69,6 +76,10 @@ WARN_THROTTLE_S = 2.0
 #: 294 us with one every 0.1 s, 10 ms (ten periods of a 1 kHz stream) with one every 10 ms
 #: (docs/design/shaper_performance.md). Waiting for the duration keeps about two in play.
 CHANGE_SPACING_S = 0.25
+#: Period of the look for inputs the executor left in the queue [s]: a stranded input is
+#: answered at most this late (0.05 s: the default max_interp_gap_s, within which the tail
+#: waits for late inputs anyway)
+DRAIN_PERIOD_S = 0.05
 #: Latest stamp a message can carry: builtin_interfaces/Time.sec is an int32 [ns]
 MAX_STAMP_NS = (2**31 - 1) * NS_PER_S
 
@@ -96,12 +107,15 @@ class ShaperNode(Node):
         # only when the stream's time base jumps back (time_base_reset_count) [ns].
         self._offset_ns = 0
         self._last_rejection = ''
+        self._warned_ns: dict[str, int] = {}  # monotonic time of each kind's last warning
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._now = self.get_clock().now  # the node's clock (use_sim_time swaps its source)
         # The filter runs on seconds since this origin: float64 seconds since 1970 resolve only
         # 0.2 us, since the node's start a nanosecond for years.
         self._origin_ns = self._now().nanoseconds // NS_PER_S * NS_PER_S
-        self._frame_id = ''
+        self._frame_id = ''  # of the newest input: its bytes, and as they go out
+        self._frame = b''
+        self._frame_block = cdr_accel.string_block(b'')
         self._input_ns: int | None = None  # newest input, stream time [ns]
         self._input_clock_ns = 0  # clock time when it arrived
         self._output_ns = 0  # stream time of the last output: the tail continues after it
@@ -109,12 +123,14 @@ class ShaperNode(Node):
         self._limits()
         self._status_pub = self.create_publisher(ShaperStatus, 'shaper_status',
                                                  qos.command_qos())
-        self._out = AccelStamped()
         self._pub = self._sub = self._tail_timer = self._status_timer = None
         self._open_topics()
         self._start_timers()
         self._change_timer = self.create_timer(CHANGE_SPACING_S / 5.0, self._on_change_due,
                                                clock=self._steady)
+        self._stranded = 0  # inputs the executor left in the queue, taken by _take_stranded
+        self._drain_timer = self.create_timer(DRAIN_PERIOD_S, self._take_stranded,
+                                              clock=self._steady)
         self._params = LiveParameters(self, PARAMS, self._config, _changed, check_field,
                                       self._commit, on_refusal=self._note_refusal)
         self._publish_status()
@@ -140,7 +156,7 @@ class ShaperNode(Node):
         self._pub = self.create_publisher(AccelStamped, 'cmd_accel', profile,
                                           qos_overriding_options=qos.overridable(depth=False))
         self._sub = self.create_subscription(AccelStamped, 'cmd_accel_raw', self._on_command,
-                                             profile,
+                                             profile, raw=True,
                                              qos_overriding_options=qos.overridable(depth=False),
                                              event_callbacks=qos.lost_counter(self._on_lost))
 
@@ -153,20 +169,23 @@ class ShaperNode(Node):
                                                self._publish_status, clock=self._steady)
 
     # ------------------------------------------------------------------ commands
-    def _on_command(self, msg: AccelStamped) -> None:
-        # Every input runs this, up to thousands per second: attribute look-ups are hoisted
-        # (_limits) and the checks inlined; the sample tuple is what the filter takes.
+    def _on_command(self, data: bytes) -> None:
+        # Every input runs this, up to thousands per second: it reads the serialized message
+        # (rclpy's conversion into a message object cost more than the shaping), attribute
+        # look-ups are hoisted (_limits) and the checks inlined.
         now_ns = self._now().nanoseconds
-        stamp = msg.header.stamp
-        stamp_ns = stamp.sec * NS_PER_S + stamp.nanosec
+        fields = cdr_accel.parse(data)
+        if fields is None:
+            self._reject(f'dropped command: {len(data)} bytes that are not a serialized '
+                         'geometry_msgs/AccelStamped')
+            return
+        sec, nanosec, frame, sample = fields
+        stamp_ns = sec * NS_PER_S + nanosec
         if now_ns == 0 or stamp_ns == 0 or (self._tolerance_ns
                                             and abs(stamp_ns - now_ns) > self._tolerance_ns):
             stamp_ns = self._odd_stamp(stamp_ns, now_ns)
             if stamp_ns is None:
                 return
-        a = msg.accel
-        lin, ang = a.linear, a.angular
-        sample = (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
         limit = self._max_abs
         if not (abs(sample[0]) <= limit and abs(sample[1]) <= limit  # NaN fails too
                 and abs(sample[2]) <= limit and abs(sample[3]) <= limit
@@ -187,7 +206,9 @@ class ShaperNode(Node):
             return
         self._accepted += 1
         self._earlier = 0
-        self._frame_id = msg.header.frame_id
+        if frame != self._frame:
+            self._frame, self._frame_id = frame, frame.decode('utf-8', 'replace')
+            self._frame_block = cdr_accel.string_block(frame)
         self._input_ns, self._input_clock_ns = stream_ns, now_ns
         self._publish(stream_ns)
 
@@ -204,11 +225,11 @@ class ShaperNode(Node):
             return None
         if stamp_ns == 0:
             stamp_ns = now_ns
-            self.get_logger().warning(
-                'command with an unset (zero) stamp: using its arrival time; stamp commands '
-                'with the clock of the node that computes them (header.stamp = '
-                'get_clock().now()) so that they are shaped at the time they are meant for',
-                throttle_duration_sec=WARN_THROTTLE_S)
+            self._warn('zero stamp',
+                       'command with an unset (zero) stamp: using its arrival time; stamp '
+                       'commands with the clock of the node that computes them (header.stamp = '
+                       'get_clock().now()) so that they are shaped at the time they are meant '
+                       'for')
         if self._tolerance_ns and abs(stamp_ns - now_ns) > self._tolerance_ns:
             self._far_stamped += 1
             self._reject(f'dropped command: stamp {stamp_ns / NS_PER_S:.6f} s is '
@@ -219,11 +240,18 @@ class ShaperNode(Node):
             return None
         return stamp_ns
 
+    def _take_stranded(self) -> None:
+        """Answer the inputs the executor left in the queue (`ros_executor.take_pending`)."""
+        taken = take_pending(self._sub, self._on_command)
+        if taken:
+            self._stranded += taken
+            self._warn('stranded', f'{self._stranded} inputs taken from the queue after the '
+                       'executor left them there')
+
     def _on_lost(self, total: int) -> None:
         self._lost = self._lost_before + total
-        self.get_logger().warning(f'{self._lost} input commands lost before the node could read '
-                                  'them (reported by the middleware)',
-                                  throttle_duration_sec=WARN_THROTTLE_S)
+        self._warn('lost', f'{self._lost} input commands lost before the node could read them '
+                   '(reported by the middleware)')
 
     def _time_base(self, stamp_ns: int, now_ns: int) -> bool:
         """Count a command stamped before the last one; True once it starts a new time base.
@@ -286,23 +314,29 @@ class ShaperNode(Node):
         y = self._filter.output((stream_ns - self._origin_ns) / NS_PER_S)  # on a schedule: advances its clock
         if self._filter.n_clamped > self._clamped:
             self._clamped = self._filter.n_clamped
-            self.get_logger().warning(
-                f'command outside the frequency schedule ({self._clamped} so far): its '
-                'frequencies are held at the table ends', throttle_duration_sec=WARN_THROTTLE_S)
-        msg = self._out  # one message, refilled: this runs for every input at up to 1 kHz
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stream_ns - self._offset_ns,
-                                                                NS_PER_S)
-        msg.header.frame_id = self._frame_id
-        lin, ang = msg.accel.linear, msg.accel.angular
-        lin.x, lin.y, lin.z, ang.x, ang.y, ang.z = y.tolist()
-        self._pub.publish(msg)
+            self._warn('clamped', f'command outside the frequency schedule ({self._clamped} so '
+                       'far): its frequencies are held at the table ends')
+        # serialized here: rclpy's conversion of a message object cost twice this
+        sec, nanosec = divmod(stream_ns - self._offset_ns, NS_PER_S)
+        self._pub.publish(cdr_accel.serialize(sec, nanosec, self._frame_block, y.tolist()))
         self._output_ns = stream_ns
 
     def _reject(self, reason: str) -> None:
         self._rejected += 1
         self._last_rejection = reason
-        self.get_logger().warning(f'{reason} ({self._rejected} dropped so far)',
-                                  throttle_duration_sec=WARN_THROTTLE_S)
+        self._warn('rejected', f'{reason} ({self._rejected} dropped so far)')
+
+    def _warn(self, topic: str, text: str) -> None:
+        """Log a warning about ``topic`` at most once per ``WARN_THROTTLE_S``.
+
+        Throttled here: rclpy's own ``throttle_duration_sec`` inspects the caller's frame on
+        every call, 2.7 ms each on the loaded 2-core machine, more than shaping a command,
+        so a node behind a backlog of bad or stale commands could never catch up.
+        """
+        now_ns = time.monotonic_ns()
+        if now_ns - self._warned_ns.get(topic, -WARN_THROTTLE_NS) >= WARN_THROTTLE_NS:
+            self._warned_ns[topic] = now_ns
+            self.get_logger().warning(text)
 
     # ------------------------------------------------------------------ parameters
     def _note_refusal(self, reason: str) -> None:
