@@ -285,6 +285,10 @@ def print_sweep(rates_hz: Sequence[float], duration_s: float) -> None:
         limits[target] = limit
     top = max(rates_hz)
     for target, limit in limits.items():
+        if not limit:
+            print(f'{target}: 0 loss up to none of the rates (lost messages already at '
+                  f"{min(rates_hz):.0f} Hz, the sweep's lowest)")
+            continue
         bound = " (the sweep's top: a lower bound)" if limit == top else ''
         print(f'{target}: 0 loss up to {limit:.0f} Hz{bound}; '
               f'{limit / limits[RELAY] if limits[RELAY] else float("nan"):.2f} x the relay')
@@ -295,7 +299,7 @@ def unfit(rates_hz: Sequence[float], duration_s: float) -> str:
     for rate in rates_hz:
         if not 0.0 < rate <= MAX_RATE_HZ:
             return (f'rate {rate:g} Hz: must be in (0, {MAX_RATE_HZ:g}] Hz (the publisher is '
-                    'Python and cannot pace faster)')
+                    'Python and cannot pace a faster one)')
         if not 0.0 < duration_s <= MAX_DURATION_S:
             return f'duration {duration_s:g} s: must be in (0, {MAX_DURATION_S:g}] s'
         if rate * duration_s < MIN_SAMPLES:

@@ -213,9 +213,9 @@ def test_a_storm_of_live_changes_loses_no_command(storm_link) -> None:
             storm.kill()
             storm.wait()
     summary = json.loads(out.strip().splitlines()[-1])
-    stranded = [line for line in link.proc.log().splitlines() if 'taken from the queue' in line]
+    stranded = [line for line in link.proc.log().splitlines() if 'by the periodic look' in line]
     print(f'storm: {summary}; inputs {len(stamps)}, outputs {len(link.shaped)}; '
-          f'{stranded[-1:] or "no input left in the queue by the executor"}')
+          f'{stranded[-1:] or "no input taken by the periodic look"}')
     assert summary['answered'] == summary['sent'] == int(CHANGES_HZ * STORM_S)
     assert 0 < summary['refused'] < summary['sent']  # the invalid ones, the valid ones went in
     # every output finite; every input answered once, at its stamp, in order

@@ -128,7 +128,7 @@ class ShaperNode(Node):
         self._start_timers()
         self._change_timer = self.create_timer(CHANGE_SPACING_S / 5.0, self._on_change_due,
                                                clock=self._steady)
-        self._stranded = 0  # inputs the executor left in the queue, taken by _take_stranded
+        self._stranded = 0  # inputs _take_stranded found in the queue before the executor
         self._drain_timer = self.create_timer(DRAIN_PERIOD_S, self._take_stranded,
                                               clock=self._steady)
         self._params = LiveParameters(self, PARAMS, self._config, _changed, check_field,
@@ -245,8 +245,8 @@ class ShaperNode(Node):
         taken = take_pending(self._sub, self._on_command)
         if taken:
             self._stranded += taken
-            self._warn('stranded', f'{self._stranded} inputs taken from the queue after the '
-                       'executor left them there')
+            self._warn('stranded', f'{self._stranded} inputs taken from the queue by the '
+                       'periodic look, before the executor did (it may have left them there)')
 
     def _on_lost(self, total: int) -> None:
         self._lost = self._lost_before + total
