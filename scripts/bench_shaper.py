@@ -21,8 +21,13 @@ Examples
 3. Batch shaping against scipy.signal.oaconvolve and the streaming cost per sample:
    ``bench_shaper_batch.py``.
 
+Rates above ``MAX_RATE_HZ``, durations beyond ``MAX_DURATION_S`` and runs of fewer than
+``MIN_SAMPLES`` messages are refused with one line: the Python publisher cannot pace them, or
+they give no p99. The publisher's achieved rate is printed in the sweep ("sent at").
+
 This benchmark measures nodes, so unlike the other scripts it uses rclpy (in its child
-processes only). It prints figures and asserts nothing.
+processes only). It prints figures and asserts nothing; the figures measured, and what the
+node's time goes to, are in docs/design/shaper_performance.md (sections 2 and 4).
 """
 
 import argparse
@@ -48,6 +53,11 @@ WARMUP_PERIOD_S = 0.05  # one warm-up message per this, until one comes back [s]
 DRAIN_S = 1.0  # after the last input, for the stragglers [s]
 STOP_TIMEOUT_S = 10.0
 WRITER_DEPTH = 1000  # publisher and receiver queues: only the node under test may lose [msgs]
+#: Fastest rate the Python publisher paces: one publish took 25 to 80 us on the loaded
+#: 2-core machine (docs/design/shaper_performance.md), and the sleep between them more [Hz]
+MAX_RATE_HZ = 10000.0
+MAX_DURATION_S = 600.0  # the stamps and receive times are kept in memory: 6 M at 10 kHz [s]
+MIN_SAMPLES = 100  # a p99 of fewer messages is their maximum [messages]
 RELAY = 'relay (events)'
 SHAPER = 'shaper_node (default)'
 
@@ -275,9 +285,27 @@ def print_sweep(rates_hz: Sequence[float], duration_s: float) -> None:
         limits[target] = limit
     top = max(rates_hz)
     for target, limit in limits.items():
+        if not limit:
+            print(f'{target}: 0 loss up to none of the rates (lost messages already at '
+                  f"{min(rates_hz):.0f} Hz, the sweep's lowest)")
+            continue
         bound = " (the sweep's top: a lower bound)" if limit == top else ''
         print(f'{target}: 0 loss up to {limit:.0f} Hz{bound}; '
               f'{limit / limits[RELAY] if limits[RELAY] else float("nan"):.2f} x the relay')
+
+
+def unfit(rates_hz: Sequence[float], duration_s: float) -> str:
+    """Why runs of ``duration_s`` at ``rates_hz`` cannot be honoured, or '' if they can."""
+    for rate in rates_hz:
+        if not 0.0 < rate <= MAX_RATE_HZ:
+            return (f'rate {rate:g} Hz: must be in (0, {MAX_RATE_HZ:g}] Hz (the publisher is '
+                    'Python and cannot pace a faster one)')
+        if not 0.0 < duration_s <= MAX_DURATION_S:
+            return f'duration {duration_s:g} s: must be in (0, {MAX_DURATION_S:g}] s'
+        if rate * duration_s < MIN_SAMPLES:
+            return (f'{rate:g} Hz for {duration_s:g} s sends {rate * duration_s:g} messages: '
+                    f'a p99 needs at least {MIN_SAMPLES}')
+    return ''
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -306,8 +334,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             run_receiver(rest[0])
         return 0
-    if any(r <= 0.0 for r in [*args.rates_hz, *args.sweep_hz]) or args.duration_s <= 0.0:
-        parser.error('rates and durations must be > 0')
+    refusal = unfit(args.rates_hz, args.duration_s) or unfit(args.sweep_hz,
+                                                            args.sweep_duration_s)
+    if refusal:
+        parser.error(refusal)
     print_rates(args.rates_hz, args.duration_s)
     if args.sweep_hz:
         print_sweep(args.sweep_hz, args.sweep_duration_s)

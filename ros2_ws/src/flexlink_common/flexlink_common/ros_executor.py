@@ -1,11 +1,15 @@
 """The executors a flexlink node can spin with, by their ``executor`` parameter name.
 
 ``rclpy.experimental.EventsExecutor`` dispatches with less Python overhead than the default
-``SingleThreadedExecutor`` (on a 2-core machine it kept up with about 7 k msg/s where the
-default dropped above about 3 k); scripts/bench_shaper.py measures both on shaper_node.
+``SingleThreadedExecutor``: it waits in C++ and, when a subscription's new-message event fires,
+takes every message the event counts in one wakeup (in rclpy 7.1.6), where the default
+rebuilds a wait set in Python for each one. On a 2-core machine it kept up with about 7 k msg/s
+where the default dropped above about 3 k; shaper_node and the recorder spin with it by
+default, and scripts/bench_shaper.py measures shaper_node against an events relay.
 """
 
 from collections.abc import Callable
+from typing import Any
 
 import rclpy
 from flexlink_common.errors import FlexlinkError
@@ -13,6 +17,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.experimental import EventsExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 
 EXECUTOR_POLL_S = 0.1  # wake-up period of the spin_once loop, to notice a shutdown [s]
 
@@ -25,6 +30,26 @@ def make_executor(name: str) -> Executor:
         return SingleThreadedExecutor()
     msg = f"executor must be 'single_threaded' or 'events', got {name!r}"
     raise ValueError(msg)
+
+
+def take_pending(subscription: Subscription, callback: Callable[[Any], None]) -> int:
+    """Hand every message waiting in ``subscription``'s queue to ``callback``; return how many.
+
+    rclpy 7.1.6's EventsExecutor takes as many messages as the middleware's new-message events
+    count; on a loaded machine it was seen to leave messages in a reliable subscription's
+    queue with no event to come (a stream that ends with some of its last commands never
+    taken). A node that must answer every message calls this periodically: it takes what is
+    left, the way the executors take (``Subscription.handle.take_message``), and costs one
+    empty take when nothing is.
+    """
+    taken = 0
+    with subscription.handle:
+        while True:
+            got = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+            if got is None:
+                return taken
+            callback(got[0])
+            taken += 1
 
 
 def spin(node: Node, name: str = 'single_threaded') -> None:
