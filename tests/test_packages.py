@@ -54,6 +54,7 @@ NEWER_STDLIB = {'compression'}
 #: Declared dependencies that no Python file of the package imports, and why they are needed.
 DECLARED_WITHOUT_IMPORT = {
     ('flexlink_msgs', 'std_msgs'): 'the .msg files use std_msgs/Header',
+    ('flexlink_msgs', 'builtin_interfaces'): 'ModalEstimate.msg uses builtin_interfaces/Time',
     ('flexlink_msgs', 'rosidl_default_runtime'): 'runtime of the generated message code',
     ('flexlink_tools', 'flexlink_msgs'):
         'bag_types reads its .msg files from the share directory (ament index)',
