@@ -1,7 +1,8 @@
 """Residual vibration (sensitivity) of an impulse sequence, and its insensitivity band.
 
 One implementation, used by the shaper design, the EI-family solver, the tests, the CLI and its
-plot (Klipper writes this formula twice, STYLE_ANCHORS A4; we do not).
+plot (Klipper writes this formula twice, in klippy/extras/shaper_calibrate.py and
+scripts/graph_shaper.py; we do not).
 
 Model (Singer & Seering 1990, eq. 4-6; Singhose et al. 1994): a second-order mode of natural
 frequency ω [rad/s] and damping ratio ζ [-] receives impulses of amplitude A_i at times t_i.
