@@ -9,7 +9,11 @@ duration:
 
 1. Per mode, the range [f_lo, f_hi] [Hz] of natural frequencies seen in the run
    (`mode_ranges`: the link_state / model range, scaled to the frequency identified from the
-   free decay when there is one, since the identification measures the real fork).
+   free decay when there is one, since the identification measures the real fork, and
+   widened to the range an identified drift went through), with the identification's
+   standard errors of frequency and damping. `measured_ranges` is the strict form ``tune``
+   uses: a mode the free decay did not identify is not designed for (unless asked to use the
+   reported frequencies), and with no identified mode nothing is.
 2. For each candidate type, the insensitivity band of its design (where the residual vibration
    stays <= the tolerance, `flexlink_shaper.sensitivity.insensitivity_range` through
    `insensitivity_band_hz`) is a ratio band [r_lo, r_hi] around the design frequency, the same
@@ -18,8 +22,13 @@ duration:
    holds the range, f_d in [f_hi / r_hi, f_lo / r_lo], to minimise the worst residual over the
    range (minimax; a single frequency gets its exact zero, a wide range sits deepest inside
    the band).
-3. Among the types that cover every mode's range, the one with the shortest duration wins
-   (ties: the smaller worst-case residual). If none covers, the smallest worst-case residual.
+3. Score (as Klipper's ``calibrate_shaper`` scores vibration against smoothing): the worst
+   residual is pessimised over the uncertainty, i.e. taken over [f_lo - k σ_f, f_hi + k σ_f]
+   and ζ ± k σ_ζ (k = `UNCERTAINTY_SIGMAS`, about 95 % each), and the design frequency is the
+   minimax one over that widened range. A type "covers" if that worst residual stays within
+   the tolerance; its score is its delay times max(1, worst / tolerance) [s], so among the
+   covering types the shortest wins (ties: the smaller worst-case residual). If none covers,
+   the smallest worst-case residual. `score_table` prints the scores.
 
 `params_yaml` renders the result as a parameter file for shaper_node in any namespace
 (``--params-file`` or ``ros2 param load``), through `flexlink_shaper.config.params_yaml` (one
@@ -32,6 +41,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from flexlink_shaper.config import ShaperConfig
 from flexlink_shaper.config import params_yaml as config_params_yaml
 from flexlink_shaper.errors import ShaperConfigError
@@ -46,8 +56,10 @@ from flexlink_shaper.shapers import (
 )
 from scipy.optimize import minimize_scalar
 
-from flexlink_tools.analysis import IdentifiedMode
 from flexlink_tools.errors import AnalysisError
+from flexlink_tools.identification import IdentifiedMode
+
+FloatArray = npt.NDArray[np.float64]
 
 #: Types `recommend` chooses from: every design of the core except the bypass.
 CANDIDATE_TYPES: tuple[ShaperType, ...] = tuple(t for t in ShaperType if t is not ShaperType.NONE)
@@ -59,6 +71,13 @@ DEFAULT_TOLERANCE = 0.05
 MATCH_RTOL = 0.25
 #: Points per mode at which the worst residual over its range is evaluated [-].
 _RANGE_POINTS = 201
+#: Damping ratios per mode at which the worst residual is evaluated, across ζ ± k σ_ζ [-].
+_DAMPING_POINTS = 5
+#: Standard errors each side of the identified frequency range and damping that the score
+#: covers [-] (2: a 95 % interval of a Gaussian estimate).
+UNCERTAINTY_SIGMAS = 2.0
+#: Relative slack on the tolerance for "covers" [-]: the minimax search's own precision.
+_COVER_RTOL = 1e-3
 #: Durations closer than this are a tie [s].
 _TIE_S = 1e-9
 #: Design frequencies tried before the refinement [-], and the widest search (ratio) [-].
@@ -78,6 +97,10 @@ class ModeRange:
         Damping ratio of the mode [-], 0 <= ζ < 1.
     source : str
         Where the range comes from, in words (for the explanation).
+    frequency_std_hz : float
+        Standard error of the range's ends [Hz], >= 0 (0: exact, e.g. a model's range).
+    damping_std : float
+        Standard error of `damping_ratio` [-], >= 0.
 
     Raises
     ------
@@ -89,6 +112,8 @@ class ModeRange:
     high_hz: float
     damping_ratio: float = 0.0
     source: str = ''
+    frequency_std_hz: float = 0.0
+    damping_std: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.low_hz) and math.isfinite(self.high_hz)
@@ -99,11 +124,30 @@ class ModeRange:
         if not (math.isfinite(self.damping_ratio) and 0.0 <= self.damping_ratio < 1.0):
             msg = f'damping_ratio must be in [0, 1) [-], got {self.damping_ratio!r}'
             raise AnalysisError(msg)
+        for name in ('frequency_std_hz', 'damping_std'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                msg = f'{name} must be finite and >= 0, got {value!r}'
+                raise AnalysisError(msg)
 
     @property
     def spread(self) -> float:
         """Return high_hz / low_hz [-]: 1 for a fixed frequency."""
         return self.high_hz / self.low_hz
+
+    def scored(self) -> 'ModeRange':
+        """Return the range widened by `UNCERTAINTY_SIGMAS` standard errors: what is scored."""
+        margin_hz = UNCERTAINTY_SIGMAS * self.frequency_std_hz
+        return dataclasses.replace(self, low_hz=max(self.low_hz - margin_hz, 0.5 * self.low_hz),
+                                   high_hz=self.high_hz + margin_hz, frequency_std_hz=0.0)
+
+    def damping_grid(self) -> FloatArray:
+        """Return the damping ratios the score is pessimised over: ζ ± k σ_ζ in [0, 1) [-]."""
+        margin = UNCERTAINTY_SIGMAS * self.damping_std
+        if margin == 0.0:
+            return np.array([self.damping_ratio])
+        return np.linspace(max(self.damping_ratio - margin, 0.0),
+                           min(self.damping_ratio + margin, 0.99), _DAMPING_POINTS)
 
 
 @dataclass(frozen=True)
@@ -123,9 +167,14 @@ class Candidate:
     covers : bool
         True if every mode's band contains its whole range.
     worst_residual : float
-        Largest residual vibration of the multi-mode shaper over all ranges [-].
+        Largest residual vibration of the multi-mode shaper over all ranges widened by their
+        uncertainty and over each mode's damping interval (`ModeRange.scored`,
+        `ModeRange.damping_grid`) [-].
     duration_s : float
         Shaper duration [s]: the delay it adds to every move.
+    score_s : float
+        ``duration_s * max(1, worst_residual / tolerance)`` [s]: the delay, penalised by how
+        far the shaper leaves more than the tolerance; lower is better.
     """
 
     shaper_type: ShaperType
@@ -135,6 +184,7 @@ class Candidate:
     covers: bool
     worst_residual: float
     duration_s: float
+    score_s: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -162,6 +212,38 @@ class Recommendation:
     explanation: str
 
 
+def _identified_range(mode: IdentifiedMode, source: str) -> ModeRange:
+    """Return the range an identified mode went through (its drift), with its errors."""
+    return ModeRange(mode.frequency_low_hz, mode.frequency_high_hz, mode.damping_ratio,
+                     source, mode.frequency_std_hz, mode.damping_std)
+
+
+def _drift_words(mode: IdentifiedMode) -> str:
+    """Return ', drifting L to H Hz during the free vibration' for a drifting mode, else ''."""
+    if not mode.drifts:
+        return ''
+    return (f', drifting {mode.frequency_low_hz:.4g} to {mode.frequency_high_hz:.4g} Hz during '
+            'the free vibration')
+
+
+def _matched_range(
+    low_hz: float, high_hz: float, final_hz: float, mode: IdentifiedMode
+) -> ModeRange:
+    """Return the seen range scaled by identified / final, joined with the identified drift."""
+    scale = mode.frequency_hz / final_hz
+    return ModeRange(min(low_hz * scale, mode.frequency_low_hz),
+                     max(high_hz * scale, mode.frequency_high_hz), mode.damping_ratio,
+                     f'run range scaled by the identified {mode.frequency_hz:.4g} Hz / '
+                     f'reported {final_hz:.4g} Hz{_drift_words(mode)}',
+                     mode.frequency_std_hz * scale, mode.damping_std)
+
+
+def _match(identified: Sequence[IdentifiedMode], final_hz: float) -> IdentifiedMode | None:
+    """Return the identified mode within `MATCH_RTOL` of `final_hz` closest to it, or None."""
+    match = [m for m in identified if abs(m.frequency_hz / final_hz - 1.0) < MATCH_RTOL]
+    return min(match, key=lambda m: abs(m.frequency_hz - final_hz)) if match else None
+
+
 def mode_ranges(
     seen_ranges_hz: Sequence[tuple[float, float]],
     final_frequencies_hz: Sequence[float],
@@ -173,9 +255,11 @@ def mode_ranges(
     For each of the first `n_modes` modes: if an identified mode lies within `MATCH_RTOL` of
     the mode's final frequency (the one reported where the decay was identified), the seen
     range is scaled by identified / final (the model's shape of the range, the real fork's
-    level) and the identified damping is used; otherwise the seen range with damping 0. With
-    no seen ranges (a record without natural frequencies), each identified mode is a range of
-    one frequency.
+    level), joined with the range the identified mode drifted through, and the identified
+    damping and standard errors are used; otherwise the seen range with damping 0 (see
+    `measured_ranges` for the form that refuses that). With no seen ranges (a record without
+    natural frequencies), each identified mode is the range it went through (one frequency
+    without a drift).
 
     Parameters
     ----------
@@ -206,21 +290,75 @@ def mode_ranges(
             msg = 'no frequency information: the run has no natural frequencies and no ' \
                   'mode was identified from its free vibration'
             raise AnalysisError(msg)
-        return tuple(ModeRange(m.frequency_hz, m.frequency_hz, m.damping_ratio, 'identified')
+        return tuple(_identified_range(m, 'identified' + _drift_words(m))
                      for m in sorted(identified, key=lambda m: m.frequency_hz)[:n_modes])
     out = []
     for (low_hz, high_hz), final_hz in list(zip(seen_ranges_hz, final_frequencies_hz,
                                                 strict=True))[:n_modes]:
-        match = [m for m in identified if abs(m.frequency_hz / final_hz - 1.0) < MATCH_RTOL]
-        if match:
-            mode = min(match, key=lambda m: abs(m.frequency_hz - final_hz))
-            scale = mode.frequency_hz / final_hz
-            out.append(ModeRange(low_hz * scale, high_hz * scale, mode.damping_ratio,
-                                 f'run range scaled by the identified {mode.frequency_hz:.4g} '
-                                 f'Hz / reported {final_hz:.4g} Hz'))
+        mode = _match(identified, final_hz)
+        if mode is not None:
+            out.append(_matched_range(low_hz, high_hz, final_hz, mode))
         else:
             out.append(ModeRange(low_hz, high_hz, 0.0, 'run range (not identified)'))
     return tuple(out)
+
+
+def measured_ranges(
+    seen_ranges_hz: Sequence[tuple[float, float]],
+    final_frequencies_hz: Sequence[float],
+    identified: Sequence[IdentifiedMode],
+    n_modes: int,
+    why_not: str = '',
+) -> tuple[tuple[ModeRange, ...], tuple[str, ...]]:
+    """Return `mode_ranges` of the identified modes only, and a note per mode left out.
+
+    A reported mode that no identified mode matches is not designed for: its frequency would
+    come from the model, not from the fork (the note says so). Identified modes are matched
+    to the reported ones as `mode_ranges` does; without reported ones they are used as they
+    are.
+
+    Parameters
+    ----------
+    seen_ranges_hz, final_frequencies_hz, identified, n_modes
+        As for `mode_ranges`.
+    why_not : str, optional
+        Why the identification failed, if it did (for the message).
+
+    Returns
+    -------
+    (tuple of ModeRange, tuple of str)
+        The ranges, ascending, at least one; the notes on the reported modes left out.
+
+    Raises
+    ------
+    AnalysisError
+        If no mode was identified, or none matches a reported one: nothing is designed.
+    """
+    if not identified:
+        reason = f' ({why_not})' if why_not else ''
+        msg = (f'no mode identified from the free vibration{reason}: nothing designed; pass '
+               "--use-reported to design from link_state's reported frequencies instead")
+        raise AnalysisError(msg)
+    if not seen_ranges_hz:
+        return mode_ranges(seen_ranges_hz, final_frequencies_hz, identified, n_modes), ()
+    ranges, notes = [], []
+    for i, ((low_hz, high_hz), final_hz) in enumerate(list(zip(
+            seen_ranges_hz, final_frequencies_hz, strict=True))[:n_modes]):
+        mode = _match(identified, final_hz)
+        if mode is None:
+            notes.append(f'mode {i + 1} (reported {final_hz:.4g} Hz) was not identified from '
+                         'the free vibration: not shaped (--use-reported shapes it at the '
+                         'reported frequencies)')
+        else:
+            ranges.append(_matched_range(low_hz, high_hz, final_hz, mode))
+    if not ranges:
+        found = ', '.join(f'{m.frequency_hz:.4g}' for m in identified)
+        msg = (f'the identified modes ({found} Hz) match none of the reported ones '
+               f"({', '.join(f'{f:.4g}' for f in final_frequencies_hz[:n_modes])} Hz, within "
+               f'{100.0 * MATCH_RTOL:g} %): nothing designed; pass --use-reported to design '
+               "from link_state's reported frequencies instead")
+        raise AnalysisError(msg)
+    return tuple(ranges), tuple(notes)
 
 
 def _design_frequency_hz(
@@ -266,22 +404,25 @@ def _design(
         If the type cannot be designed at this tolerance (EI family's V range).
     """
     limit = SHAPER_TABLE[shaper_type].max_damping_ratio
+    scored = [m.scored() for m in ranges]
     freqs, zetas, bands = [], [], []
-    for mode in ranges:
+    for mode in scored:
         zeta = min(mode.damping_ratio, limit)
         unit = design_shaper(shaper_type, 1.0, zeta, tolerance)
         band = insensitivity_band_hz(unit, 1.0, zeta, tolerance)
         bands.append(band)
         freqs.append(_design_frequency_hz(unit, mode, band))
         zetas.append(zeta)
-    covers = all(not math.isnan(lo) and m.spread <= hi / lo
-                 for (lo, hi), m in zip(bands, ranges, strict=True))
     shaper = design_multimode(shaper_type, freqs, zetas, tolerance)
     worst = max(float(np.max(shaper.residual(np.linspace(m.low_hz, m.high_hz, _RANGE_POINTS),
-                                             m.damping_ratio)))
-                for m in ranges)
+                                             float(zeta))))
+                for m in scored for zeta in m.damping_grid())
+    covers = worst <= tolerance * (1.0 + _COVER_RTOL) and all(
+        not math.isnan(lo) and m.spread <= hi / lo
+        for (lo, hi), m in zip(bands, scored, strict=True))
+    score = shaper.duration_s * max(1.0, worst / tolerance)
     return Candidate(shaper_type, tuple(freqs), tuple(zetas), tuple(bands), covers, worst,
-                     shaper.duration_s)
+                     shaper.duration_s, score)
 
 
 def recommend(
@@ -327,7 +468,8 @@ def recommend(
         msg = f'no shaper type can be designed at tolerance {tolerance!r}'
         raise AnalysisError(msg)
     candidates.sort(key=lambda c: (round(c.duration_s / _TIE_S), c.worst_residual))
-    covering = [c for c in candidates if c.covers]
+    covering = sorted((c for c in candidates if c.covers),
+                      key=lambda c: (round(c.score_s / _TIE_S), c.worst_residual))
     choice = covering[0] if covering else min(candidates, key=lambda c: c.worst_residual)
     return Recommendation(choice, tolerance, tuple(ranges), tuple(candidates),
                           _explain(choice, tuple(ranges), tolerance, candidates))
@@ -342,10 +484,18 @@ def _explain(
         f'mode {i + 1} between {m.low_hz:.4g} and {m.high_hz:.4g} Hz '
         f'(spread {100.0 * (m.spread - 1.0):.2g} %, damping ratio {m.damping_ratio:.3g}; '
         f'{m.source})' for i, m in enumerate(ranges))
+    uncertain = [m for m in ranges if m.frequency_std_hz or m.damping_std]
     name = choice.shaper_type.value.upper()
     freqs = ', '.join(f'{f:.4g}' for f in choice.frequencies_hz)
     r_lo, r_hi = choice.band_ratios[0]
     lines = [f'In this run the natural frequencies moved: {seen}.']
+    if uncertain:
+        lines.append(
+            f'Scored over each range widened by {UNCERTAINTY_SIGMAS:g} standard errors of the '
+            'identification and over its damping interval: '
+            + '; '.join(f'{s.low_hz:.4g} to {s.high_hz:.4g} Hz, damping ratio '
+                        f'{s.damping_grid()[0]:.3g} to {s.damping_grid()[-1]:.3g}'
+                        for s in (m.scored() for m in ranges)) + '.')
     if choice.covers:
         others = [c for c in candidates if c is not choice and c.covers]
         narrower = [c for c in candidates if not c.covers and c.duration_s < choice.duration_s]
@@ -373,6 +523,23 @@ def _explain(
             f'{choice.duration_s:.3g} s. Allow a larger tolerance, or move with less '
             'acceleration so the frequency moves less.')
     return '\n'.join(lines)
+
+
+def score_table(recommendation: Recommendation) -> str:
+    """Return the candidates as a table: design, delay, pessimised residual, score, choice.
+
+    One row per candidate, shortest first; the chosen one is marked ``<- chosen``.
+    """
+    rows = [('shaper', 'design frequencies [Hz]', 'delay [s]', 'worst residual [%]',
+             'within tolerance', 'score [s]', '')]
+    for c in recommendation.candidates:
+        rows.append((c.shaper_type.value.upper(), ', '.join(f'{f:.5g}' for f in c.frequencies_hz),
+                     f'{c.duration_s:.4f}', f'{100.0 * c.worst_residual:.3g}',
+                     'yes' if c.covers else 'no', f'{c.score_s:.4f}',
+                     '<- chosen' if c is recommendation.choice else ''))
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    return '\n'.join('  '.join(cell.ljust(width) for cell, width in zip(row, widths, strict=True))
+                     .rstrip() for row in rows)
 
 
 def shaper_config(recommendation: Recommendation) -> ShaperConfig:
