@@ -11,14 +11,22 @@ duration (the newest ShaperStatus ``duration``, else the measured lag of cmd_acc
 cmd_accel_raw's) after the raw command's end. Topics match by their last name components, so
 ``link_state`` finds ``/zv/link_state``; with several runs in one bag pick one with ``--ns``.
 
-The measures are those of ``flexlink simulate`` (`flexlink_tools.analysis.run_metrics`, same
+The measures are those of ``flexlink simulate`` (`flexlink_tools.metrics.run_metrics`, same
 keys); modes are identified from the free vibration inside the residual window
-(`flexlink_tools.analysis.identify_modes`). With ``--json`` one object is printed: the
-``simulate`` measure keys (times from the motion start), ``shaper_type``,
-``shaper_duration_s``, ``shaper_duration_source``, ``motion_start_stamp_s``, ``modes`` (a list
-of ``frequency_hz``, ``damping_ratio``, ``amplitude_m``, ``frequency_std_hz``,
-``damping_std``), ``fit_rms_m``, ``fit_offset_m``, ``identification_error`` (null when it
-worked) and ``topics``.
+(`flexlink_tools.identification.identify_modes`). A record that ends inside the 10 s window
+is measured and identified over the part it holds (at least 2 periods of the lowest reported
+mode), and a note says so. When no mode can be identified (pure noise, no oscillation, a gap,
+clipping, ...), one line says why: ``identification failed: ...``.
+
+With ``--json`` one object is printed: the ``simulate`` measure keys (times from the motion
+start), ``window_note`` (null for the full window), ``shaper_type``, ``shaper_duration_s``,
+``shaper_duration_source``, ``motion_start_stamp_s``, ``modes`` (a list of ``frequency_hz``
+(the middle of the record's for a drifting mode), ``damping_ratio``, ``amplitude_m``,
+``frequency_std_hz``, ``damping_std``, ``drift_hz_per_s`` (0: none detected),
+``drift_std_hz_per_s``, ``frequency_low_hz``, ``frequency_high_hz``: the range the frequency
+went through, ``range_std_hz``: the standard error of its ends, which also bounds a drift too
+small to count), ``fit_rms_m``, ``fit_offset_m``, ``identification_error`` (null when it
+worked), ``identification_notes`` (what the model order dropped) and ``topics``.
 """
 
 import argparse
@@ -150,13 +158,19 @@ def analysis_json(run: BagRun, analysis: RunAnalysis) -> dict[str, Any]:
         'shaper_duration_s': run.record.shaper_duration_s,
         'shaper_duration_source': run.duration_source,
         'motion_start_stamp_s': analysis.metrics.motion_start_s,
+        'window_note': analysis.metrics.window_note or None,
         'modes': [] if fit is None else [
             {'frequency_hz': m.frequency_hz, 'damping_ratio': m.damping_ratio,
              'amplitude_m': m.amplitude_m, 'frequency_std_hz': m.frequency_std_hz,
-             'damping_std': m.damping_std} for m in fit.modes],
+             'damping_std': m.damping_std, 'drift_hz_per_s': m.drift_hz_per_s,
+             'drift_std_hz_per_s': m.drift_std_hz_per_s,
+             'frequency_low_hz': m.frequency_low_hz, 'frequency_high_hz': m.frequency_high_hz,
+             'range_std_hz': m.range_std_hz}
+            for m in fit.modes],
         'fit_rms_m': None if fit is None else fit.rms_error_m,
         'fit_offset_m': None if fit is None else fit.offset_m,
         'identification_error': analysis.fit_error or None,
+        'identification_notes': [] if fit is None else list(fit.notes),
         'topics': run.topics,
     }
 
@@ -167,13 +181,23 @@ def format_analysis(result: dict[str, Any]) -> str:
              f"shaper: {result['shaper_type'] or 'unknown type'}, duration "
              f"{result['shaper_duration_s']:.4f} s (from {result['shaper_duration_source']})",
              *metrics_lines(result)]
+    if result['window_note']:
+        lines.append(f"note: {result['window_note']}")
     if result['identification_error']:
         lines.append(f"identification failed: {result['identification_error']}")
     for i, mode in enumerate(result['modes']):
-        lines.append(f"identified mode {i + 1}: {mode['frequency_hz']:.6g} Hz "
-                     f"(+- {mode['frequency_std_hz']:.2g}), damping ratio "
+        if mode['drift_hz_per_s']:
+            frequency = (f"{mode['frequency_low_hz']:.6g} to {mode['frequency_high_hz']:.6g} Hz"
+                         f" (ends +- {mode['range_std_hz']:.2g})"
+                         f" (drifting {mode['drift_hz_per_s']:.3g} +- "
+                         f"{mode['drift_std_hz_per_s']:.2g} Hz/s during the free vibration; "
+                         f"middle {mode['frequency_hz']:.6g} +- {mode['frequency_std_hz']:.2g})")
+        else:
+            frequency = f"{mode['frequency_hz']:.6g} Hz (+- {mode['frequency_std_hz']:.2g})"
+        lines.append(f"identified mode {i + 1}: {frequency}, damping ratio "
                      f"{mode['damping_ratio']:.4g} (+- {mode['damping_std']:.2g}), amplitude "
                      f"{1e3 * mode['amplitude_m']:.4g} mm")
+    lines += [f'identification: {note}' for note in result['identification_notes']]
     return '\n'.join(lines)
 
 
@@ -195,7 +219,7 @@ def analyze_bag(args: argparse.Namespace) -> tuple[BagRun, RunAnalysis]:
         If the bag cannot be read or analysed.
     """
     run = load_run(args.bag, args.ns)
-    return run, analyze_run(run.record, args.modes)
+    return run, analyze_run(run.record, args.modes, short_ok=True)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

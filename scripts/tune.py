@@ -9,12 +9,18 @@ Examples
 then ``ros2 run flexlink_shaper shaper_node --ros-args --params-file params.yaml``, or
 ``ros2 param load /shaper_node params.yaml`` on a running node.
 
-The bag is analysed as ``flexlink analyze`` does (same options). The frequency range of each
-mode is the range of link_state's natural frequencies over the run, scaled to the frequency
-identified from the free vibration (`flexlink_tools.tuning.mode_ranges`); the shaper is the
-shortest whose insensitivity band keeps the residual vibration within ``--tolerance`` over
-that range (`flexlink_tools.tuning.recommend`). The choice and the reason are printed; the
-YAML holds every shaper_node parameter. An existing output file is kept unless ``--force``.
+The bag is analysed as ``flexlink analyze`` does (same options; a short record is used for
+what it holds). The frequency range of each mode is the range of link_state's natural
+frequencies over the run, scaled to the frequency identified from the free vibration and
+joined with the range an identified drift went through (`flexlink_tools.tuning.
+measured_ranges`), with the identification's standard errors. A mode the free vibration did not
+identify is not shaped, and with no identified mode nothing is designed (one line says why),
+unless ``--use-reported`` asks to design from link_state's reported frequencies instead (a
+warning says so). Every candidate shaper is scored: its residual vibration over the range
+widened by 2 standard errors and over the damping's interval, against its delay; the table is
+printed, and the choice is the shortest that keeps the residual within ``--tolerance``
+(`flexlink_tools.tuning.recommend`), with the reason. The YAML holds every shaper_node
+parameter. An existing output file is kept unless ``--force``.
 
 With ``--schedule`` the YAML shapes on a frequency schedule fitted to the run instead
 (``schedule: true``, `flexlink_shaper.scheduled`): link_state's natural frequencies against its
@@ -44,13 +50,17 @@ from flexlink_shaper.schedule import (
 )
 from flexlink_shaper.shapers import VIBRATION_TOLERANCE_BOUNDS, ShaperType
 from flexlink_shaper.validation import checked
+from flexlink_tools.analysis import RunAnalysis
 from flexlink_tools.bag_reader import link_state_arrays, match_topics, read_bag
 from flexlink_tools.simulation import SCHEDULE_POINTS
 from flexlink_tools.tuning import (
     DEFAULT_TOLERANCE,
+    ModeRange,
+    measured_ranges,
     mode_ranges,
     params_yaml,
     recommend,
+    score_table,
     shaper_config,
 )
 
@@ -108,6 +118,33 @@ def scheduled_config(config: ShaperConfig, schedule: FrequencySchedule) -> Shape
         schedule_frequencies_hz=schedule.flat_frequencies_hz)
 
 
+def design_ranges(args: Namespace, analysis: RunAnalysis) -> tuple[tuple[ModeRange, ...],
+                                                                   list[str]]:
+    """Return the ranges to design for and the notes (warnings first) to print.
+
+    Raises
+    ------
+    AnalysisError
+        If nothing was identified and ``--use-reported`` was not given.
+    """
+    m = analysis.metrics
+    identified = () if analysis.fit is None else analysis.fit.modes
+    if not args.use_reported:
+        ranges, notes = measured_ranges(m.frequency_range_hz, m.final_frequencies_hz,
+                                        identified, args.modes, analysis.fit_error)
+        return ranges, [f'note: {n}' for n in notes]
+    ranges = mode_ranges(m.frequency_range_hz, m.final_frequencies_hz, identified, args.modes)
+    reported = [f'mode {i + 1} ({r.low_hz:.4g} to {r.high_hz:.4g} Hz)'
+                for i, r in enumerate(ranges) if 'not identified' in r.source]
+    lines = []
+    if reported:
+        lines.append(f"WARNING: --use-reported: {', '.join(reported)} designed from "
+                     "link_state's reported natural frequencies, NOT measured on the fork "
+                     f"(identification: {analysis.fit_error or 'no matching mode'}); check the "
+                     'result on a new run')
+    return ranges, lines
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``tune`` command; return the exit status.
 
@@ -126,6 +163,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='residual vibration allowed over the frequency range, relative '
                              f'to no shaping, in {VIBRATION_TOLERANCE_BOUNDS}; also the EI '
                              f"family's vibration_tolerance (default {DEFAULT_TOLERANCE})")
+    parser.add_argument('--use-reported', action='store_true',
+                        help="design for modes the free vibration did not identify at "
+                             "link_state's reported frequencies (default: refuse them)")
     parser.add_argument('--schedule', action='store_true',
                         help="shape with ZV on a frequency schedule fitted to the run's "
                              'link_state instead')
@@ -137,22 +177,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         with options_named({'vibration_tolerance': '--tolerance'}):  # before reading the bag
             checked('vibration_tolerance', args.tolerance, VIBRATION_TOLERANCE_BOUNDS)
         _, analysis = analyze_bag(args)
-        m = analysis.metrics
-        identified = () if analysis.fit is None else analysis.fit.modes
-        ranges = mode_ranges(m.frequency_range_hz, m.final_frequencies_hz, identified,
-                             args.modes)
+        ranges, notes = design_ranges(args, analysis)
         rec = recommend(ranges, args.tolerance)
         schedule = run_schedule(args, len(ranges)) if args.schedule else None
         text = (params_yaml(rec) if schedule is None
                 else config_yaml(scheduled_config(shaper_config(rec), schedule)))
         write_new(args.output, text, args.force)
+    for line in notes:
+        if line.startswith('WARNING'):
+            print(f'{PROG}: {line}', file=sys.stderr)
+        print(line)
+    if analysis.metrics.window_note:
+        print(f'note: {analysis.metrics.window_note}')
     choice = rec.choice
     print(f"shaper_type: {choice.shaper_type.value}, frequencies_hz: "
           f"[{', '.join(f'{f:.6g}' for f in choice.frequencies_hz)}], damping_ratios: "
           f"[{', '.join(f'{z:.4g}' for z in choice.damping_ratios)}], vibration_tolerance: "
           f'{rec.tolerance:g}, duration {choice.duration_s:.4f} s')
-    if analysis.fit_error:
-        print(f"note: {analysis.fit_error}; the ranges are the run's reported frequencies")
+    print(score_table(rec))
     print(rec.explanation)
     if schedule is not None:
         low, high = schedule.range_mps2

@@ -114,7 +114,8 @@ class IdentifiedMode:
     drift_hz_per_s : float
         Rate β at which the frequency moved during the record [Hz/s]; 0 if no drift counted.
     drift_std_hz_per_s : float
-        Standard error of `drift_hz_per_s` [Hz/s] (0 without a drift).
+        Standard error of `drift_hz_per_s` [Hz/s]; without a drift that counted, the standard
+        error of the drift the record cannot rule out (0 for a noise-free record).
     span_s : float
         Length of the record the mode was identified on [s].
     """
@@ -132,6 +133,16 @@ class IdentifiedMode:
     def drifts(self) -> bool:
         """Return True if the frequency moved measurably during the record."""
         return self.drift_hz_per_s != 0.0
+
+    @property
+    def range_std_hz(self) -> float:
+        """Return the standard error of the ends of the frequency range [Hz].
+
+        hypot(σ_f, σ_β T / 2): the middle's error and that of the drift over half the record,
+        whose estimates do not correlate (module docstring); without a drift that counted it
+        bounds the drift the record cannot rule out.
+        """
+        return math.hypot(self.frequency_std_hz, 0.5 * self.drift_std_hz_per_s * self.span_s)
 
     @property
     def frequency_low_hz(self) -> float:
@@ -211,15 +222,16 @@ def matrix_pencil_poles(samples: npt.ArrayLike, n_poles: int) -> ComplexArray:
 # --------------------------------------------------------------------------- segment checks
 
 
-def check_segment(time_s: FloatArray, values: FloatArray, name: str = 'free vibration') -> None:
+def check_segment(time_s: FloatArray, values: FloatArray, name: str = 'free vibration',
+                  unit: str = 'm') -> None:
     """Raise if a segment's samples cannot be trusted for an identification.
 
     Parameters
     ----------
     time_s, values : ndarray, shape (n,)
         Finite samples with strictly ascending times [s] and values [any unit].
-    name : str, optional
-        What the segment is, for the message.
+    name, unit : str, optional
+        What the segment is and the unit of its values, for the message.
 
     Raises
     ------
@@ -249,14 +261,15 @@ def check_segment(time_s: FloatArray, values: FloatArray, name: str = 'free vibr
             raise AnalysisError(msg)
     span = float(np.ptp(values))
     if span == 0.0:
-        msg = f'{name}: the signal is constant ({values[0]:.6g}): no free vibration to identify'
+        msg = (f'{name}: the signal is constant ({values[0]:.6g} {unit}): no free vibration '
+               'to identify')
         raise AnalysisError(msg)
     least = max(3, math.ceil(CLIP_FRACTION * values.size))
     for extreme, word in ((float(np.max(values)), 'maximum'), (float(np.min(values)), 'minimum')):
         at = int(np.sum(np.abs(values - extreme) <= 1e-9 * span))
         if at >= least:
             msg = (f'{name}: the signal is clipped: {at} of {values.size} samples sit at its '
-                   f'{word} {extreme:.6g} (a saturated sensor or range limit)')
+                   f'{word} {extreme:.6g} {unit} (a saturated sensor or range limit)')
             raise AnalysisError(msg)
 
 
@@ -475,8 +488,9 @@ def identify_modes(
         notes.append(note)
         kept = np.delete(fit.modes(), index, axis=0)
         if kept.size == 0:
-            msg = (f'free vibration: no mode identified in {span_s:.3g} s of record '
-                   f'(the last candidate: {note.removeprefix("dropped a component at ")})')
+            msg = (f'free vibration: no mode identified in {span_s:.3g} s of record: every '
+                   'candidate was noise or out of range (the last: '
+                   f'{note.removeprefix("dropped a component at ")})')
             raise AnalysisError(msg)
         shapes = kept[:, [0, 1, 4]]
         fit = _fit(tau, scaled, _linear_start(tau, scaled, centre_s, shapes),
@@ -493,15 +507,18 @@ def _with_drift(tau_s: FloatArray, y: FloatArray, fit: _Fit, span_s: float) -> _
                                          DRIFT_MIN_FRACTION * f_hz)
                 for (f_hz, _, _, _, beta), (_, _, _, _, beta_std)
                 in zip(trial.modes(), trial.mode_std(), strict=True)]
-    if not any(drifting):
-        return _fit(tau_s, y, fit.params, [False] * n)
     if all(drifting):
         return trial
     start = trial.params.copy()
     for i, moving in enumerate(drifting):
         if not moving:
             start[1 + _PER_MODE * i + 4] = 0.0
-    return _fit(tau_s, y, start, drifting)
+    final = _fit(tau_s, y, start, drifting)
+    # a drift that did not count may still be there, up to its standard error: keep that
+    beta = 1 + _PER_MODE * np.arange(n) + 4
+    std = final.std.copy()
+    std[beta] = np.where(drifting, final.std[beta], trial.std[beta])
+    return _Fit(final.params, std, final.sigma)
 
 
 def _modal_fit(fit: _Fit, scale: float, t: FloatArray, span_s: float,

@@ -215,7 +215,7 @@ class Recommendation:
 def _identified_range(mode: IdentifiedMode, source: str) -> ModeRange:
     """Return the range an identified mode went through (its drift), with its errors."""
     return ModeRange(mode.frequency_low_hz, mode.frequency_high_hz, mode.damping_ratio,
-                     source, mode.frequency_std_hz, mode.damping_std)
+                     source, mode.range_std_hz, mode.damping_std)
 
 
 def _drift_words(mode: IdentifiedMode) -> str:
@@ -235,7 +235,7 @@ def _matched_range(
                      max(high_hz * scale, mode.frequency_high_hz), mode.damping_ratio,
                      f'run range scaled by the identified {mode.frequency_hz:.4g} Hz / '
                      f'reported {final_hz:.4g} Hz{_drift_words(mode)}',
-                     mode.frequency_std_hz * scale, mode.damping_std)
+                     mode.range_std_hz * scale, mode.damping_std)
 
 
 def _match(identified: Sequence[IdentifiedMode], final_hz: float) -> IdentifiedMode | None:
