@@ -402,35 +402,43 @@ def _fit(tau_s: FloatArray, y: FloatArray, start: FloatArray, chirp: Sequence[bo
     return _Fit(params, std, sigma)
 
 
-def _rejection(fit: _Fit, span_s: float, nyquist_hz: float) -> tuple[int, str] | None:
-    """Return (index, reason) of the weakest component that is not a mode, or None."""
+def _rejection(fit: _Fit, tau_s: FloatArray, nyquist_hz: float) -> tuple[int, str] | None:
+    """Return (index, reason) of the component to drop first, or None if all are modes.
+
+    Out-of-range components go first, then degenerate ones, then noise, then unresolved
+    ones; within a kind, the lowest amplitude SNR. A component's size is the RMS of what it
+    adds to the samples (a component at the Nyquist frequency can carry any sine amplitude
+    without changing a sample).
+    """
+    span_s = float(tau_s[-1])
+    centre_s = 0.5 * span_s
     modes, std = fit.modes(), fit.mode_std()
-    amplitudes = np.hypot(modes[:, 2], modes[:, 3])
-    strongest = float(np.max(amplitudes))
-    bad: list[tuple[float, int, str]] = []
-    for i, ((f_hz, zeta, _, _, _), (_, _, a_std, b_std, _)) in enumerate(
+    sizes = np.array([float(np.sqrt(np.mean(np.square(
+        _model(np.concatenate([[0.0], mode]), tau_s, centre_s))))) for mode in modes])
+    strongest = float(np.max(sizes))
+    bad: list[tuple[int, float, int, str]] = []
+    for i, ((f_hz, zeta, a, b, _), (_, _, a_std, b_std, _)) in enumerate(
             zip(modes, std, strict=True)):
-        amplitude = float(amplitudes[i])
-        snr = amplitude / max(math.hypot(a_std, b_std), 1e-300)
+        snr = math.hypot(a, b) / max(math.hypot(a_std, b_std), 1e-300)
         what = f'{f_hz:.4g} Hz, zeta {zeta:.3g}, amplitude SNR {snr:.3g}'
         if not 0.0 <= zeta < MAX_IDENTIFIED_DAMPING:
-            reason = f'damping ratio outside [0, {MAX_IDENTIFIED_DAMPING:g})'
+            kind, reason = 0, f'damping ratio outside [0, {MAX_IDENTIFIED_DAMPING:g})'
         elif f_hz * span_s < MIN_PERIODS:
-            reason = f'fewer than {MIN_PERIODS:g} periods in the {span_s:.3g} s record'
+            kind, reason = 0, f'fewer than {MIN_PERIODS:g} periods in the {span_s:.3g} s record'
         elif f_hz >= nyquist_hz:
-            reason = f'above the Nyquist frequency {nyquist_hz:.4g} Hz'
-        elif amplitude < MIN_RELATIVE_AMPLITUDE * strongest:
-            reason = 'no amplitude (a degenerate component)'
+            kind, reason = 0, f'at or above the Nyquist frequency {nyquist_hz:.4g} Hz'
+        elif sizes[i] < MIN_RELATIVE_AMPLITUDE * strongest:
+            kind, reason = 1, 'no amplitude (a degenerate component)'
         elif snr < MIN_AMPLITUDE_SNR:
-            reason = f'amplitude below {MIN_AMPLITUDE_SNR:g} standard errors (noise)'
-        elif any(abs(f_hz - modes[j, 0]) < 1.0 / span_s and amplitudes[j] > amplitude
+            kind, reason = 2, f'amplitude below {MIN_AMPLITUDE_SNR:g} standard errors (noise)'
+        elif any(abs(f_hz - modes[j, 0]) < 1.0 / span_s and sizes[j] > sizes[i]
                  for j in range(len(modes)) if j != i):
-            reason = (f'within the resolution 1/T = {1.0 / span_s:.3g} Hz of a stronger '
-                      'component (one mode whose frequency moves)')
+            kind, reason = 3, (f'within the resolution 1/T = {1.0 / span_s:.3g} Hz of a '
+                               'stronger component (one mode whose frequency moves)')
         else:
             continue
-        bad.append((snr, i, f'dropped a component at {what}: {reason}'))
-    return None if not bad else min(bad)[1:]
+        bad.append((kind, snr, i, f'dropped a component at {what}: {reason}'))
+    return None if not bad else min(bad)[2:]
 
 
 def identify_modes(
@@ -483,7 +491,7 @@ def identify_modes(
     fit = _fit(tau, scaled, _linear_start(tau, scaled, centre_s, shapes), [False] * len(seeds),
                _ORDER_LSQ_TOL)
     notes: list[str] = []
-    while (rejected := _rejection(fit, span_s, nyquist_hz)) is not None:
+    while (rejected := _rejection(fit, tau, nyquist_hz)) is not None:
         index, note = rejected
         notes.append(note)
         kept = np.delete(fit.modes(), index, axis=0)
