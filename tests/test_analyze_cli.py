@@ -10,11 +10,13 @@ import numpy as np
 import pytest
 import yaml
 from flexlink_shaper.config import config_from_params
+from flexlink_shaper.sensitivity import residual_vibration
 from flexlink_shaper.shapers import Shaper, design_multimode
 from flexlink_sim.beam import BeamModel, BeamSpec
 from flexlink_tools import bag_types
 from flexlink_tools.profiles import Profile, ProfileKind
 from flexlink_tools.simulation import SimulationRun, run_pipeline
+from flexlink_tools.synthetic_decay import CORRUPTIONS, TrueMode, Truth, write_run_bag
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -113,7 +115,8 @@ def runs(model):
 @pytest.fixture(scope='module')
 def bags(tmp_path_factory, model, runs):
     """Bags: 'zv' (one run under /zv), 'both' (/none and /zv), 'no_status' (no shaper_status),
-    'no_state' (no link_state), 'short' (ends before the residual window does)."""
+    'no_state' (no link_state), 'short' (ends 0.8 s into the residual window: less than the
+    2 periods of the first mode a short record must hold)."""
     bag_types.ensure_type(LINK)
     store = bag_types.typestore()
     root = tmp_path_factory.mktemp('bags')
@@ -131,7 +134,7 @@ def bags(tmp_path_factory, model, runs):
                 write_run(writer, store, ns, runs[key], model, key, **kwargs)
         paths[name] = root / name
     with Writer(root / 'short', version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        write_run(writer, store, '', runs['none'], model, 'none', until_s=5.0)
+        write_run(writer, store, '', runs['none'], model, 'none', until_s=1.8)
     paths['short'] = root / 'short'
     return paths
 
@@ -276,3 +279,136 @@ def test_shaper_node_starts_from_the_tuned_params_file(bags, tmp_path, start_exe
     assert status[-1].shaper_type == expected.shaper_type
     assert list(status[-1].design_frequencies) == pytest.approx(expected.frequencies_hz,
                                                                rel=1e-12)
+
+
+# --------------------------------------------------------------------------- synthetic truths
+
+FORK = TrueMode(1.46, 0.01, 4e-3)  # the true first mode [Hz], [-], [m]
+REPORTED_HZ = [1.606]  # what link_state reports: a model's frequency, not the fork's [Hz]
+DRIFTING = TrueMode(1.46, 0.01, 4e-3, drift_fraction=0.02)
+
+
+@pytest.fixture(scope='module')
+def truths(tmp_path_factory):
+    """Synthetic runs of known modes (flexlink_tools.synthetic_decay, not the beam model)."""
+    root = tmp_path_factory.mktemp('truths')
+    layouts = {
+        'clean': Truth((FORK,), noise_fraction=0.0, duration_s=10.5),
+        # 10 s of free vibration: the residual window is the drifting record
+        'drift': Truth((DRIFTING,), noise_fraction=0.05, duration_s=10.0),
+        'short3': Truth((FORK,), noise_fraction=0.05, duration_s=3.0),
+        'short5': Truth((FORK,), noise_fraction=0.05, duration_s=5.0, seed=1),
+    }
+    paths = {name: write_run_bag(root / name, truth, REPORTED_HZ)
+             for name, truth in layouts.items()}
+    for kind in CORRUPTIONS:
+        paths[kind] = write_run_bag(root / kind, Truth((FORK,), 0.05, 10.5), REPORTED_HZ,
+                                    corruption=kind)
+    return paths
+
+
+def tune(bag: Path, out: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    return run_script('tune.py', str(bag), '-o', str(out), *args)
+
+
+def tuned(out: Path):
+    return config_from_params(yaml.safe_load(out.read_text())['/**']['ros__parameters'])
+
+
+def test_a_clean_single_mode_is_identified_with_the_default_two_modes(truths, tmp_path):
+    """Regression: it gave "modes": [] and tune designed ZV at the reported 1.606 Hz."""
+    result = analyze_json(str(truths['clean']))
+    assert result['identification_error'] is None
+    (mode,) = result['modes']
+    assert mode['frequency_hz'] == pytest.approx(1.46, rel=1e-9)
+    assert mode['damping_ratio'] == pytest.approx(0.01, rel=1e-6)
+    assert mode['drift_hz_per_s'] == 0.0
+    assert any('dropped a component' in n for n in result['identification_notes'])
+    text = run_script('analyze.py', str(truths['clean'])).stdout
+    assert 'identification failed' not in text and 'identified mode 1: 1.46 Hz' in text
+    done = tune(truths['clean'], tmp_path / 'p.yaml')
+    assert done.returncode == 0, done.stderr
+    config = tuned(tmp_path / 'p.yaml')
+    assert config.frequencies_hz == pytest.approx((1.46,), rel=1e-6)
+    assert config.damping_ratios == pytest.approx((0.01,), rel=1e-4)  # the identified damping
+    assert 'not identified' not in done.stdout and 'WARNING' not in done.stdout
+
+
+def test_a_drifting_frequency_is_a_range_and_tune_covers_it(truths, tmp_path):
+    """Regression: one confident 1.453 Hz +- 0.0025, zeta 0.0188 for 1.46 to 1.489 Hz."""
+    low_hz, high_hz = DRIFTING.frequency_range_hz()
+    result = analyze_json(str(truths['drift']))
+    (mode,) = result['modes']
+    margin = 2.0 * mode['range_std_hz']
+    assert mode['frequency_low_hz'] - margin <= low_hz <= mode['frequency_low_hz'] + margin
+    assert mode['frequency_high_hz'] - margin <= high_hz <= mode['frequency_high_hz'] + margin
+    assert mode['frequency_low_hz'] <= mode['frequency_hz'] <= mode['frequency_high_hz']
+    assert mode['damping_ratio'] == pytest.approx(0.01, rel=0.05)
+    text = run_script('analyze.py', str(truths['drift'])).stdout
+    assert 'drifting' in text and 'during the free vibration' in text
+    done = tune(truths['drift'], tmp_path / 'p.yaml')
+    assert done.returncode == 0, done.stderr
+    config = tuned(tmp_path / 'p.yaml')
+    shaper = design_multimode(config.shaper_type, config.frequencies_hz, config.damping_ratios,
+                              config.vibration_tolerance)
+    truth_range = np.linspace(low_hz, high_hz, 101)
+    worst = float(np.max(residual_vibration(shaper.amplitudes, shaper.times_s, truth_range,
+                                            0.01)))
+    assert worst <= config.vibration_tolerance  # checked against the truth, not the estimate
+    assert 'drifting' in done.stdout
+    assert 'score [s]' in done.stdout and '<- chosen' in done.stdout
+
+
+@pytest.mark.parametrize('name', ['short3', 'short5'])
+def test_short_records_are_analysed_and_tuned(truths, tmp_path, name):
+    """Regression: records of 3 s and 5 s after the move were refused (record at least 11.5 s)."""
+    result = analyze_json(str(truths[name]))
+    assert 'not the full 10 s window' in result['window_note']
+    held_s = 3.0 if name == 'short3' else 5.0
+    assert result['window_end_s'] - result['window_start_s'] == pytest.approx(held_s, abs=0.02)
+    (mode,) = result['modes']
+    assert mode['frequency_hz'] == pytest.approx(1.46, rel=2e-3)
+    done = tune(truths[name], tmp_path / 'p.yaml')
+    assert done.returncode == 0, done.stderr
+    assert tuned(tmp_path / 'p.yaml').frequencies_hz == pytest.approx((1.46,), rel=2e-3)
+    assert 'note: the record ends' in done.stdout
+
+
+@pytest.mark.parametrize(('kind', 'words'), [
+    ('nan', 'NaN or infinite'),
+    ('gap', 'a gap of'),
+    ('dropped', 'dropped messages'),
+    ('clipped', 'clipped'),
+    ('no_vibration', 'constant'),
+    ('pure_noise', 'no mode identified'),
+])
+def test_bad_input_is_one_line_and_nothing_is_designed(truths, tmp_path, kind, words):
+    analysed = run_script('analyze.py', str(truths[kind]))
+    if kind == 'nan':  # the whole record is refused: the measures need every sample
+        assert analysed.returncode != 0 and analysed.stdout == ''
+        assert len(analysed.stderr.strip().splitlines()) == 1 and words in analysed.stderr
+    else:  # the measures stand, the identification says in one line why it failed
+        assert analysed.returncode == 0, analysed.stderr
+        failed = [line for line in analysed.stdout.splitlines()
+                  if line.startswith('identification failed:')]
+        assert len(failed) == 1 and words in failed[0]
+        assert 'identified mode' not in analysed.stdout
+        result = analyze_json(str(truths[kind]))
+        assert result['modes'] == [] and words in result['identification_error']
+    out = tmp_path / 'p.yaml'
+    done = tune(truths[kind], out)
+    assert done.returncode != 0
+    assert 'Traceback' not in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    assert words in done.stderr
+    assert not out.exists()
+
+
+def test_tune_designs_from_reported_frequencies_only_when_asked_and_says_so(truths, tmp_path):
+    out = tmp_path / 'p.yaml'
+    done = tune(truths['pure_noise'], out)
+    assert done.returncode != 0 and '--use-reported' in done.stderr and not out.exists()
+    done = tune(truths['pure_noise'], out, '--use-reported')
+    assert done.returncode == 0, done.stderr
+    assert 'WARNING' in done.stderr and 'WARNING' in done.stdout
+    assert 'NOT measured' in done.stdout
+    assert tuned(out).frequencies_hz == pytest.approx(tuple(REPORTED_HZ))

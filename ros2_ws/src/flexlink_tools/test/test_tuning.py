@@ -11,7 +11,16 @@ from flexlink_tools.analysis import IdentifiedMode
 from flexlink_tools.errors import AnalysisError
 from flexlink_tools.profiles import Profile, ProfileKind
 from flexlink_tools.simulation import run_pipeline
-from flexlink_tools.tuning import ModeRange, mode_ranges, params_yaml, recommend, shaper_config
+from flexlink_tools.tuning import (
+    UNCERTAINTY_SIGMAS,
+    ModeRange,
+    measured_ranges,
+    mode_ranges,
+    params_yaml,
+    recommend,
+    score_table,
+    shaper_config,
+)
 
 FIG7 = Profile(ProfileKind.RAMP_HOLD, 10.576, ramp_s=1.0)
 
@@ -140,3 +149,70 @@ def test_a_long_shaper_raises_max_delay_so_the_node_accepts_it():
     assert params['max_delay_s'] >= rec.choice.duration_s
     assert isinstance(params['max_delay_s'], float)
     config_from_params(params)
+
+
+def test_the_identification_uncertainty_widens_what_is_scored():
+    """ZV's 5 % band is +-3.2 %: a fixed 1.46 Hz gets ZV, +-2 sigma of 2 % needs more."""
+    sure = recommend([ModeRange(1.46, 1.46, 0.01)])
+    unsure = recommend([ModeRange(1.46, 1.46, 0.01, frequency_std_hz=0.02 * 1.46)])
+    assert sure.choice.shaper_type is ShaperType.ZV
+    assert unsure.choice.shaper_type is not ShaperType.ZV and unsure.choice.covers
+    zv = next(c for c in unsure.candidates if c.shaper_type is ShaperType.ZV)
+    assert not zv.covers
+    # checked independently over the widened range
+    margin = UNCERTAINTY_SIGMAS * 0.02 * 1.46
+    shaper = design_multimode(unsure.choice.shaper_type, unsure.choice.frequencies_hz,
+                              unsure.choice.damping_ratios, unsure.tolerance)
+    grid = np.linspace(1.46 - margin, 1.46 + margin, 101)
+    assert float(np.max(residual_vibration(shaper.amplitudes, shaper.times_s, grid, 0.01))) \
+        <= unsure.tolerance * 1.001
+
+
+def test_the_residual_is_pessimised_over_the_damping_interval():
+    plain = recommend([ModeRange(1.0, 1.0, 0.05)], types=[ShaperType.ZV])
+    unsure = recommend([ModeRange(1.0, 1.0, 0.05, damping_std=0.02)], types=[ShaperType.ZV])
+    assert unsure.choice.damping_ratios == plain.choice.damping_ratios == (0.05,)  # designed at
+    zv = design_multimode('zv', [1.0], [0.05])
+    worst = max(float(residual_vibration(zv.amplitudes, zv.times_s, 1.0, zeta))
+                for zeta in (0.01, 0.09))  # the ends of 0.05 +- 2 sigma
+    assert unsure.choice.worst_residual == pytest.approx(worst, rel=1e-6)
+    assert plain.choice.worst_residual < 1e-6 < unsure.choice.worst_residual
+
+
+def test_scores_weigh_delay_against_the_residual_and_the_table_shows_the_choice():
+    rec = recommend([ModeRange(1.2, 1.3, 0.01, frequency_std_hz=0.005)])
+    for c in rec.candidates:
+        assert c.score_s == pytest.approx(c.duration_s * max(1.0, c.worst_residual
+                                                             / rec.tolerance))
+    table = score_table(rec).splitlines()
+    assert len(table) == len(rec.candidates) + 1
+    chosen = [row for row in table if row.endswith('<- chosen')]
+    assert len(chosen) == 1 and chosen[0].startswith(rec.choice.shaper_type.value.upper())
+    assert rec.choice.score_s == min(c.score_s for c in rec.candidates if c.covers)
+    assert 'standard errors' in rec.explanation
+
+
+def test_measured_ranges_design_only_for_identified_modes():
+    seen, final = [(0.9, 1.0), (6.0, 6.2)], [0.9, 6.0]
+    found = [IdentifiedMode(0.891, 0.02, 1e-3, 1e-4, 1e-3)]
+    ranges, notes = measured_ranges(seen, final, found, n_modes=2)
+    assert len(ranges) == 1 and ranges[0].low_hz == pytest.approx(0.891)
+    assert ranges[0].frequency_std_hz == pytest.approx(1e-4 * 0.99)
+    assert len(notes) == 1 and 'mode 2 (reported 6 Hz) was not identified' in notes[0]
+    with pytest.raises(AnalysisError, match=r'no mode identified .*\(pure noise\).*--use-'):
+        measured_ranges(seen, final, [], n_modes=2, why_not='pure noise')
+    with pytest.raises(AnalysisError, match='match none of the reported'):
+        measured_ranges(seen, final, [IdentifiedMode(3.0, 0.02, 1e-3, 1e-4, 1e-3)], 2)
+
+
+def test_a_drifting_mode_is_its_whole_range():
+    drifting = IdentifiedMode(1.4745, 0.01, 4e-3, 2e-4, 1e-4, drift_hz_per_s=0.003,
+                              drift_std_hz_per_s=1e-4, span_s=10.0)
+    (only,) = mode_ranges([], [], [drifting], n_modes=1)
+    assert (only.low_hz, only.high_hz) == pytest.approx((1.4595, 1.4895))
+    assert only.frequency_std_hz == pytest.approx(np.hypot(2e-4, 5e-4))
+    (joined,), _ = measured_ranges([(1.6, 1.61)], [1.61], [drifting], 1)
+    scale = 1.4745 / 1.61
+    assert joined.low_hz == pytest.approx(min(1.6 * scale, 1.4595))
+    assert joined.high_hz == pytest.approx(max(1.61 * scale, 1.4895))
+    assert 'drifting' in joined.source
