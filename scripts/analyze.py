@@ -21,12 +21,12 @@ clipping, ...), one line says why: ``identification failed: ...``.
 With ``--json`` one object is printed: the ``simulate`` measure keys (times from the motion
 start), ``window_note`` (null for the full window), ``shaper_type``, ``shaper_duration_s``,
 ``shaper_duration_source``, ``motion_start_stamp_s``, ``modes`` (a list of ``frequency_hz``
-(the middle of the record's for a drifting mode), ``damping_ratio``, ``amplitude_m``,
-``frequency_std_hz``, ``damping_std``, ``drift_hz_per_s`` (0: none detected),
-``drift_std_hz_per_s``, ``frequency_low_hz``, ``frequency_high_hz``: the range the frequency
-went through, ``range_std_hz``: the standard error of its ends, which also bounds a drift too
-small to count), ``fit_rms_m``, ``fit_offset_m``, ``identification_error`` (null when it
-worked), ``identification_notes`` (what the model order dropped) and ``topics``.
+(the middle of the record's), ``damping_ratio``, ``amplitude_m``, ``frequency_std_hz``,
+``damping_std``, ``drift_hz_per_s`` (the estimate), ``drift_std_hz_per_s``, ``drift_counted``
+(significant), ``frequency_low_hz``, ``frequency_high_hz``: the range the frequency went
+through, ``range_std_hz``: the standard error of its ends), ``fit_rms_m``, ``fit_offset_m``,
+``identification_error`` (null when it worked), ``identification_notes`` (what the model order
+dropped) and ``topics``.
 """
 
 import argparse
@@ -163,6 +163,7 @@ def analysis_json(run: BagRun, analysis: RunAnalysis) -> dict[str, Any]:
             {'frequency_hz': m.frequency_hz, 'damping_ratio': m.damping_ratio,
              'amplitude_m': m.amplitude_m, 'frequency_std_hz': m.frequency_std_hz,
              'damping_std': m.damping_std, 'drift_hz_per_s': m.drift_hz_per_s,
+             'drift_counted': m.drifts,
              'drift_std_hz_per_s': m.drift_std_hz_per_s,
              'frequency_low_hz': m.frequency_low_hz, 'frequency_high_hz': m.frequency_high_hz,
              'range_std_hz': m.range_std_hz}
@@ -186,14 +187,15 @@ def format_analysis(result: dict[str, Any]) -> str:
     if result['identification_error']:
         lines.append(f"identification failed: {result['identification_error']}")
     for i, mode in enumerate(result['modes']):
-        if mode['drift_hz_per_s']:
+        if mode['drift_counted']:
             frequency = (f"{mode['frequency_low_hz']:.6g} to {mode['frequency_high_hz']:.6g} Hz"
                          f" (ends +- {mode['range_std_hz']:.2g})"
                          f" (drifting {mode['drift_hz_per_s']:.3g} +- "
                          f"{mode['drift_std_hz_per_s']:.2g} Hz/s during the free vibration; "
                          f"middle {mode['frequency_hz']:.6g} +- {mode['frequency_std_hz']:.2g})")
         else:
-            frequency = f"{mode['frequency_hz']:.6g} Hz (+- {mode['frequency_std_hz']:.2g})"
+            frequency = (f"{mode['frequency_hz']:.6g} Hz (+- {mode['frequency_std_hz']:.2g}; "
+                         f"over the record +- {mode['range_std_hz']:.2g})")
         lines.append(f"identified mode {i + 1}: {frequency}, damping ratio "
                      f"{mode['damping_ratio']:.4g} (+- {mode['damping_std']:.2g}), amplitude "
                      f"{1e3 * mode['amplitude_m']:.4g} mm")

@@ -322,10 +322,10 @@ def test_a_clean_single_mode_is_identified_with_the_default_two_modes(truths, tm
     (mode,) = result['modes']
     assert mode['frequency_hz'] == pytest.approx(1.46, rel=1e-9)
     assert mode['damping_ratio'] == pytest.approx(0.01, rel=1e-6)
-    assert mode['drift_hz_per_s'] == 0.0
+    assert not mode['drift_counted'] and abs(mode['drift_hz_per_s']) < 1e-9
     assert any('dropped a component' in n for n in result['identification_notes'])
     text = run_script('analyze.py', str(truths['clean'])).stdout
-    assert 'identification failed' not in text and 'identified mode 1: 1.46 Hz' in text
+    assert 'identification failed' not in text and 'identified mode 1: 1.46 Hz (' in text
     done = tune(truths['clean'], tmp_path / 'p.yaml')
     assert done.returncode == 0, done.stderr
     config = tuned(tmp_path / 'p.yaml')

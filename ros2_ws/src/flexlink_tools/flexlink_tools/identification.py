@@ -17,11 +17,12 @@ over 10 s), so the model is fitted in the time domain:
 3. Nonlinear least squares (``scipy.optimize.least_squares``, Levenberg-Marquardt) of
 
        y(τ) = c + Σ_i exp(-2π ζ_i u_i(τ)) (a_i cos θ_i(τ) + b_i sin θ_i(τ)),
-       u_i(τ) = f_i τ + β_i (τ²/2 - τ_c τ),   θ_i = 2π √(1-ζ_i²) u_i,
+       u_i(τ) = f_i τ + β_i (τ²/2 - τ_c,i τ),   θ_i = 2π √(1-ζ_i²) u_i,
 
-   τ = t - t_0, τ_c = T / 2: the instantaneous natural frequency f_i + β_i (τ - τ_c) is f_i at
-   the middle of the record, where the estimate of f_i does not correlate with that of the
-   drift β_i [Hz/s]; β_i = 0 is the classical constant-frequency mode.
+   τ = t - t_0: the instantaneous natural frequency f_i + β_i (τ - τ_c,i) is f_i at the
+   centroid τ_c,i of the mode's energy over the record (`information_centre_s`: T / 2
+   undamped, earlier for a fast decay), where the estimate of f_i does not correlate with that
+   of the drift β_i [Hz/s]; β_i = 0 is the classical constant-frequency mode.
 4. Model order (`identify_modes`): a component that is not a mode is dropped and the fit
    redone, weakest first, until every component left passes: damping ratio in
    [0, `MAX_IDENTIFIED_DAMPING`), at least `MIN_PERIODS` periods in the record, below the
@@ -30,10 +31,14 @@ over 10 s), so the model is fitted in the time domain:
    component (zero amplitude: its frequency and damping do not enter the model) makes JᵀJ
    singular, so the covariance is the pseudo-inverse's: that component's amplitude error
    stays finite and the test drops it, where an inverse would make every error infinite.
-5. Drift: every mode is fitted once more with β free. A drift counts if β T exceeds
-   `DRIFT_SIGMAS` standard errors and `DRIFT_MIN_FRACTION` of f; then the mode reports the
-   range f ∓ |β| T / 2 its frequency went through, and f its middle, so no value outside
-   the range is reported. Otherwise β stays 0.
+5. Drift: every mode is fitted once more with β free, and reports the range from
+   f - β τ_c to f + β (T - τ_c) its frequency went through, f inside it, so no value outside
+   the range is reported; the ends' standard error is hypot(σ_f, σ_β max(τ_c, T - τ_c))
+   (`IdentifiedMode.range_std_hz`). The drift
+   "counts" (`IdentifiedMode.drifts`, the reports' wording) if β T exceeds `DRIFT_SIGMAS`
+   standard errors and `DRIFT_MIN_FRACTION` of f. β is never set to 0 for a drift that does
+   not count: one between 2 and 4 standard errors would then lie outside the reported range
+   widened by 2 of its errors.
 
 Standard errors are those of the Gauss-Newton covariance σ² (JᵀJ)⁺ at the solution, σ² the
 residual variance: they assume white noise and a right model (the bench script checks them,
@@ -91,6 +96,8 @@ CLIP_FRACTION = 0.01
 #: component makes Levenberg-Marquardt crawl along its flat directions).
 _LSQ_TOL = 1e-15
 _ORDER_LSQ_TOL = 1e-8
+#: Largest exponent of the envelope evaluated [-]: exp(700) is near float64's limit.
+_MAX_EXPONENT = 700.0
 #: Parameters per mode: f [Hz], ζ [-], a, b [signal units], β [Hz/s].
 _PER_MODE = 5
 
@@ -112,12 +119,17 @@ class IdentifiedMode:
     damping_std : float
         Standard error of `damping_ratio` [-].
     drift_hz_per_s : float
-        Rate β at which the frequency moved during the record [Hz/s]; 0 if no drift counted.
+        Rate β at which the frequency moved during the record [Hz/s] (the estimate, whether or
+        not the drift counts).
     drift_std_hz_per_s : float
-        Standard error of `drift_hz_per_s` [Hz/s]; without a drift that counted, the standard
-        error of the drift the record cannot rule out (0 for a noise-free record).
+        Standard error of `drift_hz_per_s` [Hz/s] (0 for a noise-free record).
     span_s : float
         Length of the record the mode was identified on [s].
+    drift_counted : bool
+        True if the drift is significant (module docstring, step 5).
+    centre_s : float or None
+        Time from the record's start at which `frequency_hz` holds [s]
+        (`information_centre_s`); None: the middle of the record.
     """
 
     frequency_hz: float
@@ -128,31 +140,40 @@ class IdentifiedMode:
     drift_hz_per_s: float = 0.0
     drift_std_hz_per_s: float = 0.0
     span_s: float = 0.0
+    drift_counted: bool = False
+    centre_s: float | None = None
+
+    def _ends_hz(self) -> tuple[float, float]:
+        """Return the frequency at the record's start and end [Hz]."""
+        centre_s = 0.5 * self.span_s if self.centre_s is None else self.centre_s
+        return (self.frequency_hz - self.drift_hz_per_s * centre_s,
+                self.frequency_hz + self.drift_hz_per_s * (self.span_s - centre_s))
 
     @property
     def drifts(self) -> bool:
         """Return True if the frequency moved measurably during the record."""
-        return self.drift_hz_per_s != 0.0
+        return self.drift_counted
 
     @property
     def range_std_hz(self) -> float:
         """Return the standard error of the ends of the frequency range [Hz].
 
-        hypot(σ_f, σ_β T / 2): the middle's error and that of the drift over half the record,
-        whose estimates do not correlate (module docstring); without a drift that counted it
-        bounds the drift the record cannot rule out.
+        hypot(σ_f, σ_β d) for the farther end, d from the centre: the centre's error and that
+        of the drift over d, whose estimates do not correlate (module docstring).
         """
-        return math.hypot(self.frequency_std_hz, 0.5 * self.drift_std_hz_per_s * self.span_s)
+        centre_s = 0.5 * self.span_s if self.centre_s is None else self.centre_s
+        reach_s = max(centre_s, self.span_s - centre_s)
+        return math.hypot(self.frequency_std_hz, self.drift_std_hz_per_s * reach_s)
 
     @property
     def frequency_low_hz(self) -> float:
         """Return the lowest frequency of the mode during the record [Hz]."""
-        return self.frequency_hz - 0.5 * abs(self.drift_hz_per_s) * self.span_s
+        return min(self._ends_hz())
 
     @property
     def frequency_high_hz(self) -> float:
         """Return the highest frequency of the mode during the record [Hz]."""
-        return self.frequency_hz + 0.5 * abs(self.drift_hz_per_s) * self.span_s
+        return max(self._ends_hz())
 
 
 @dataclass(frozen=True)
@@ -276,18 +297,40 @@ def check_segment(time_s: FloatArray, values: FloatArray, name: str = 'free vibr
 # --------------------------------------------------------------------------- model
 
 
-def _model(params: FloatArray, tau_s: FloatArray, centre_s: float) -> FloatArray:
+def information_centre_s(frequency_hz: float, damping_ratio: float, span_s: float) -> float:
+    """Return the centroid of a decaying mode's energy over a record [s].
+
+    τ_c = ∫ τ w / ∫ w over [0, T] with w = exp(-2 λ τ), λ = 2π ζ f: T / 2 without damping,
+    earlier the faster the mode decays. The frequency is estimated best there (its estimate
+    does not correlate with the drift's), so the model's frequency is taken at τ_c.
+    """
+    x = 4.0 * math.pi * max(damping_ratio, 0.0) * frequency_hz * span_s
+    if x < 1e-6:
+        return 0.5 * span_s
+    return span_s * (1.0 / x - 1.0 / math.expm1(min(x, 700.0)))
+
+
+def _centres(params: FloatArray, span_s: float) -> FloatArray:
+    """Return each mode's `information_centre_s` for the (f, ζ) in `params` [s]."""
+    return np.array([information_centre_s(f_hz, zeta, span_s)
+                     for f_hz, zeta, _, _, _ in params[1:].reshape(-1, _PER_MODE)])
+
+
+def _model(params: FloatArray, tau_s: FloatArray, centres_s: FloatArray) -> FloatArray:
     """Evaluate the model of the module docstring; params [c, (f, ζ, a, b, β)...]."""
     out = np.full(tau_s.shape, params[0])
-    chirp = 0.5 * tau_s * tau_s - centre_s * tau_s
-    for f_hz, zeta, a, b, beta in params[1:].reshape(-1, _PER_MODE):
+    for (f_hz, zeta, a, b, beta), centre_s in zip(params[1:].reshape(-1, _PER_MODE), centres_s,
+                                                  strict=True):
+        chirp = 0.5 * tau_s * tau_s - centre_s * tau_s
         cycles = f_hz * tau_s + beta * chirp
         theta = 2.0 * math.pi * math.sqrt(max(1.0 - zeta * zeta, 0.0)) * cycles
-        out += np.exp(-2.0 * math.pi * zeta * cycles) * (a * np.cos(theta) + b * np.sin(theta))
+        # capped exponent: a trial step with a large negative ζ stays finite (and is rejected)
+        decay = np.exp(np.minimum(-2.0 * math.pi * zeta * cycles, _MAX_EXPONENT))
+        out += decay * (a * np.cos(theta) + b * np.sin(theta))
     return out
 
 
-def _jacobian(params: FloatArray, tau_s: FloatArray, centre_s: float,
+def _jacobian(params: FloatArray, tau_s: FloatArray, centres_s: FloatArray,
               free: BoolArray) -> FloatArray:
     """Return the model's Jacobian in its free parameters by central differences, (n, p)."""
     columns = []
@@ -296,7 +339,7 @@ def _jacobian(params: FloatArray, tau_s: FloatArray, centre_s: float,
         up, down = params.copy(), params.copy()
         up[j] += step
         down[j] -= step
-        columns.append((_model(up, tau_s, centre_s) - _model(down, tau_s, centre_s))
+        columns.append((_model(up, tau_s, centres_s) - _model(down, tau_s, centres_s))
                        / (2.0 * step))
     return np.column_stack(columns)
 
@@ -347,6 +390,7 @@ class _Fit:
     params: FloatArray
     std: FloatArray  # per parameter, 0 for a fixed one
     sigma: float  # residual standard deviation
+    centres_s: FloatArray  # per mode, where its frequency is taken [s]
 
     def modes(self) -> FloatArray:
         """Return the parameters per mode, shape (m, 5)."""
@@ -357,12 +401,12 @@ class _Fit:
         return self.std[1:].reshape(-1, _PER_MODE)
 
 
-def _linear_start(tau_s: FloatArray, y: FloatArray, centre_s: float,
-                  shapes: FloatArray) -> FloatArray:
+def _linear_start(tau_s: FloatArray, y: FloatArray, shapes: FloatArray) -> FloatArray:
     """Return full parameters for the modes' (f, ζ, β) with c, a, b by linear least squares."""
     columns = [np.ones_like(tau_s)]
-    chirp = 0.5 * tau_s * tau_s - centre_s * tau_s
     for f_hz, zeta, beta in shapes:
+        centre_s = information_centre_s(f_hz, zeta, float(tau_s[-1]))
+        chirp = 0.5 * tau_s * tau_s - centre_s * tau_s
         cycles = f_hz * tau_s + beta * chirp
         theta = 2.0 * math.pi * math.sqrt(1.0 - zeta * zeta) * cycles
         envelope = np.exp(-2.0 * math.pi * zeta * cycles)
@@ -377,7 +421,7 @@ def _linear_start(tau_s: FloatArray, y: FloatArray, centre_s: float,
 def _fit(tau_s: FloatArray, y: FloatArray, start: FloatArray, chirp: Sequence[bool],
          tol: float = _LSQ_TOL) -> _Fit:
     """Return the least-squares fit from `start`, β free only for the modes flagged `chirp`."""
-    centre_s = 0.5 * float(tau_s[-1])
+    centres_s = _centres(start, float(tau_s[-1]))
     free = np.ones(start.size, dtype=bool)
     for i, drifting in enumerate(chirp):
         free[1 + _PER_MODE * i + 4] = drifting
@@ -388,18 +432,18 @@ def _fit(tau_s: FloatArray, y: FloatArray, start: FloatArray, chirp: Sequence[bo
         p[free] = x
         return p
 
-    result = least_squares(lambda x: _model(full(x), tau_s, centre_s) - y, start[free],
+    result = least_squares(lambda x: _model(full(x), tau_s, centres_s) - y, start[free],
                            method='lm', x_scale='jac', ftol=tol, xtol=tol, gtol=tol)
     params = full(result.x)
-    residual = _model(params, tau_s, centre_s) - y
+    residual = _model(params, tau_s, centres_s) - y
     dof = max(tau_s.size - int(free.sum()), 1)
     sigma = math.sqrt(float(residual @ residual) / dof)
-    jac = _jacobian(params, tau_s, centre_s, free)
+    jac = _jacobian(params, tau_s, centres_s, free)
     # pseudo-inverse: a direction the data do not fix gets no variance instead of inf for all
     covariance = np.linalg.pinv(jac.T @ jac, hermitian=True) * sigma * sigma
     std = np.zeros(params.size)
     std[free] = np.sqrt(np.abs(np.diag(covariance)))
-    return _Fit(params, std, sigma)
+    return _Fit(params, std, sigma, centres_s)
 
 
 def _rejection(fit: _Fit, tau_s: FloatArray, nyquist_hz: float) -> tuple[int, str] | None:
@@ -411,10 +455,10 @@ def _rejection(fit: _Fit, tau_s: FloatArray, nyquist_hz: float) -> tuple[int, st
     without changing a sample).
     """
     span_s = float(tau_s[-1])
-    centre_s = 0.5 * span_s
     modes, std = fit.modes(), fit.mode_std()
     sizes = np.array([float(np.sqrt(np.mean(np.square(
-        _model(np.concatenate([[0.0], mode]), tau_s, centre_s))))) for mode in modes])
+        _model(np.concatenate([[0.0], mode]), tau_s, fit.centres_s[i:i + 1])))))
+        for i, mode in enumerate(modes)])
     strongest = float(np.max(sizes))
     bad: list[tuple[int, float, int, str]] = []
     for i, ((f_hz, zeta, a, b, _), (_, _, a_std, b_std, _)) in enumerate(
@@ -486,9 +530,8 @@ def identify_modes(
         msg = (f'free vibration: no oscillation found in {span_s:.3g} s of record (needs at '
                f'least {MIN_PERIODS:g} periods of a mode with zeta < {MAX_IDENTIFIED_DAMPING})')
         raise AnalysisError(msg)
-    centre_s = 0.5 * span_s
     shapes = np.array([(f, z, 0.0) for f, z in seeds])
-    fit = _fit(tau, scaled, _linear_start(tau, scaled, centre_s, shapes), [False] * len(seeds),
+    fit = _fit(tau, scaled, _linear_start(tau, scaled, shapes), [False] * len(seeds),
                _ORDER_LSQ_TOL)
     notes: list[str] = []
     while (rejected := _rejection(fit, tau, nyquist_hz)) is not None:
@@ -501,41 +544,46 @@ def identify_modes(
                    f'{note.removeprefix("dropped a component at ")})')
             raise AnalysisError(msg)
         shapes = kept[:, [0, 1, 4]]
-        fit = _fit(tau, scaled, _linear_start(tau, scaled, centre_s, shapes),
+        fit = _fit(tau, scaled, _linear_start(tau, scaled, shapes),
                    [False] * len(kept), _ORDER_LSQ_TOL)
-    fit = _with_drift(tau, scaled, fit, span_s)
-    return _modal_fit(fit, scale, t, span_s, tuple(notes))
+    fit, counted = _with_drift(tau, scaled, fit, span_s)
+    return _modal_fit(fit, counted, scale, t, span_s, tuple(notes))
 
 
-def _with_drift(tau_s: FloatArray, y: FloatArray, fit: _Fit, span_s: float) -> _Fit:
-    """Return `fit` refitted with β free for the modes whose drift counts (module docstring)."""
+def _with_drift(tau_s: FloatArray, y: FloatArray, fit: _Fit,
+                span_s: float) -> tuple[_Fit, list[bool]]:
+    """Return the fit with β free for the modes whose drift counts, and which those are.
+
+    For the others f and ζ come from the fit with β = 0 (the simpler model estimates them
+    better), and β and its standard error from the fit with every β free: the drift the
+    record cannot rule out.
+    """
     n = len(fit.modes())
     trial = _fit(tau_s, y, fit.params, [True] * n)
-    drifting = [abs(beta) * span_s > max(DRIFT_SIGMAS * beta_std * span_s,
-                                         DRIFT_MIN_FRACTION * f_hz)
-                for (f_hz, _, _, _, beta), (_, _, _, _, beta_std)
-                in zip(trial.modes(), trial.mode_std(), strict=True)]
-    if all(drifting):
-        return trial
-    start = trial.params.copy()
-    for i, moving in enumerate(drifting):
-        if not moving:
-            start[1 + _PER_MODE * i + 4] = 0.0
-    final = _fit(tau_s, y, start, drifting)
-    # a drift that did not count may still be there, up to its standard error: keep that
+    counted = [abs(beta) * span_s > max(DRIFT_SIGMAS * beta_std * span_s,
+                                        DRIFT_MIN_FRACTION * f_hz)
+               for (f_hz, _, _, _, beta), (_, _, _, _, beta_std)
+               in zip(trial.modes(), trial.mode_std(), strict=True)]
+    if all(counted):
+        return trial, counted
+    start = trial.params.copy() if any(counted) else fit.params.copy()
     beta = 1 + _PER_MODE * np.arange(n) + 4
-    std = final.std.copy()
-    std[beta] = np.where(drifting, final.std[beta], trial.std[beta])
-    return _Fit(final.params, std, final.sigma)
+    start[beta] = np.where(counted, trial.params[beta], 0.0)
+    final = _fit(tau_s, y, start, counted)
+    params, std = final.params.copy(), final.std.copy()
+    params[beta] = trial.params[beta]
+    std[beta] = trial.std[beta]
+    return _Fit(params, std, final.sigma, final.centres_s), counted
 
 
-def _modal_fit(fit: _Fit, scale: float, t: FloatArray, span_s: float,
+def _modal_fit(fit: _Fit, counted: Sequence[bool], scale: float, t: FloatArray, span_s: float,
                notes: tuple[str, ...]) -> ModalFit:
     """Turn a fit in scaled units into a `ModalFit`."""
     modes = [IdentifiedMode(float(f_hz), float(zeta), math.hypot(a, b) * scale, float(f_std),
-                            float(z_std), float(beta), float(beta_std), span_s)
-             for (f_hz, zeta, a, b, beta), (f_std, z_std, _, _, beta_std)
-             in zip(fit.modes(), fit.mode_std(), strict=True)]
+                            float(z_std), float(beta), float(beta_std), span_s, bool(drifts),
+                            float(centre_s))
+             for (f_hz, zeta, a, b, beta), (f_std, z_std, _, _, beta_std), drifts, centre_s
+             in zip(fit.modes(), fit.mode_std(), counted, fit.centres_s, strict=True)]
     modes.sort(key=lambda m: m.frequency_hz)
     return ModalFit(tuple(modes), float(fit.params[0]) * scale, fit.sigma * scale,
                     float(t[0]), float(t[-1]), notes)

@@ -22,7 +22,7 @@ def test_a_clean_single_mode_survives_a_second_mode_asked_for():
     assert mode.damping_ratio == pytest.approx(0.01, rel=1e-8)
     assert mode.amplitude_m == pytest.approx(4e-3, rel=1e-8)
     assert fit.offset_m == pytest.approx(2e-3, rel=1e-8)
-    assert not mode.drifts
+    assert not mode.drifts and abs(mode.drift_hz_per_s) < 1e-9
     assert np.isfinite(mode.frequency_std_hz) and mode.frequency_std_hz < 1e-9
     assert len(fit.notes) == 1 and fit.notes[0].startswith('dropped a component')
 
@@ -56,7 +56,9 @@ def test_a_fixed_frequency_with_noise_is_not_a_drift_but_bounds_one():
     for seed in range(4):
         (mode,) = identify(Truth((FORK,), noise_fraction=0.05, duration_s=5.0, seed=seed)).modes
         assert not mode.drifts
-        assert mode.frequency_low_hz == mode.frequency_high_hz == mode.frequency_hz
+        assert mode.frequency_low_hz <= mode.frequency_hz <= mode.frequency_high_hz
+        margin = 2.0 * mode.range_std_hz
+        assert mode.frequency_low_hz - margin <= 1.46 <= mode.frequency_high_hz + margin
         assert mode.range_std_hz > mode.frequency_std_hz > 0.0
 
 

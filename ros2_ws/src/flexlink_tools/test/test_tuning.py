@@ -207,7 +207,7 @@ def test_measured_ranges_design_only_for_identified_modes():
 
 def test_a_drifting_mode_is_its_whole_range():
     drifting = IdentifiedMode(1.4745, 0.01, 4e-3, 2e-4, 1e-4, drift_hz_per_s=0.003,
-                              drift_std_hz_per_s=1e-4, span_s=10.0)
+                              drift_std_hz_per_s=1e-4, span_s=10.0, drift_counted=True)
     (only,) = mode_ranges([], [], [drifting], n_modes=1)
     assert (only.low_hz, only.high_hz) == pytest.approx((1.4595, 1.4895))
     assert only.frequency_std_hz == pytest.approx(np.hypot(2e-4, 5e-4))
