@@ -78,6 +78,15 @@ import numpy as np
 import numpy.typing as npt
 from scipy.signal import oaconvolve
 
+# np.interp's kernel: np.interp only converts its arguments and picks the real or the complex
+# kernel, then calls this one with them, so for float64 arrays the result is the same bit for
+# bit; the streaming evaluation calls it once per channel per sample, where the wrapper's
+# checks cost more than the interpolation.
+try:  # numpy >= 2
+    from numpy._core.multiarray import interp as _interp_row
+except ImportError:  # numpy 1.x (Ubuntu 24.04's 1.26)
+    from numpy.core.multiarray import interp as _interp_row
+
 from flexlink_shaper.errors import SampleError, ShaperConfigError
 from flexlink_shaper.shapers import Shaper, convolve, merge_impulses
 from flexlink_shaper.validation import finite_float
@@ -116,7 +125,7 @@ def _interp(knot_t: FloatArray, knot_x: FloatArray, taus: FloatArray) -> FloatAr
     """
     out = np.empty((knot_x.shape[0], taus.size))
     for channel in range(knot_x.shape[0]):
-        out[channel] = np.interp(taus, knot_t, knot_x[channel])
+        out[channel] = _interp_row(taus, knot_t, knot_x[channel])
     return out
 
 
@@ -526,8 +535,8 @@ class FilterState:
                 if taus is None:
                     taus = np.minimum(np.maximum(t[:, None] - self._all_times_s,
                                                  self._all_lo_s), self._all_hi_s)
-                raw = np.interp(taus.ravel(), self._knot_t[self._k0:self._k1],
-                                self._knot_x[channel, self._k0:self._k1]).reshape(taus.shape)
+                raw = _interp_row(taus.ravel(), self._knot_t[self._k0:self._k1],
+                                  self._knot_x[channel, self._k0:self._k1]).reshape(taus.shape)
                 results.append(self._offset[channel] + raw @ self._all_amplitudes)
         return results
 

@@ -113,7 +113,7 @@ the live changes between them.
 
 import bisect
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -144,8 +144,7 @@ FloatArray = npt.NDArray[np.float64]
 AXIAL_CHANNEL = 0
 
 
-@dataclass(frozen=True)
-class _Tick:
+class _Tick(NamedTuple):
     """From `time_s` on, the clock reads `clock_s` + `rate` (t - `time_s`).
 
     The filter's own output is `value` from then on; `out_integral` is that output's integral
@@ -168,8 +167,7 @@ class _Tick:
 _UNKNOWN = object()
 
 
-@dataclass(frozen=True)
-class _Memo:
+class _Memo(NamedTuple):
     """What the evaluation at `t_s` found: `_shaped`'s triple and `_trim_at`'s trim."""
 
     t_s: float
@@ -455,7 +453,6 @@ class ScheduledFilter:
             self._trim, self.n_trims = trim, self.n_trims + 1
         clock_s = self._clock.clock_at(t)
         tick = self._clock.tick_at(t)
-        integral = np.zeros(self.n_channels) if tick is None else tick.out_integral_at(t)
         if t > self._last_commit_s:
             self._period_s = t - self._last_commit_s if self._last_commit_s > -math.inf else 0.0
         self._last_commit_s = t
@@ -470,6 +467,7 @@ class ScheduledFilter:
         last = ticks[-1] if ticks else None
         if last is None or last.rate != rate or not (last.value == mine).all():
             # a tick like the last one would change nothing: the tail at rest adds none
+            integral = np.zeros(self.n_channels) if tick is None else tick.out_integral_at(t)
             self._clock.ticks.append(_Tick(t, clock_s, rate, integral, mine.copy()))
         self._clock.applied = value.copy()
         if own is None:
@@ -605,7 +603,7 @@ class ScheduledFilter:
         # the surplus per real second: clock steps last 1 / rate of the command there
         ref_hz = self._clock.ref_hz
         ahead = (accels - linear) * ref_hz / self._schedule.first_frequencies_hz(accels)
-        total = 0.5 * surplus / self.rate + float(np.sum(ahead[:-1])) + 0.5 * float(ahead[-1])
+        total = 0.5 * surplus / self.rate + float(ahead[:-1].sum()) + 0.5 * float(ahead[-1])
         return total * step_s, span_s / self.rate
 
     def _inner_settled(self, t_s: float) -> bool:

@@ -25,7 +25,7 @@ does not have. Two pieces give it back (module docstring of `flexlink_shaper.sch
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -97,8 +97,7 @@ class Trim:
         return result
 
 
-@dataclass(frozen=True)
-class _Books:
+class _Books(NamedTuple):
     """The correction's accounts after an output (all axial, real time)."""
 
     surplus_area: float = 0.0  # ∫ S dt of the outputs so far [m/s]
@@ -113,8 +112,7 @@ class _Books:
 #: The books of a correction at rest (nothing owed, nothing under way).
 _FRESH = _Books()
 
-@dataclass(frozen=True)
-class SplitOutput:
+class SplitOutput(NamedTuple):
     """One output as `SplitCorrection.commit` accounts for it.
 
     Attributes
@@ -187,7 +185,8 @@ class SplitCorrection:
         """Return the correction at `clock_s` [-] (excitation domain)."""
         if clock_s >= self._filter.tail_end_s:  # at rest: skip the sum
             return float(self._filter._level[0])
-        return float(self._filter.evaluate(max(clock_s, self._filter.last_stamp_s))[0])
+        # finite (the scheduled filter checked it) and no earlier than the newest sample
+        return float(self._filter._evaluate_valid(max(clock_s, self._filter._last_stamp_s))[0])
 
     def settled(self, clock_s: float) -> bool:
         """Return True if the correction is zero from `clock_s` [s] on."""
