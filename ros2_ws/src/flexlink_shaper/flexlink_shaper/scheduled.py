@@ -139,6 +139,11 @@ from flexlink_shaper.velocity_trim import (
 
 FloatArray = npt.NDArray[np.float64]
 
+#: Raw-integral terms summed one at a time below this many, at once above [-]; and most kept
+#: before they are summed regardless (memory stays bounded without the trim, which asks).
+_FEW_RAW_TERMS = 4
+_MAX_RAW_TERMS = 4096
+
 #: The channel whose acceleration sets the fork's frequencies: linear.x, the fork's axis
 #: (LinkState.msg's frame; sim_node applies it).
 AXIAL_CHANNEL = 0
@@ -248,6 +253,9 @@ class ScheduledFilter:
         # piecewise-linear model), the level it started from, the output period, the trim
         self._velocity_trim = velocity_trim
         self._raw_integral = np.zeros(n_channels)
+        # the raw integral's terms since it was last summed, (previous level, sample, gap [s],
+        # a step): summed when asked for (`_raw_integral_now`), most of them at once
+        self._raw_terms: list[tuple[FloatArray, FloatArray, float, bool]] = []
         self._origin = start
         self._origin_lag = schedule.lag_integral(float(start[AXIAL_CHANNEL]))
         self._last_commit_s = -math.inf
@@ -350,6 +358,7 @@ class ScheduledFilter:
         other._split = self._split.copy()
         other._clock = self._clock.copy()
         other._raw_integral = self._raw_integral.copy()
+        other._raw_terms = list(self._raw_terms)  # its arrays are never mutated
         return other
 
     def push(self, stamp_s: float, sample: npt.ArrayLike) -> None:
@@ -395,8 +404,9 @@ class ScheduledFilter:
         self.n_clamped += not self._schedule.contains(float(x[AXIAL_CHANNEL]))
         if not first:  # the integral of the filter's model: a ramp, or a step after a gap
             span_s = stamp - self._last_stamp_s
-            mean = self._level if span_s > self._gap_s else 0.5 * (self._level + x)
-            self._raw_integral = self._raw_integral + mean * span_s
+            self._raw_terms.append((self._level, x, span_s, span_s > self._gap_s))
+            if len(self._raw_terms) >= _MAX_RAW_TERMS:
+                self._raw_integral_now()
         # outputs at or after the stamp are superseded; the integrals start at the first sample
         ticks = self._clock.ticks
         index = (len(ticks) if not ticks or stamp > ticks[-1].time_s  # the usual case
@@ -506,7 +516,7 @@ class ScheduledFilter:
         t = float(t_s)
         tick = self._clock.tick_at(t)
         out = np.zeros(self.n_channels) if tick is None else tick.out_integral_at(t)
-        raw = self._raw_integral + self._level * (t - self._last_stamp_s)
+        raw = self._raw_integral_now() + self._level * (t - self._last_stamp_s)
         centroid_s = self._inner.shaper.centroid_s
         lag = (self._level - self._origin) * (centroid_s + 0.5 * self._period_s)
         lag[AXIAL_CHANNEL] += centroid_s * (
@@ -605,6 +615,34 @@ class ScheduledFilter:
         ahead = (accels - linear) * ref_hz / self._schedule.first_frequencies_hz(accels)
         total = 0.5 * surplus / self.rate + float(ahead[:-1].sum()) + 0.5 * float(ahead[-1])
         return total * step_s, span_s / self.rate
+
+    def _raw_integral_now(self) -> FloatArray:
+        """Return the raw command's integral up to the newest sample [unit · s].
+
+        Each term is the mean of the filter's model over a gap (the previous level after a
+        step, the two samples' mean over a ramp) times the gap, added in sample order: summed
+        one at a time when there are few, otherwise with ``np.cumsum``, which adds in the same
+        order (the same numbers bit for bit, a few array operations for a whole move instead of
+        four per sample).
+        """
+        terms = self._raw_terms
+        if not terms:
+            return self._raw_integral
+        raw = self._raw_integral
+        if len(terms) <= _FEW_RAW_TERMS:
+            for previous, x, span_s, step in terms:
+                raw = raw + (previous if step else 0.5 * (previous + x)) * span_s
+        else:
+            previous = np.array([term[0] for term in terms])
+            means = np.where(np.array([term[3] for term in terms])[:, None], previous,
+                             0.5 * (previous + np.array([term[1] for term in terms])))
+            rows = np.empty((len(terms) + 1, raw.size))
+            rows[0] = raw
+            np.multiply(means, np.array([term[2] for term in terms])[:, None], out=rows[1:])
+            raw = np.cumsum(rows, axis=0)[-1]
+        self._raw_integral = raw
+        self._raw_terms = []
+        return raw
 
     def _inner_settled(self, t_s: float) -> bool:
         """Return True if the move's output and its split correction are constant from `t_s`."""
