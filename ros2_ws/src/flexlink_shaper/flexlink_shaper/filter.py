@@ -522,21 +522,23 @@ class FilterState:
         whenever any is), all times at once otherwise.
         """
         rows = ([self._evaluate_valid(float(x)) for x in t] if any(one_by_one) else [])
-        taus = None
+        taus = flat = None
+        k0, k1 = self._k0, self._k1
         results = []
         for channel, slow in zip(channels, one_by_one, strict=True):
             if slow:  # rare (a shaper change in play)
                 results.append(np.array([row[channel] for row in rows]))
-            elif self._k1 <= self._k0:  # no sample yet
+            elif k1 <= k0:  # no sample yet
                 level = float(self._offset[channel] + self._level[channel]
                               * float(np.sum(self._all_amplitudes)))
                 results.append(np.full(t.size, level))
             else:
-                if taus is None:
+                if taus is None:  # shared by the channels
                     taus = np.minimum(np.maximum(t[:, None] - self._all_times_s,
                                                  self._all_lo_s), self._all_hi_s)
-                raw = _interp_row(taus.ravel(), self._knot_t[self._k0:self._k1],
-                                  self._knot_x[channel, self._k0:self._k1]).reshape(taus.shape)
+                    flat = taus.ravel()
+                raw = _interp_row(flat, self._knot_t[k0:k1],
+                                  self._knot_x[channel, k0:k1]).reshape(taus.shape)
                 results.append(self._offset[channel] + raw @ self._all_amplitudes)
         return results
 

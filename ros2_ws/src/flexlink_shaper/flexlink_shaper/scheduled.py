@@ -579,8 +579,10 @@ class ScheduledFilter:
             # rounding once the move has settled must not keep feeding changes
             if abs(surplus) <= ROUNDING * max(1.0, abs(main)):
                 surplus = 0.0
-        y[AXIAL_CHANNEL] = self._schedule.accel_from_excitation(
-            excitation + self._split.value(clock_s))
+        correction = self._split.value(clock_s)
+        # no correction (the usual case): e + 0 is e, so the command is `main` again
+        y[AXIAL_CHANNEL] = (self._schedule.accel_from_excitation(excitation + correction)
+                            if correction else main)
         due = memo.due if memo is not None and memo.t_s == t_s else _UNKNOWN
         self._memo = _Memo(t_s, (y, surplus, main), due)
         return y, surplus, main
