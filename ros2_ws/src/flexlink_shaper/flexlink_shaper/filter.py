@@ -481,20 +481,27 @@ class FilterState:
             raise SampleError(msg)
         return self._evaluate_valid(t)
 
-    def _evaluate_valid(self, t: float) -> FloatArray:
-        """`evaluate` at a time already validated (finite, >= `last_stamp_s`)."""
+    def _evaluate_valid(self, t: float, first_rows: bool = False) -> FloatArray:
+        """`evaluate` at a time already validated (finite, >= `last_stamp_s`).
+
+        `first_rows`: only the rows before the split (shape (split,)), the same numbers as the
+        full evaluation's (those rows are summed apart in either case).
+        """
         taus = np.minimum(np.maximum(t - self._all_times_s, self._all_lo_s), self._all_hi_s)
+        split = self._split
+        rows = split if first_rows and split is not None else self._n_channels
         if self._k1 > self._k0:
             raw = _interp(self._knot_t[self._k0:self._k1],
-                          self._knot_x[:, self._k0:self._k1], taus)
-            amps, split = self._all_amplitudes, self._split
-            y: FloatArray = self._offset + (
-                raw @ amps if split is None
+                          self._knot_x[:rows, self._k0:self._k1], taus)
+            amps = self._all_amplitudes
+            offset = self._offset if rows == self._n_channels else self._offset[:rows]
+            y: FloatArray = offset + (
+                raw @ amps if split is None or rows == split
                 else np.concatenate((raw[:split] @ amps, raw[split:] @ amps)))
         else:  # no sample yet: the raw command is the initial level everywhere
-            y = self._offset + self._level * float(np.sum(self._all_amplitudes))
+            y = (self._offset + self._level * float(np.sum(self._all_amplitudes)))[:rows]
         for handover in self._handovers:
-            y = y + handover.value(t)
+            y = y + handover.value(t)[:rows]
         return y
 
     def evaluate_many(self, times_s: npt.ArrayLike, channel: int) -> FloatArray:

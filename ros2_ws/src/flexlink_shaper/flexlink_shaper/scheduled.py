@@ -149,23 +149,72 @@ _MAX_RAW_TERMS = 4096
 AXIAL_CHANNEL = 0
 
 
-class _Tick(NamedTuple):
+class _Tick:
     """From `time_s` on, the clock reads `clock_s` + `rate` (t - `time_s`).
 
     The filter's own output is `value` from then on; `out_integral` is that output's integral
-    from the first sample to `time_s` [unit · s].
+    from the first sample to `time_s` [unit · s]: given (zeros at the first sample), or that of
+    the tick before, `parent`, carried to `time_s` when first asked for (`_settle_integrals`).
+    Only the trim asks, and mostly once a move has settled, so a move's ticks are summed then,
+    at once. Immutable but for that.
     """
 
-    time_s: float
-    clock_s: float
-    rate: float
-    out_integral: FloatArray
-    value: FloatArray
+    __slots__ = ('_integral', '_parent', 'clock_s', 'depth', 'rate', 'time_s', 'value')
+
+    def __init__(self, time_s: float, clock_s: float, rate: float,
+                 integral: FloatArray | None, parent: '_Tick | None', value: FloatArray) -> None:
+        self.time_s, self.clock_s, self.rate, self.value = time_s, clock_s, rate, value
+        self._integral, self._parent = integral, parent
+        self.depth = 0 if parent is None else parent.depth + 1  # ticks without an integral
+        if self.depth >= _MAX_RAW_TERMS:  # memory stays bounded without the trim
+            _settle_integrals(self)
+
+    @property
+    def out_integral(self) -> FloatArray:
+        """The output's integral from the first sample to `time_s` [unit · s]."""
+        if self._integral is None:
+            _settle_integrals(self)
+        return self._integral  # type: ignore[return-value]
 
     def out_integral_at(self, t_s: float) -> FloatArray:
         """Return the output's integral up to `t_s` >= `time_s` [unit · s]."""
         result: FloatArray = self.out_integral + self.value * (t_s - self.time_s)
         return result
+
+
+def _settle_integrals(tick: _Tick) -> None:
+    """Set the output integral of `tick` and of the ticks before it that have none.
+
+    Each is its parent's carried on, ``parent.out_integral + parent.value * (time_s -
+    parent.time_s)``; a long chain adds them with ``np.cumsum`` in the same order, so the same
+    numbers bit for bit.
+    """
+    chain = []
+    node: _Tick | None = tick
+    while node is not None and node._integral is None:
+        chain.append(node)
+        node = node._parent
+    if node is None:  # never: the first tick has its integral
+        msg = 'tick chain without an integral'
+        raise AssertionError(msg)
+    chain.reverse()
+    if len(chain) <= _FEW_RAW_TERMS:
+        previous = node
+        for current in chain:
+            current._integral = previous.out_integral_at(current.time_s)
+            previous = current
+    else:
+        parents = [node, *chain[:-1]]
+        rows = np.empty((len(chain) + 1, node.value.size))
+        rows[0] = node._integral
+        np.multiply(np.array([p.value for p in parents]),
+                    np.array([c.time_s - p.time_s for c, p in zip(chain, parents, strict=True)]
+                             )[:, None], out=rows[1:])
+        integrals = np.cumsum(rows, axis=0)
+        for current, integral in zip(chain, integrals[1:], strict=True):
+            current._integral = integral
+    for current in chain:
+        current._parent, current.depth = None, 0
 
 
 #: `_Memo.due` before `_trim_at` has looked.
@@ -396,7 +445,7 @@ class ScheduledFilter:
             self._inner.push(clock_s, inner)
         # x is valid and the clock later than the filter's newest sample: no checks again
         self._inner._push_valid(clock_s, inner, gap_s)
-        changed = bool((x != self._level).any())
+        changed = x.tolist() != self._level.tolist()  # float ==, as numpy's, without arrays
         self._split.note_sample(stamp, changed)
         if changed:
             self._quiet_clock_s = max(self._quiet_clock_s,
@@ -412,10 +461,11 @@ class ScheduledFilter:
         index = (len(ticks) if not ticks or stamp > ticks[-1].time_s  # the usual case
                  else bisect.bisect_left(ticks, stamp, key=_time_of))  # the tick before it
         tick = ticks[index - 1] if index else None
-        integral = (np.zeros(self.n_channels) if first or tick is None
-                    else tick.out_integral_at(stamp))
+        start = first or tick is None
         self._clock.ticks = [_Tick(stamp, clock_s, self.rate if tick is None else tick.rate,
-                             integral, self._level if tick is None else tick.value)]
+                                   np.zeros(self.n_channels) if start else None,
+                                   None if start else tick,
+                                   self._level if tick is None else tick.value)]
         self._level, self._last_stamp_s = x, stamp
         if self._trim is not None and self._trim.start_s >= stamp:
             self._trim = None
@@ -475,10 +525,11 @@ class ScheduledFilter:
         if ticks and not t > ticks[-1].time_s:  # supersede ticks at or after t
             ticks = self._clock.ticks = ticks[:bisect.bisect_left(ticks, t, key=_time_of)]
         last = ticks[-1] if ticks else None
-        if last is None or last.rate != rate or not (last.value == mine).all():
+        if last is None or last.rate != rate or last.value.tolist() != mine.tolist():
             # a tick like the last one would change nothing: the tail at rest adds none
-            integral = np.zeros(self.n_channels) if tick is None else tick.out_integral_at(t)
-            self._clock.ticks.append(_Tick(t, clock_s, rate, integral, mine.copy()))
+            self._clock.ticks.append(_Tick(t, clock_s, rate,
+                                           np.zeros(self.n_channels) if tick is None else None,
+                                           tick, mine.copy()))
         self._clock.applied = value.copy()
         if own is None:
             self.n_clamped += not self._schedule.contains(float(value[AXIAL_CHANNEL]))
@@ -569,7 +620,8 @@ class ScheduledFilter:
         clock_s = self._clock.clock_at(t_s)
         if not (math.isfinite(clock_s) and clock_s >= self._inner.last_stamp_s):
             self._inner.evaluate(clock_s)  # raises the SampleError that names it
-        both = self._inner._evaluate_valid(clock_s)
+        # the linear axial row only for the trim's surplus
+        both = self._inner._evaluate_valid(clock_s, first_rows=not self._velocity_trim)
         y = both[:self._n_channels]
         excitation = float(y[AXIAL_CHANNEL])
         main = self._schedule.accel_from_excitation(excitation)
