@@ -288,13 +288,14 @@ class ScheduledFilter:
         # (velocity trim, module docstring). They share knots and epochs, so one filter holds
         # both, its two row groups summed apart (the rounding of two filters).
         self._inner = FilterState(shaper, n_channels + 1, max_interp_gap_s=self._gap_s,
-                                  level=self._to_inner(start))
+                                  level=self._to_inner(start, float(start[AXIAL_CHANNEL])))
         self._inner._split = n_channels
         self._split = SplitCorrection(shaper, schedule)
         # what the newest evaluation found, for the commit that follows it; every change of
         # the state drops it (`_changed`)
         self._memo: _Memo | None = None
         self._level = start
+        self._level_values = start.tolist()  # the same as Python floats (never mutated)
         self._last_stamp_s = -math.inf
         self._clock = _PhaseClock(schedule, start)
         self.n_clamped = 0  # samples and outputs whose axial value lay outside the table
@@ -427,30 +428,33 @@ class ScheduledFilter:
             msg = (f'stamp_s must be later than the previous sample '
                    f'({self._last_stamp_s!r} s), got {stamp_s!r}')
             raise SampleError(msg)
-        x = checked_sample(sample, self.n_channels, 'sample')
+        x = checked_sample(sample, self._n_channels, 'sample')
+        values = x.tolist()  # Python floats: the axial one, and == as numpy's without arrays
+        axial = values[AXIAL_CHANNEL]
         clock_s = self._clock.clock_at(stamp)
         first = self._last_stamp_s == -math.inf
-        gap_s = self._inner.max_interp_gap_s
+        inner_filter = self._inner
+        gap_s = inner_filter._max_gap_s
         if not first:
             # the gap test runs on clock time: scale the limit by the clock's mean rate over it
-            previous_s = self._inner.last_stamp_s
+            previous_s = inner_filter._last_stamp_s
             span_s = stamp - self._last_stamp_s
             gap_s = (self._gap_s if math.isinf(self._gap_s) else
                      self._gap_s * (clock_s - previous_s) / span_s)
             if not gap_s >= 0.0:  # a clock that stood still: refused as the setter refuses it
                 self._inner.max_interp_gap_s = gap_s
         # the linear channel is fed with or without the trim: `velocity_trim` may change live
-        inner = self._to_inner(x)
-        if not clock_s > self._inner.last_stamp_s:  # the clock stood still: refused
-            self._inner.push(clock_s, inner)
+        inner = self._to_inner(x, axial)
+        if not clock_s > inner_filter._last_stamp_s:  # the clock stood still: refused
+            inner_filter.push(clock_s, inner)
         # x is valid and the clock later than the filter's newest sample: no checks again
-        self._inner._push_valid(clock_s, inner, gap_s)
-        changed = x.tolist() != self._level.tolist()  # float ==, as numpy's, without arrays
+        inner_filter._push_valid(clock_s, inner, gap_s)
+        changed = values != self._level_values
         self._split.note_sample(stamp, changed)
         if changed:
             self._quiet_clock_s = max(self._quiet_clock_s,
-                                      clock_s + self._inner.shaper.duration_s)
-        self.n_clamped += not self._schedule.contains(float(x[AXIAL_CHANNEL]))
+                                      clock_s + inner_filter.shaper.duration_s)
+        self.n_clamped += not self._schedule.contains(axial)
         if not first:  # the integral of the filter's model: a ramp, or a step after a gap
             span_s = stamp - self._last_stamp_s
             self._raw_terms.append((self._level, x, span_s, span_s > self._gap_s))
@@ -466,7 +470,7 @@ class ScheduledFilter:
                                    np.zeros(self.n_channels) if start else None,
                                    None if start else tick,
                                    self._level if tick is None else tick.value)]
-        self._level, self._last_stamp_s = x, stamp
+        self._level, self._level_values, self._last_stamp_s = x, values, stamp
         if self._trim is not None and self._trim.start_s >= stamp:
             self._trim = None
         self._changed()
@@ -518,7 +522,7 @@ class ScheduledFilter:
         self._last_commit_s = t
         _, surplus, main = self._shaped(t)
         output = SplitOutput(t, clock_s, self._period_s, surplus, main, t > self._last_stamp_s)
-        if self._split.commit(output, self, enabled=self.velocity_trim):
+        if self._split.commit(output, self, enabled=self._velocity_trim):
             self._quiet_clock_s = max(self._quiet_clock_s, clock_s + self._inner.shaper.duration_s)
         rate = self._clock.rate_at(value)
         ticks = self._clock.ticks
@@ -738,9 +742,11 @@ class ScheduledFilter:
         return Trim(t_s, balance / width_s, width_s, inner.amplitudes,
                      inner.times_s / self._clock.rate_at(self._level))
 
-    def _to_inner(self, x: FloatArray) -> FloatArray:
-        """Return the inner filter's sample: `x` with its axial channel as excitation, and it."""
-        axial = float(x[AXIAL_CHANNEL])
+    def _to_inner(self, x: FloatArray, axial: float) -> FloatArray:
+        """Return the inner filter's sample: `x` with its axial channel as excitation, and it.
+
+        `axial` is ``float(x[AXIAL_CHANNEL])``, which the caller has.
+        """
         u = np.empty(self._n_channels + 1)
         u[:self._n_channels] = x
         u[AXIAL_CHANNEL] = self._schedule.excitation(axial)

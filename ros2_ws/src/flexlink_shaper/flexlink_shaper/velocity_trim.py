@@ -204,7 +204,7 @@ class SplitCorrection:
     def note_sample(self, stamp_s: float, changed: bool) -> None:
         """Take a raw sample at `stamp_s` [s]: rewind superseded outputs, mark a change."""
         self.rewind(stamp_s)
-        if changed:
+        if changed and not self._books.stale:  # already stale: the same books
             b = self._books
             self._books = _Books(b.surplus_area, b.delivered, b.surplus, b.rate, b.target,
                                  b.limit, stale=True)
