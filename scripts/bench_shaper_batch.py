@@ -11,7 +11,7 @@
 3. Scheduled streaming: shaper_node's `ShapingStream` (push + output per sample, 6 channels,
    1 kHz, trapezoid moves to 10.576 m/s² on the axial channel) fixed, and on the κ = 0.10
    fork's frequency schedule with and without the velocity trim; ratios against the fixed
-   stream of the same run.
+   stream of the same run; goal <= 2 x fixed either way.
 4. Schedule toggles: the CPU cost of one toggle (schedule on or off mid-move) on that stream,
    against the fixed stream of the same run.
 
@@ -38,6 +38,8 @@ RATE_HZ = 1000.0
 MODES_HZ = (1.46, 9.15)
 DAMPING = 0.02
 GOAL_RATIO = 1.5
+#: Goal for the scheduled stream's cost per sample, with and without the trim [x fixed].
+SCHEDULED_GOAL_RATIO = 2.0
 
 
 def best_of(run: Callable[[], object], repeats: int) -> tuple[float, float]:
@@ -139,10 +141,12 @@ def bench_scheduled(kind: str, n_samples: int, repeats: int) -> None:
         free = min(free, best_of(run(schedule, False), 1)[0])
         trimmed = min(trimmed, best_of(run(schedule, True), 1)[0])
     us = 1e6 / n_samples
+    met = max(free, trimmed) / fixed <= SCHEDULED_GOAL_RATIO
     print(f'  {kind} x 2 modes: fixed {us * fixed:.1f} us/sample, scheduled '
           f'{us * free:.1f} ({free / fixed:.2f} x fixed), scheduled with the velocity trim '
           f'{us * trimmed:.1f} ({trimmed / fixed:.2f} x fixed, '
-          f'{100 * trimmed / n_samples * RATE_HZ:.1f} % of one core at {RATE_HZ:g} Hz)')
+          f'{100 * trimmed / n_samples * RATE_HZ:.1f} % of one core at {RATE_HZ:g} Hz) '
+          f'-> goal <= {SCHEDULED_GOAL_RATIO} {"met" if met else "NOT met"}')
 
 
 def bench_toggles(n_samples: int, every: int) -> None:
@@ -189,13 +193,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--toggle-every', type=int, default=10,
                         help='samples between schedule toggles (default 10: 100 per second)')
     parser.add_argument('--repeats', type=int, default=5, help='timing repeats (default 5)')
+    parser.add_argument('--stream-only', action='store_true',
+                        help='skip the batch benchmark (1.)')
     args = parser.parse_args(argv)
     shaper = design_multimode('ei2', MODES_HZ, [DAMPING], 0.05)
     print(f'shaper: ei2 x 2 modes at {MODES_HZ} Hz, damping {DAMPING}, '
           f'{shaper.amplitudes.size} impulses, {shaper.duration_s:.3f} s long')
-    print(f'batch, {args.samples:.0e} samples at {RATE_HZ:g} Hz:')
-    met = [bench_batch(shaper, args.samples, channels, args.repeats) for channels in (1, 6)]
-    print(f'  goal batch <= {GOAL_RATIO} x oaconvolve: {"met" if all(met) else "NOT met"}')
+    if not args.stream_only:
+        print(f'batch, {args.samples:.0e} samples at {RATE_HZ:g} Hz:')
+        met = [bench_batch(shaper, args.samples, channels, args.repeats) for channels in (1, 6)]
+        print(f'  goal batch <= {GOAL_RATIO} x oaconvolve: {"met" if all(met) else "NOT met"}')
     print('streaming filter:')
     bench_stream(shaper, args.stream_samples)
     print(f'node stream (ShapingStream), {args.stream_samples} samples, best of '
