@@ -85,7 +85,7 @@ from scipy.signal import oaconvolve
 try:  # numpy >= 2
     from numpy._core.multiarray import interp as _interp_row
 except ImportError:  # numpy 1.x (Ubuntu 24.04's 1.26)
-    from numpy.core.multiarray import interp as _interp_row
+    from numpy.core.multiarray import interp as _interp_row  # type: ignore[no-redef, unused-ignore]
 
 from flexlink_shaper.errors import SampleError, ShaperConfigError
 from flexlink_shaper.shapers import Shaper, convolve, merge_impulses
@@ -529,8 +529,11 @@ class FilterState:
         whenever any is), all times at once otherwise.
         """
         rows = ([self._evaluate_valid(float(x)) for x in t] if any(one_by_one) else [])
-        taus = flat = None
         k0, k1 = self._k0, self._k1
+        # the query times of every impulse, shared by the channels evaluated all at once
+        taus = (np.minimum(np.maximum(t[:, None] - self._all_times_s, self._all_lo_s),
+                           self._all_hi_s) if k1 > k0 and not all(one_by_one) else t[:, None])
+        flat = taus.ravel()
         results = []
         for channel, slow in zip(channels, one_by_one, strict=True):
             if slow:  # rare (a shaper change in play)
@@ -540,10 +543,6 @@ class FilterState:
                               * float(np.sum(self._all_amplitudes)))
                 results.append(np.full(t.size, level))
             else:
-                if taus is None:  # shared by the channels
-                    taus = np.minimum(np.maximum(t[:, None] - self._all_times_s,
-                                                 self._all_lo_s), self._all_hi_s)
-                    flat = taus.ravel()
                 raw = _interp_row(flat, self._knot_t[k0:k1],
                                   self._knot_x[channel, k0:k1]).reshape(taus.shape)
                 results.append(self._offset[channel] + raw @ self._all_amplitudes)

@@ -165,7 +165,7 @@ class _Tick:
                  integral: FloatArray | None, parent: '_Tick | None', value: FloatArray) -> None:
         self.time_s, self.clock_s, self.rate, self.value = time_s, clock_s, rate, value
         self._integral, self._parent = integral, parent
-        self.depth = 0 if parent is None else parent.depth + 1  # ticks without an integral
+        self.depth: int = 0 if parent is None else parent.depth + 1  # ticks without one
         if self.depth >= _MAX_RAW_TERMS:  # memory stays bounded without the trim
             _settle_integrals(self)
 
