@@ -15,7 +15,8 @@
 4. Schedule toggles: the CPU cost of one toggle (schedule on or off mid-move) on that stream,
    against the fixed stream of the same run.
 
-Times are the best of several repeats (``time.perf_counter``); nothing is estimated.
+Times are the best of several repeats (``time.perf_counter``; the node stream's in CPU time,
+``time.process_time``); nothing is estimated.
 
     PYTHONPATH=ros2_ws/src/flexlink_shaper .venv/bin/python scripts/bench_shaper_batch.py
 """
@@ -50,6 +51,13 @@ def best_of(run: Callable[[], object], repeats: int) -> tuple[float, float]:
         run()
         times.append(time.perf_counter() - start)
     return min(times), statistics.median(times)
+
+
+def cpu_time(run: Callable[[], object]) -> float:
+    """Return the CPU time of one call of `run` [s] (``time.process_time``)."""
+    start = time.process_time()
+    run()
+    return time.process_time() - start
 
 
 def grid_kernel(shaper: Shaper, period_s: float) -> np.ndarray:
@@ -134,12 +142,13 @@ def bench_scheduled(kind: str, n_samples: int, repeats: int) -> None:
         return go
 
     # interleaved, best of each: on a shared machine a burst of other load then costs one
-    # repeat of every variant, not all repeats of one
+    # repeat of every variant, not all repeats of one; CPU time, so that the time the process
+    # waits for a core is not counted
     fixed = free = trimmed = float('inf')
     for _ in range(repeats):
-        fixed = min(fixed, best_of(run(None, False), 1)[0])
-        free = min(free, best_of(run(schedule, False), 1)[0])
-        trimmed = min(trimmed, best_of(run(schedule, True), 1)[0])
+        fixed = min(fixed, cpu_time(run(None, False)))
+        free = min(free, cpu_time(run(schedule, False)))
+        trimmed = min(trimmed, cpu_time(run(schedule, True)))
     us = 1e6 / n_samples
     met = max(free, trimmed) / fixed <= SCHEDULED_GOAL_RATIO
     print(f'  {kind} x 2 modes: fixed {us * fixed:.1f} us/sample, scheduled '
