@@ -155,3 +155,32 @@ def test_split_correction_rewinds_provisional_outputs(schedule):
     off = SplitCorrection(shaper, schedule)
     off.commit(SplitOutput(0.0, 0.0, 0.0, 0.5, 10.0, False), Ahead(), enabled=False)
     assert off.value(1.0) == 0.0 and off.settled(1.0)  # off: no correction at all
+
+
+@pytest.mark.parametrize('trim', [True, False])
+def test_integrals_summed_late_are_the_integrals_summed_every_sample(schedule, trim):
+    # the velocity balance's integrals (the raw command's and the output's) are summed when
+    # asked for, a whole move at once with np.cumsum: asked every sample instead (a few terms
+    # each time, added one by one), every output, the balance and the trims are the same
+    # numbers bit for bit
+    t, raw = move(3.0, 500.0)
+    shaper = design_shaper('zv', float(schedule.reference_frequencies_hz[0]), 0.01)
+    late, early = (ScheduledFilter(shaper, schedule, 2, velocity_trim=trim) for _ in range(2))
+    outputs: list[list[np.ndarray]] = [[], []]
+    period_s = t[1] - t[0]
+    for start_s in (0.0, 6.0):  # two moves: the second sum starts from a nonzero integral
+        for stamp, sample in zip(start_s + t, raw, strict=True):
+            for filt, out in zip((late, early), outputs, strict=True):
+                filt.push(stamp, sample)
+                out.append(filt.output(stamp))
+            early.velocity_balance(stamp)
+        for k in range(1, int(2.5 / period_s)):  # the tail
+            stamp = start_s + t[-1] + k * period_s
+            for filt, out in zip((late, early), outputs, strict=True):
+                out.append(filt.output(stamp))
+            early.velocity_balance(stamp)
+    end_s = 6.0 + t[-1] + 3.0
+    assert np.array_equal(np.array(outputs[0]), np.array(outputs[1]))
+    assert np.array_equal(late.velocity_balance(end_s), early.velocity_balance(end_s))
+    assert late.n_trims == early.n_trims
+    assert (late.n_trims > 0) == trim
