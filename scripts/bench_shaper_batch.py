@@ -11,11 +11,12 @@
 3. Scheduled streaming: shaper_node's `ShapingStream` (push + output per sample, 6 channels,
    1 kHz, trapezoid moves to 10.576 m/s² on the axial channel) fixed, and on the κ = 0.10
    fork's frequency schedule with and without the velocity trim; ratios against the fixed
-   stream of the same run.
+   stream of the same run; goal <= 2 x fixed either way.
 4. Schedule toggles: the CPU cost of one toggle (schedule on or off mid-move) on that stream,
    against the fixed stream of the same run.
 
-Times are the best of several repeats (``time.perf_counter``); nothing is estimated.
+Times are the best of several repeats (``time.perf_counter``; the node stream's in CPU time,
+``time.process_time``); nothing is estimated.
 
     PYTHONPATH=ros2_ws/src/flexlink_shaper .venv/bin/python scripts/bench_shaper_batch.py
 """
@@ -38,6 +39,8 @@ RATE_HZ = 1000.0
 MODES_HZ = (1.46, 9.15)
 DAMPING = 0.02
 GOAL_RATIO = 1.5
+#: Goal for the scheduled stream's cost per sample, with and without the trim [x fixed].
+SCHEDULED_GOAL_RATIO = 2.0
 
 
 def best_of(run: Callable[[], object], repeats: int) -> tuple[float, float]:
@@ -48,6 +51,13 @@ def best_of(run: Callable[[], object], repeats: int) -> tuple[float, float]:
         run()
         times.append(time.perf_counter() - start)
     return min(times), statistics.median(times)
+
+
+def cpu_time(run: Callable[[], object]) -> float:
+    """Return the CPU time of one call of `run` [s] (``time.process_time``)."""
+    start = time.process_time()
+    run()
+    return time.process_time() - start
 
 
 def grid_kernel(shaper: Shaper, period_s: float) -> np.ndarray:
@@ -132,17 +142,20 @@ def bench_scheduled(kind: str, n_samples: int, repeats: int) -> None:
         return go
 
     # interleaved, best of each: on a shared machine a burst of other load then costs one
-    # repeat of every variant, not all repeats of one
+    # repeat of every variant, not all repeats of one; CPU time, so that the time the process
+    # waits for a core is not counted
     fixed = free = trimmed = float('inf')
     for _ in range(repeats):
-        fixed = min(fixed, best_of(run(None, False), 1)[0])
-        free = min(free, best_of(run(schedule, False), 1)[0])
-        trimmed = min(trimmed, best_of(run(schedule, True), 1)[0])
+        fixed = min(fixed, cpu_time(run(None, False)))
+        free = min(free, cpu_time(run(schedule, False)))
+        trimmed = min(trimmed, cpu_time(run(schedule, True)))
     us = 1e6 / n_samples
+    met = max(free, trimmed) / fixed <= SCHEDULED_GOAL_RATIO
     print(f'  {kind} x 2 modes: fixed {us * fixed:.1f} us/sample, scheduled '
           f'{us * free:.1f} ({free / fixed:.2f} x fixed), scheduled with the velocity trim '
           f'{us * trimmed:.1f} ({trimmed / fixed:.2f} x fixed, '
-          f'{100 * trimmed / n_samples * RATE_HZ:.1f} % of one core at {RATE_HZ:g} Hz)')
+          f'{100 * trimmed / n_samples * RATE_HZ:.1f} % of one core at {RATE_HZ:g} Hz) '
+          f'-> goal <= {SCHEDULED_GOAL_RATIO} {"met" if met else "NOT met"}')
 
 
 def bench_toggles(n_samples: int, every: int) -> None:
@@ -189,13 +202,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--toggle-every', type=int, default=10,
                         help='samples between schedule toggles (default 10: 100 per second)')
     parser.add_argument('--repeats', type=int, default=5, help='timing repeats (default 5)')
+    parser.add_argument('--stream-only', action='store_true',
+                        help='skip the batch benchmark (1.)')
     args = parser.parse_args(argv)
     shaper = design_multimode('ei2', MODES_HZ, [DAMPING], 0.05)
     print(f'shaper: ei2 x 2 modes at {MODES_HZ} Hz, damping {DAMPING}, '
           f'{shaper.amplitudes.size} impulses, {shaper.duration_s:.3f} s long')
-    print(f'batch, {args.samples:.0e} samples at {RATE_HZ:g} Hz:')
-    met = [bench_batch(shaper, args.samples, channels, args.repeats) for channels in (1, 6)]
-    print(f'  goal batch <= {GOAL_RATIO} x oaconvolve: {"met" if all(met) else "NOT met"}')
+    if not args.stream_only:
+        print(f'batch, {args.samples:.0e} samples at {RATE_HZ:g} Hz:')
+        met = [bench_batch(shaper, args.samples, channels, args.repeats) for channels in (1, 6)]
+        print(f'  goal batch <= {GOAL_RATIO} x oaconvolve: {"met" if all(met) else "NOT met"}')
     print('streaming filter:')
     bench_stream(shaper, args.stream_samples)
     print(f'node stream (ShapingStream), {args.stream_samples} samples, best of '

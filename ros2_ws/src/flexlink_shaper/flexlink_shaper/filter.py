@@ -78,6 +78,15 @@ import numpy as np
 import numpy.typing as npt
 from scipy.signal import oaconvolve
 
+# np.interp's kernel: np.interp only converts its arguments and picks the real or the complex
+# kernel, then calls this one with them, so for float64 arrays the result is the same bit for
+# bit; the streaming evaluation calls it once per channel per sample, where the wrapper's
+# checks cost more than the interpolation.
+try:  # numpy >= 2
+    from numpy._core.multiarray import interp as _interp_row
+except ImportError:  # numpy 1.x (Ubuntu 24.04's 1.26)
+    from numpy.core.multiarray import interp as _interp_row  # type: ignore[no-redef, unused-ignore]
+
 from flexlink_shaper.errors import SampleError, ShaperConfigError
 from flexlink_shaper.shapers import Shaper, convolve, merge_impulses
 from flexlink_shaper.validation import finite_float
@@ -116,7 +125,7 @@ def _interp(knot_t: FloatArray, knot_x: FloatArray, taus: FloatArray) -> FloatAr
     """
     out = np.empty((knot_x.shape[0], taus.size))
     for channel in range(knot_x.shape[0]):
-        out[channel] = np.interp(taus, knot_t, knot_x[channel])
+        out[channel] = _interp_row(taus, knot_t, knot_x[channel])
     return out
 
 
@@ -472,20 +481,27 @@ class FilterState:
             raise SampleError(msg)
         return self._evaluate_valid(t)
 
-    def _evaluate_valid(self, t: float) -> FloatArray:
-        """`evaluate` at a time already validated (finite, >= `last_stamp_s`)."""
+    def _evaluate_valid(self, t: float, first_rows: bool = False) -> FloatArray:
+        """`evaluate` at a time already validated (finite, >= `last_stamp_s`).
+
+        `first_rows`: only the rows before the split (shape (split,)), the same numbers as the
+        full evaluation's (those rows are summed apart in either case).
+        """
         taus = np.minimum(np.maximum(t - self._all_times_s, self._all_lo_s), self._all_hi_s)
+        split = self._split
+        rows = split if first_rows and split is not None else self._n_channels
         if self._k1 > self._k0:
             raw = _interp(self._knot_t[self._k0:self._k1],
-                          self._knot_x[:, self._k0:self._k1], taus)
-            amps, split = self._all_amplitudes, self._split
-            y: FloatArray = self._offset + (
-                raw @ amps if split is None
+                          self._knot_x[:rows, self._k0:self._k1], taus)
+            amps = self._all_amplitudes
+            offset = self._offset if rows == self._n_channels else self._offset[:rows]
+            y: FloatArray = offset + (
+                raw @ amps if split is None or rows == split
                 else np.concatenate((raw[:split] @ amps, raw[split:] @ amps)))
         else:  # no sample yet: the raw command is the initial level everywhere
-            y = self._offset + self._level * float(np.sum(self._all_amplitudes))
+            y = (self._offset + self._level * float(np.sum(self._all_amplitudes)))[:rows]
         for handover in self._handovers:
-            y = y + handover.value(t)
+            y = y + handover.value(t)[:rows]
         return y
 
     def evaluate_many(self, times_s: npt.ArrayLike, channel: int) -> FloatArray:
@@ -513,21 +529,22 @@ class FilterState:
         whenever any is), all times at once otherwise.
         """
         rows = ([self._evaluate_valid(float(x)) for x in t] if any(one_by_one) else [])
-        taus = None
+        k0, k1 = self._k0, self._k1
+        # the query times of every impulse, shared by the channels evaluated all at once
+        taus = (np.minimum(np.maximum(t[:, None] - self._all_times_s, self._all_lo_s),
+                           self._all_hi_s) if k1 > k0 and not all(one_by_one) else t[:, None])
+        flat = taus.ravel()
         results = []
         for channel, slow in zip(channels, one_by_one, strict=True):
             if slow:  # rare (a shaper change in play)
                 results.append(np.array([row[channel] for row in rows]))
-            elif self._k1 <= self._k0:  # no sample yet
+            elif k1 <= k0:  # no sample yet
                 level = float(self._offset[channel] + self._level[channel]
                               * float(np.sum(self._all_amplitudes)))
                 results.append(np.full(t.size, level))
             else:
-                if taus is None:
-                    taus = np.minimum(np.maximum(t[:, None] - self._all_times_s,
-                                                 self._all_lo_s), self._all_hi_s)
-                raw = np.interp(taus.ravel(), self._knot_t[self._k0:self._k1],
-                                self._knot_x[channel, self._k0:self._k1]).reshape(taus.shape)
+                raw = _interp_row(flat, self._knot_t[k0:k1],
+                                  self._knot_x[channel, k0:k1]).reshape(taus.shape)
                 results.append(self._offset[channel] + raw @ self._all_amplitudes)
         return results
 

@@ -113,7 +113,7 @@ the live changes between them.
 
 import bisect
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -139,24 +139,42 @@ from flexlink_shaper.velocity_trim import (
 
 FloatArray = npt.NDArray[np.float64]
 
+#: Raw-integral terms summed one at a time below this many, at once above [-]; and most kept
+#: before they are summed regardless (memory stays bounded without the trim, which asks).
+_FEW_RAW_TERMS = 4
+_MAX_RAW_TERMS = 4096
+
 #: The channel whose acceleration sets the fork's frequencies: linear.x, the fork's axis
 #: (LinkState.msg's frame; sim_node applies it).
 AXIAL_CHANNEL = 0
 
 
-@dataclass(frozen=True)
 class _Tick:
     """From `time_s` on, the clock reads `clock_s` + `rate` (t - `time_s`).
 
     The filter's own output is `value` from then on; `out_integral` is that output's integral
-    from the first sample to `time_s` [unit · s].
+    from the first sample to `time_s` [unit · s]: given (zeros at the first sample), or that of
+    the tick before, `parent`, carried to `time_s` when first asked for (`_settle_integrals`).
+    Only the trim asks, and mostly once a move has settled, so a move's ticks are summed then,
+    at once. Immutable but for that.
     """
 
-    time_s: float
-    clock_s: float
-    rate: float
-    out_integral: FloatArray
-    value: FloatArray
+    __slots__ = ('_integral', '_parent', 'clock_s', 'depth', 'rate', 'time_s', 'value')
+
+    def __init__(self, time_s: float, clock_s: float, rate: float,
+                 integral: FloatArray | None, parent: '_Tick | None', value: FloatArray) -> None:
+        self.time_s, self.clock_s, self.rate, self.value = time_s, clock_s, rate, value
+        self._integral, self._parent = integral, parent
+        self.depth: int = 0 if parent is None else parent.depth + 1  # ticks without one
+        if self.depth >= _MAX_RAW_TERMS:  # memory stays bounded without the trim
+            _settle_integrals(self)
+
+    @property
+    def out_integral(self) -> FloatArray:
+        """The output's integral from the first sample to `time_s` [unit · s]."""
+        if self._integral is None:
+            _settle_integrals(self)
+        return self._integral  # type: ignore[return-value]
 
     def out_integral_at(self, t_s: float) -> FloatArray:
         """Return the output's integral up to `t_s` >= `time_s` [unit · s]."""
@@ -164,12 +182,46 @@ class _Tick:
         return result
 
 
+def _settle_integrals(tick: _Tick) -> None:
+    """Set the output integral of `tick` and of the ticks before it that have none.
+
+    Each is its parent's carried on, ``parent.out_integral + parent.value * (time_s -
+    parent.time_s)``; a long chain adds them with ``np.cumsum`` in the same order, so the same
+    numbers bit for bit.
+    """
+    chain = []
+    node: _Tick | None = tick
+    while node is not None and node._integral is None:
+        chain.append(node)
+        node = node._parent
+    if node is None:  # never: the first tick has its integral
+        msg = 'tick chain without an integral'
+        raise AssertionError(msg)
+    chain.reverse()
+    if len(chain) <= _FEW_RAW_TERMS:
+        previous = node
+        for current in chain:
+            current._integral = previous.out_integral_at(current.time_s)
+            previous = current
+    else:
+        parents = [node, *chain[:-1]]
+        rows = np.empty((len(chain) + 1, node.value.size))
+        rows[0] = node._integral
+        np.multiply(np.array([p.value for p in parents]),
+                    np.array([c.time_s - p.time_s for c, p in zip(chain, parents, strict=True)]
+                             )[:, None], out=rows[1:])
+        integrals = np.cumsum(rows, axis=0)
+        for current, integral in zip(chain, integrals[1:], strict=True):
+            current._integral = integral
+    for current in chain:
+        current._parent, current.depth = None, 0
+
+
 #: `_Memo.due` before `_trim_at` has looked.
 _UNKNOWN = object()
 
 
-@dataclass(frozen=True)
-class _Memo:
+class _Memo(NamedTuple):
     """What the evaluation at `t_s` found: `_shaped`'s triple and `_trim_at`'s trim."""
 
     t_s: float
@@ -236,13 +288,14 @@ class ScheduledFilter:
         # (velocity trim, module docstring). They share knots and epochs, so one filter holds
         # both, its two row groups summed apart (the rounding of two filters).
         self._inner = FilterState(shaper, n_channels + 1, max_interp_gap_s=self._gap_s,
-                                  level=self._to_inner(start))
+                                  level=self._to_inner(start, float(start[AXIAL_CHANNEL])))
         self._inner._split = n_channels
         self._split = SplitCorrection(shaper, schedule)
         # what the newest evaluation found, for the commit that follows it; every change of
         # the state drops it (`_changed`)
         self._memo: _Memo | None = None
         self._level = start
+        self._level_values = start.tolist()  # the same as Python floats (never mutated)
         self._last_stamp_s = -math.inf
         self._clock = _PhaseClock(schedule, start)
         self.n_clamped = 0  # samples and outputs whose axial value lay outside the table
@@ -250,6 +303,9 @@ class ScheduledFilter:
         # piecewise-linear model), the level it started from, the output period, the trim
         self._velocity_trim = velocity_trim
         self._raw_integral = np.zeros(n_channels)
+        # the raw integral's terms since it was last summed, (previous level, sample, gap [s],
+        # a step): summed when asked for (`_raw_integral_now`), most of them at once
+        self._raw_terms: list[tuple[FloatArray, FloatArray, float, bool]] = []
         self._origin = start
         self._origin_lag = schedule.lag_integral(float(start[AXIAL_CHANNEL]))
         self._last_commit_s = -math.inf
@@ -352,6 +408,7 @@ class ScheduledFilter:
         other._split = self._split.copy()
         other._clock = self._clock.copy()
         other._raw_integral = self._raw_integral.copy()
+        other._raw_terms = list(self._raw_terms)  # its arrays are never mutated
         return other
 
     def push(self, stamp_s: float, sample: npt.ArrayLike) -> None:
@@ -371,44 +428,49 @@ class ScheduledFilter:
             msg = (f'stamp_s must be later than the previous sample '
                    f'({self._last_stamp_s!r} s), got {stamp_s!r}')
             raise SampleError(msg)
-        x = checked_sample(sample, self.n_channels, 'sample')
+        x = checked_sample(sample, self._n_channels, 'sample')
+        values = x.tolist()  # Python floats: the axial one, and == as numpy's without arrays
+        axial = values[AXIAL_CHANNEL]
         clock_s = self._clock.clock_at(stamp)
         first = self._last_stamp_s == -math.inf
-        gap_s = self._inner.max_interp_gap_s
+        inner_filter = self._inner
+        gap_s = inner_filter._max_gap_s
         if not first:
             # the gap test runs on clock time: scale the limit by the clock's mean rate over it
-            previous_s = self._inner.last_stamp_s
+            previous_s = inner_filter._last_stamp_s
             span_s = stamp - self._last_stamp_s
             gap_s = (self._gap_s if math.isinf(self._gap_s) else
                      self._gap_s * (clock_s - previous_s) / span_s)
             if not gap_s >= 0.0:  # a clock that stood still: refused as the setter refuses it
                 self._inner.max_interp_gap_s = gap_s
         # the linear channel is fed with or without the trim: `velocity_trim` may change live
-        inner = self._to_inner(x)
-        if not clock_s > self._inner.last_stamp_s:  # the clock stood still: refused
-            self._inner.push(clock_s, inner)
+        inner = self._to_inner(x, axial)
+        if not clock_s > inner_filter._last_stamp_s:  # the clock stood still: refused
+            inner_filter.push(clock_s, inner)
         # x is valid and the clock later than the filter's newest sample: no checks again
-        self._inner._push_valid(clock_s, inner, gap_s)
-        changed = bool((x != self._level).any())
+        inner_filter._push_valid(clock_s, inner, gap_s)
+        changed = values != self._level_values
         self._split.note_sample(stamp, changed)
         if changed:
             self._quiet_clock_s = max(self._quiet_clock_s,
-                                      clock_s + self._inner.shaper.duration_s)
-        self.n_clamped += not self._schedule.contains(float(x[AXIAL_CHANNEL]))
+                                      clock_s + inner_filter.shaper.duration_s)
+        self.n_clamped += not self._schedule.contains(axial)
         if not first:  # the integral of the filter's model: a ramp, or a step after a gap
             span_s = stamp - self._last_stamp_s
-            mean = self._level if span_s > self._gap_s else 0.5 * (self._level + x)
-            self._raw_integral = self._raw_integral + mean * span_s
+            self._raw_terms.append((self._level, x, span_s, span_s > self._gap_s))
+            if len(self._raw_terms) >= _MAX_RAW_TERMS:
+                self._raw_integral_now()
         # outputs at or after the stamp are superseded; the integrals start at the first sample
         ticks = self._clock.ticks
         index = (len(ticks) if not ticks or stamp > ticks[-1].time_s  # the usual case
                  else bisect.bisect_left(ticks, stamp, key=_time_of))  # the tick before it
         tick = ticks[index - 1] if index else None
-        integral = (np.zeros(self.n_channels) if first or tick is None
-                    else tick.out_integral_at(stamp))
+        start = first or tick is None
         self._clock.ticks = [_Tick(stamp, clock_s, self.rate if tick is None else tick.rate,
-                             integral, self._level if tick is None else tick.value)]
-        self._level, self._last_stamp_s = x, stamp
+                                   np.zeros(self.n_channels) if start else None,
+                                   None if start else tick,
+                                   self._level if tick is None else tick.value)]
+        self._level, self._level_values, self._last_stamp_s = x, values, stamp
         if self._trim is not None and self._trim.start_s >= stamp:
             self._trim = None
         self._changed()
@@ -455,22 +517,23 @@ class ScheduledFilter:
             self._trim, self.n_trims = trim, self.n_trims + 1
         clock_s = self._clock.clock_at(t)
         tick = self._clock.tick_at(t)
-        integral = np.zeros(self.n_channels) if tick is None else tick.out_integral_at(t)
         if t > self._last_commit_s:
             self._period_s = t - self._last_commit_s if self._last_commit_s > -math.inf else 0.0
         self._last_commit_s = t
         _, surplus, main = self._shaped(t)
         output = SplitOutput(t, clock_s, self._period_s, surplus, main, t > self._last_stamp_s)
-        if self._split.commit(output, self, enabled=self.velocity_trim):
+        if self._split.commit(output, self, enabled=self._velocity_trim):
             self._quiet_clock_s = max(self._quiet_clock_s, clock_s + self._inner.shaper.duration_s)
         rate = self._clock.rate_at(value)
         ticks = self._clock.ticks
         if ticks and not t > ticks[-1].time_s:  # supersede ticks at or after t
             ticks = self._clock.ticks = ticks[:bisect.bisect_left(ticks, t, key=_time_of)]
         last = ticks[-1] if ticks else None
-        if last is None or last.rate != rate or not (last.value == mine).all():
+        if last is None or last.rate != rate or last.value.tolist() != mine.tolist():
             # a tick like the last one would change nothing: the tail at rest adds none
-            self._clock.ticks.append(_Tick(t, clock_s, rate, integral, mine.copy()))
+            self._clock.ticks.append(_Tick(t, clock_s, rate,
+                                           np.zeros(self.n_channels) if tick is None else None,
+                                           tick, mine.copy()))
         self._clock.applied = value.copy()
         if own is None:
             self.n_clamped += not self._schedule.contains(float(value[AXIAL_CHANNEL]))
@@ -508,7 +571,7 @@ class ScheduledFilter:
         t = float(t_s)
         tick = self._clock.tick_at(t)
         out = np.zeros(self.n_channels) if tick is None else tick.out_integral_at(t)
-        raw = self._raw_integral + self._level * (t - self._last_stamp_s)
+        raw = self._raw_integral_now() + self._level * (t - self._last_stamp_s)
         centroid_s = self._inner.shaper.centroid_s
         lag = (self._level - self._origin) * (centroid_s + 0.5 * self._period_s)
         lag[AXIAL_CHANNEL] += centroid_s * (
@@ -561,7 +624,8 @@ class ScheduledFilter:
         clock_s = self._clock.clock_at(t_s)
         if not (math.isfinite(clock_s) and clock_s >= self._inner.last_stamp_s):
             self._inner.evaluate(clock_s)  # raises the SampleError that names it
-        both = self._inner._evaluate_valid(clock_s)
+        # the linear axial row only for the trim's surplus
+        both = self._inner._evaluate_valid(clock_s, first_rows=not self._velocity_trim)
         y = both[:self._n_channels]
         excitation = float(y[AXIAL_CHANNEL])
         main = self._schedule.accel_from_excitation(excitation)
@@ -571,8 +635,10 @@ class ScheduledFilter:
             # rounding once the move has settled must not keep feeding changes
             if abs(surplus) <= ROUNDING * max(1.0, abs(main)):
                 surplus = 0.0
-        y[AXIAL_CHANNEL] = self._schedule.accel_from_excitation(
-            excitation + self._split.value(clock_s))
+        correction = self._split.value(clock_s)
+        # no correction (the usual case): e + 0 is e, so the command is `main` again
+        y[AXIAL_CHANNEL] = (self._schedule.accel_from_excitation(excitation + correction)
+                            if correction else main)
         due = memo.due if memo is not None and memo.t_s == t_s else _UNKNOWN
         self._memo = _Memo(t_s, (y, surplus, main), due)
         return y, surplus, main
@@ -605,8 +671,36 @@ class ScheduledFilter:
         # the surplus per real second: clock steps last 1 / rate of the command there
         ref_hz = self._clock.ref_hz
         ahead = (accels - linear) * ref_hz / self._schedule.first_frequencies_hz(accels)
-        total = 0.5 * surplus / self.rate + float(np.sum(ahead[:-1])) + 0.5 * float(ahead[-1])
+        total = 0.5 * surplus / self.rate + float(ahead[:-1].sum()) + 0.5 * float(ahead[-1])
         return total * step_s, span_s / self.rate
+
+    def _raw_integral_now(self) -> FloatArray:
+        """Return the raw command's integral up to the newest sample [unit · s].
+
+        Each term is the mean of the filter's model over a gap (the previous level after a
+        step, the two samples' mean over a ramp) times the gap, added in sample order: summed
+        one at a time when there are few, otherwise with ``np.cumsum``, which adds in the same
+        order (the same numbers bit for bit, a few array operations for a whole move instead of
+        four per sample).
+        """
+        terms = self._raw_terms
+        if not terms:
+            return self._raw_integral
+        raw = self._raw_integral
+        if len(terms) <= _FEW_RAW_TERMS:
+            for previous, x, span_s, step in terms:
+                raw = raw + (previous if step else 0.5 * (previous + x)) * span_s
+        else:
+            previous = np.array([term[0] for term in terms])
+            means = np.where(np.array([term[3] for term in terms])[:, None], previous,
+                             0.5 * (previous + np.array([term[1] for term in terms])))
+            rows = np.empty((len(terms) + 1, raw.size))
+            rows[0] = raw
+            np.multiply(means, np.array([term[2] for term in terms])[:, None], out=rows[1:])
+            raw = np.cumsum(rows, axis=0)[-1]
+        self._raw_integral = raw
+        self._raw_terms = []
+        return raw
 
     def _inner_settled(self, t_s: float) -> bool:
         """Return True if the move's output and its split correction are constant from `t_s`."""
@@ -648,9 +742,11 @@ class ScheduledFilter:
         return Trim(t_s, balance / width_s, width_s, inner.amplitudes,
                      inner.times_s / self._clock.rate_at(self._level))
 
-    def _to_inner(self, x: FloatArray) -> FloatArray:
-        """Return the inner filter's sample: `x` with its axial channel as excitation, and it."""
-        axial = float(x[AXIAL_CHANNEL])
+    def _to_inner(self, x: FloatArray, axial: float) -> FloatArray:
+        """Return the inner filter's sample: `x` with its axial channel as excitation, and it.
+
+        `axial` is ``float(x[AXIAL_CHANNEL])``, which the caller has.
+        """
         u = np.empty(self._n_channels + 1)
         u[:self._n_channels] = x
         u[AXIAL_CHANNEL] = self._schedule.excitation(axial)
