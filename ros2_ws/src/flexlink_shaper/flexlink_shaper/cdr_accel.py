@@ -1,4 +1,9 @@
-"""geometry_msgs/AccelStamped in its serialized form (CDR), read and written without rclpy.
+"""Commands in their serialized form (CDR), read and written without rclpy.
+
+geometry_msgs/AccelStamped and geometry_msgs/TwistStamped share one layout (a header, then
+two Vector3), read by `parse` and written by `serialize`; geometry_msgs/Twist (`parse_twist`,
+`serialize_twist`) is the six float64 alone; std_msgs/Float64MultiArray (`parse_array`,
+`serialize_array`) is its layout, then the data sequence.
 
 shaper_node takes and publishes its commands serialized: rclpy's conversion between the wire
 bytes and a Python message object (every field through a validating property setter) cost
@@ -11,6 +16,11 @@ big-endian, then 2 option bytes), then, aligned relative to the end of that head
 - ``header.stamp.sec`` int32, ``header.stamp.nanosec`` uint32,
 - ``header.frame_id``: uint32 length n (the bytes plus a terminating NUL), the n bytes,
 - padding to a multiple of 8, then ``accel.linear.x, y, z, accel.angular.x, y, z``: 6 float64.
+
+geometry_msgs/Twist: the 6 float64 right after the encapsulation header. std_msgs/
+Float64MultiArray: ``layout.dim`` (uint32 count, then per dimension a string ``label``, uint32
+``size``, uint32 ``stride``), uint32 ``layout.data_offset``, uint32 count n of ``data``,
+padding to a multiple of 8, n float64.
 """
 
 import struct
@@ -64,3 +74,73 @@ def string_block(frame_id: bytes) -> bytes:
 def serialize(sec: int, nanosec: int, frame_block: bytes, values: list[float]) -> bytes:
     """Return a little-endian serialized AccelStamped; ``frame_block`` from `string_block`."""
     return CDR_LE + _STAMP.pack(sec, nanosec) + frame_block + _VALUES.pack(*values)
+
+
+_TWIST = (struct.Struct('<6d'), struct.Struct('>6d'))
+_UINT = (struct.Struct('<I'), struct.Struct('>I'))
+_TWIST_BYTES = _HEADER_BYTES + 48
+
+
+def parse_twist(data: bytes) -> tuple[float, ...] | None:
+    """Return the 6 components of a serialized geometry_msgs/Twist; None if it is not one."""
+    if data[:2] == b'\x00\x01':
+        values = _TWIST[0]
+    elif data[:2] == b'\x00\x00':
+        values = _TWIST[1]
+    else:
+        return None
+    if len(data) < _TWIST_BYTES:
+        return None
+    return values.unpack_from(data, _HEADER_BYTES)
+
+
+def serialize_twist(values: list[float]) -> bytes:
+    """Return a little-endian serialized geometry_msgs/Twist."""
+    return CDR_LE + _VALUES.pack(*values)
+
+
+def parse_array(data: bytes) -> tuple[bytes, tuple[float, ...]] | None:
+    """Return (the bytes before ``data``'s count, the values) of a Float64MultiArray.
+
+    The first item is the encapsulation header and the layout, which `serialize_array` writes
+    back unchanged. None if ``data`` is not a serialized Float64MultiArray.
+    """
+    if data[:2] == b'\x00\x01':
+        uint, order = _UINT[0], '<'
+    elif data[:2] == b'\x00\x00':
+        uint, order = _UINT[1], '>'
+    else:
+        return None
+    try:
+        at = _HEADER_BYTES
+        (n_dims,) = uint.unpack_from(data, at)
+        at += 4
+        if n_dims > len(data):
+            return None
+        for _ in range(n_dims):
+            (n,) = uint.unpack_from(data, at)  # label, with its NUL
+            if n < 1 or data[at + 4 + n - 1] != 0:
+                return None
+            at = _HEADER_BYTES + _aligned4(at + 4 + n - _HEADER_BYTES) + 8  # size, stride
+        at += 4  # data_offset
+        prefix_end = at
+        (n,) = uint.unpack_from(data, at)
+        start = _HEADER_BYTES + _aligned(at + 4 - _HEADER_BYTES)
+        if len(data) < start + 8 * n:
+            return None
+        return data[:prefix_end], struct.unpack_from(f'{order}{n}d', data, start)
+    except struct.error:
+        return None
+
+
+def _aligned4(offset: int) -> int:
+    return (offset + 3) // 4 * 4
+
+
+def serialize_array(prefix: bytes, values: list[float]) -> bytes:
+    """Return a serialized Float64MultiArray: ``prefix`` from `parse_array`, then ``values``."""
+    order = '<' if prefix[:2] == b'\x00\x01' else '>'
+    at = len(prefix) - _HEADER_BYTES + 4
+    pad = _aligned(at) - at
+    n = len(values)
+    return prefix + struct.pack(f'{order}I{pad}x{n}d', n, *values)

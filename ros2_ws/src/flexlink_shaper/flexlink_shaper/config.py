@@ -27,6 +27,7 @@ fixes the number of modes (the table must hold as many); the frequency table is
 
 import dataclasses
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
@@ -122,6 +123,13 @@ class ShaperConfig:
     time_base_reset_count: int = 10
     # the fastest correct one: scripts/bench_shaper.py measures it against a relay
     executor: str = 'events'
+    command_type: str = 'accel_stamped'  # what the node has always taken
+    shaped_channels: str = ''  # every channel
+
+    @property
+    def channels(self) -> tuple[int, ...] | None:
+        """Indices of the shaped channels, ascending; None: every channel (`shaped_channels`)."""
+        return channel_indices(self.command_type, self.shaped_channels)
 
     def __post_init__(self) -> None:
         """Normalise and check every field on its own, then their combination and design."""
@@ -135,6 +143,13 @@ class ShaperConfig:
                    f'len(frequencies_hz) = {table.accelerations_mps2.size} x {len(freqs)} '
                    f'entries with schedule true (one column per shaped mode), got '
                    f'{len(self.schedule_frequencies_hz)}')
+            raise ShaperConfigError(msg)
+        channels = self.channels
+        if self.schedule and (self.command_type != 'accel_stamped'
+                              or (channels is not None and channels[:1] != (0,))):
+            msg = ("schedule needs the fork's axial acceleration as the first shaped channel "
+                   f'(command_type accel_stamped, linear.x shaped), got command_type '
+                   f'{self.command_type!r}, shaped_channels {self.shaped_channels!r}')
             raise ShaperConfigError(msg)
         shaper = _design(self.shaper_type, design_frequencies_hz(self), self.damping_ratios,
                          self.vibration_tolerance)
@@ -191,12 +206,73 @@ def check_field(name: str, value: object) -> object:
             msg = f'executor must be one of {EXECUTORS}, got {value!r}'
             raise ShaperConfigError(msg)
         return value
+    if name == 'command_type':
+        if value not in COMMAND_TYPES:
+            msg = f'command_type must be one of {COMMAND_TYPES}, got {value!r}'
+            raise ShaperConfigError(msg)
+        return value
+    if name == 'shaped_channels':
+        if not isinstance(value, str):
+            msg = f'shaped_channels must be a string of channel names, got {value!r}'
+            raise ShaperConfigError(msg)
+        names = channel_list(value)
+        if len(set(names)) != len(names):
+            twice = next(n for n in names if names.count(n) > 1)
+            msg = f'shaped_channels must name each channel once, got {twice!r} twice'
+            raise ShaperConfigError(msg)
+        return value
     if name in ('qos_depth', 'time_base_reset_count'):
         return checked_int(name, value, _BOUNDS[name])
     if name in _BOUNDS:
         return checked(name, value, _BOUNDS[name])
     msg = f'unknown shaper parameter {name!r}; known: {[s.name for s in PARAMS]}'
     raise ShaperConfigError(msg)
+
+
+#: The values of ``command_type``: the message the node takes and publishes.
+#: accel_stamped: geometry_msgs/AccelStamped, cmd_accel_raw -> cmd_accel;
+#: twist_stamped: geometry_msgs/TwistStamped, cmd_vel_raw -> cmd_vel;
+#: twist: geometry_msgs/Twist, cmd_vel_raw -> cmd_vel (stamped on arrival with the node clock);
+#: float64_multi_array: std_msgs/Float64MultiArray, commands_raw -> commands (stamped on
+#: arrival; forward_command_controller's input).
+COMMAND_TYPES = ('accel_stamped', 'twist_stamped', 'twist', 'float64_multi_array')
+#: The components of a Vector3 pair (Accel, Twist), in message order: the channel names.
+VECTOR_CHANNELS = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
+_SEPARATORS = re.compile(r'[\s,]+')
+
+
+def channel_list(text: str) -> tuple[str, ...]:
+    """Split a ``shaped_channels`` string into names (commas or white space separate them)."""
+    return tuple(name for name in _SEPARATORS.split(text.strip()) if name)
+
+
+def channel_indices(command_type: str, text: str) -> tuple[int, ...] | None:
+    """Return the channel indices ``text`` names, ascending; None if it is empty (every one).
+
+    Channels of the Vector3 pair types are named as in `VECTOR_CHANNELS` ('linear.x'); those
+    of float64_multi_array by their index in ``data`` ('0', '3'); an index beyond the arrays
+    the node receives refuses every array (the node cannot know the length before the first).
+
+    Raises
+    ------
+    ShaperConfigError
+        Naming shaped_channels, for a name that is not a channel of `command_type`.
+    """
+    names = channel_list(text)
+    if not names:
+        return None
+    if command_type == 'float64_multi_array':
+        bad = [n for n in names if not n.isdecimal()]
+        if bad:
+            msg = ("shaped_channels of a float64_multi_array are indices into data ('0 2'), "
+                   f'got {bad[0]!r}')
+            raise ShaperConfigError(msg)
+        return tuple(sorted(int(n) for n in names))
+    bad = [n for n in names if n not in VECTOR_CHANNELS]
+    if bad:
+        msg = f'shaped_channels of a {command_type} are among {VECTOR_CHANNELS}, got {bad[0]!r}'
+        raise ShaperConfigError(msg)
+    return tuple(sorted(VECTOR_CHANNELS.index(n) for n in names))
 
 
 @lru_cache(maxsize=16)
@@ -353,6 +429,16 @@ PARAMS: tuple[ParamSpec, ...] = (
          'continues on it, bumplessly; 0: never.'),
     _row('executor', 'rclpy executor that spins the node (see scripts/bench_shaper.py).',
          read_only=True, constraints='one of ' + ', '.join(EXECUTORS)),
+    _row('command_type', 'Message the node shapes: accel_stamped (geometry_msgs/AccelStamped, '
+         'cmd_accel_raw -> cmd_accel), twist_stamped (geometry_msgs/TwistStamped, cmd_vel_raw '
+         '-> cmd_vel), twist (geometry_msgs/Twist, cmd_vel_raw -> cmd_vel, stamped on arrival), '
+         'float64_multi_array (std_msgs/Float64MultiArray, commands_raw -> commands, stamped on '
+         'arrival; the first message fixes the length).', read_only=True,
+         constraints='one of ' + ', '.join(COMMAND_TYPES)),
+    _row('shaped_channels', "Channels to shape, separated by commas or spaces: 'linear.x "
+         "angular.z' for the twist and accel types, indices into data ('0 2') for arrays; "
+         "empty: every channel. The others carry the newest input's value at every output "
+         'stamp (the raw command held).', read_only=True),
 )
 
 PARAMS_BY_NAME: Mapping[str, ParamSpec] = {spec.name: spec for spec in PARAMS}

@@ -1,12 +1,26 @@
-"""shaper_node: input-shapes acceleration commands (cmd_accel_raw -> cmd_accel).
+"""shaper_node: input-shapes commands (cmd_accel_raw -> cmd_accel, or the other command types).
 
 Commands are taken and published serialized (:mod:`flexlink_shaper.cdr_accel`: rclpy's
 conversion to message objects cost more than the shaping), spun by the EventsExecutor (the
 ``executor`` parameter), with a look every ``DRAIN_PERIOD_S`` for inputs the executor left in
 the queue; scripts/bench_shaper.py measures the node against a plain relay.
 
-All six components of each ``geometry_msgs/AccelStamped`` are shaped by the streaming
-scatter-form filter of :mod:`flexlink_shaper.filter`. Each input is answered at once with the
+The message is ``command_type``'s (read-only): ``accel_stamped`` (geometry_msgs/AccelStamped,
+cmd_accel_raw -> cmd_accel), ``twist_stamped`` (geometry_msgs/TwistStamped, cmd_vel_raw ->
+cmd_vel), ``twist`` (geometry_msgs/Twist, cmd_vel_raw -> cmd_vel) or ``float64_multi_array``
+(std_msgs/Float64MultiArray, commands_raw -> commands, forward_command_controller's input).
+The unstamped ones are stamped on arrival with the node clock (the stamp the filter and the
+tail run on; it does not go out). An array's length is fixed by the first accepted one: an
+array of another length is dropped, counted, with the two lengths named; its layout goes out
+as it came. Input shaping is linear and time-invariant, so a velocity command is shaped by the
+same filter as an acceleration (the shaped velocity is the integral of the shaped
+acceleration).
+
+The components ``shaped_channels`` names (every one by default) are shaped by the streaming
+scatter-form filter of :mod:`flexlink_shaper.filter`; the others go out in the same messages,
+at the same stamps, with the newest accepted input's values: every output is stamped at or
+after the newest input, so that is the raw command held at the output stamp (at an input's
+answer, that input itself). Each input is answered at once with the
 shaped value at its stamp (same header). After the input stops or goes sparse, the shaped tail
 keeps coming at ``output_rate_hz``, stamped on the input's time base (last input stamp plus the
 clock time elapsed since it arrived), until the output is constant. The tail starts once no
@@ -50,23 +64,37 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
+from flexlink_common import ros_qos as qos
+from flexlink_common.ros_executor import run_node, take_pending
+from flexlink_common.ros_params import LiveParameters, declare_table
+from flexlink_msgs.msg import ShaperStatus
+from geometry_msgs.msg import AccelStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
 
-from flexlink_msgs.msg import ShaperStatus
-from flexlink_common import ros_qos as qos
 from flexlink_shaper import cdr_accel
-from flexlink_shaper.config import build_schedule, build_shaper, check_field, config_from_params
-from flexlink_shaper.config import design_frequencies_hz, PARAMS, ShaperConfig
+from flexlink_shaper.config import (
+    PARAMS,
+    VECTOR_CHANNELS,
+    ShaperConfig,
+    build_schedule,
+    build_shaper,
+    check_field,
+    config_from_params,
+    design_frequencies_hz,
+)
 from flexlink_shaper.errors import FlexlinkError
 from flexlink_shaper.stream import ShapingStream
-from flexlink_common.ros_executor import run_node, take_pending
-from flexlink_common.ros_params import declare_table, LiveParameters
-from geometry_msgs.msg import AccelStamped
 
 NS_PER_S = 1_000_000_000
-N_CHANNELS = 6  # linear x, y, z and angular x, y, z of geometry_msgs/Accel
-_COMPONENTS = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
+N_CHANNELS = 6  # linear x, y, z and angular x, y, z of geometry_msgs/Accel and Twist
+_COMPONENTS = VECTOR_CHANNELS
+#: Per command_type: the message type and the shaped topic (the input is its name + '_raw')
+TOPICS = {'accel_stamped': (AccelStamped, 'cmd_accel'),
+          'twist_stamped': (TwistStamped, 'cmd_vel'),
+          'twist': (Twist, 'cmd_vel'),
+          'float64_multi_array': (Float64MultiArray, 'commands')}
 WARN_THROTTLE_S = 2.0
 WARN_THROTTLE_NS = round(WARN_THROTTLE_S * NS_PER_S)
 #: Shortest spacing of the shaper changes put in force [s]; a change also waits until the
@@ -97,10 +125,13 @@ class ShaperNode(Node):
         super().__init__('shaper_node', **kwargs)
         self._config = config_from_params(declare_table(self, PARAMS))  # invalid: no start
         self._shaping = self._config  # the configuration whose shaper is in force
-        self._filter = ShapingStream(build_shaper(self._config), N_CHANNELS,
-                                     schedule=build_schedule(self._config),
-                                     max_interp_gap_s=self._config.max_interp_gap_s,
-                                     velocity_trim=self._config.schedule_velocity_trim)
+        self._kind = self._config.command_type
+        self._channels = self._config.channels  # shaped ones; None: every one
+        self._held: tuple[float, ...] = ()  # the newest accepted input, every channel
+        # an array's length comes with the first one; until then the filter has one channel
+        self._length = None if self._kind == 'float64_multi_array' else N_CHANNELS
+        self._prefix = b''  # the newest array's serialized layout, which goes out with it
+        self._filter = self._new_filter(self._length or 1)
         self._accepted = self._rejected = self._far_stamped = self._clamped = 0
         self._earlier = 0  # consecutive commands stamped before the last accepted one
         self._lost = self._lost_before = 0  # lost by the middleware: now, and by old topics
@@ -136,6 +167,14 @@ class ShaperNode(Node):
                                       self._commit, on_refusal=self._note_refusal)
         self._publish_status()
 
+    def _new_filter(self, length: int) -> ShapingStream:
+        """Build a filter of the shaper in force for the shaped ones of ``length`` channels."""
+        n = length if self._channels is None else len(self._channels)
+        return ShapingStream(build_shaper(self._shaping), n,
+                             schedule=build_schedule(self._shaping),
+                             max_interp_gap_s=self._config.max_interp_gap_s,
+                             velocity_trim=self._config.schedule_velocity_trim)
+
     def _limits(self) -> None:
         """Hoist what every command checks out of the callback: tolerance [ns] and bound."""
         self._tolerance_ns = round(self._config.stamp_tolerance_s * NS_PER_S)
@@ -154,9 +193,12 @@ class ShaperNode(Node):
             self._lost_before = self._lost
         profile = qos.command_qos(self._config.qos_depth)
         # the depth is qos_depth's (live); a re-created topic reads the same overrides again
-        self._pub = self.create_publisher(AccelStamped, 'cmd_accel', profile,
+        msg_type, topic = TOPICS[self._kind]
+        self._callback = {'twist': self._on_twist,
+                          'float64_multi_array': self._on_array}.get(self._kind, self._on_command)
+        self._pub = self.create_publisher(msg_type, topic, profile,
                                           qos_overriding_options=qos.overridable(depth=False))
-        self._sub = self.create_subscription(AccelStamped, 'cmd_accel_raw', self._on_command,
+        self._sub = self.create_subscription(msg_type, topic + '_raw', self._callback,
                                              profile, raw=True,
                                              qos_overriding_options=qos.overridable(depth=False),
                                              event_callbacks=qos.lost_counter(self._on_lost))
@@ -178,7 +220,7 @@ class ShaperNode(Node):
         fields = cdr_accel.parse(data)
         if fields is None:
             self._reject(f'dropped command: {len(data)} bytes that are not a serialized '
-                         'geometry_msgs/AccelStamped')
+                         f'{TOPICS[self._kind][0].__name__}')
             return
         sec, nanosec, frame, sample = fields
         stamp_ns = sec * NS_PER_S + nanosec
@@ -191,25 +233,90 @@ class ShaperNode(Node):
         if not (abs(sample[0]) <= limit and abs(sample[1]) <= limit  # NaN fails too
                 and abs(sample[2]) <= limit and abs(sample[3]) <= limit
                 and abs(sample[4]) <= limit and abs(sample[5]) <= limit):
-            bad = next(i for i, v in enumerate(sample) if not abs(v) <= limit)
-            self._reject(f'dropped command: {_COMPONENTS[bad]} = {sample[bad]!r} is not finite '
-                         f'or beyond max_abs_command = {limit!r}')
+            self._reject_value(sample)
             return
+        self._take(stamp_ns, now_ns, sample)
+        if frame != self._frame:
+            self._frame, self._frame_id = frame, frame.decode('utf-8', 'replace')
+            self._frame_block = cdr_accel.string_block(frame)
+
+    def _on_twist(self, data: bytes) -> None:
+        """Take an unstamped geometry_msgs/Twist: stamped with the node clock on arrival."""
+        now_ns = self._now().nanoseconds
+        sample = cdr_accel.parse_twist(data)
+        if sample is None:
+            self._reject(f'dropped command: {len(data)} bytes that are not a serialized '
+                         'geometry_msgs/Twist')
+            return
+        if now_ns == 0:
+            self._odd_stamp(now_ns, now_ns)  # rejects: nothing can be timed
+            return
+        if not all(map(self._max_abs.__ge__, map(abs, sample))):  # NaN fails too
+            self._reject_value(sample)
+            return
+        self._take(now_ns, now_ns, sample)
+
+    def _on_array(self, data: bytes) -> None:
+        """Take a std_msgs/Float64MultiArray: stamped on arrival, its length the first's."""
+        now_ns = self._now().nanoseconds
+        parsed = cdr_accel.parse_array(data)
+        if parsed is None:
+            self._reject(f'dropped command: {len(data)} bytes that are not a serialized '
+                         'std_msgs/Float64MultiArray')
+            return
+        prefix, sample = parsed
+        if now_ns == 0:
+            self._odd_stamp(now_ns, now_ns)
+            return
+        if self._length is None:
+            if not self._fix_length(len(sample)):
+                return
+        elif len(sample) != self._length:
+            self._reject(f"dropped command: data has {len(sample)} entries, the stream's first "
+                         f'array fixed {self._length}')
+            return
+        if not all(map(self._max_abs.__ge__, map(abs, sample))):
+            self._reject_value(sample)
+            return
+        self._prefix = prefix
+        self._take(now_ns, now_ns, sample)
+
+    def _fix_length(self, length: int) -> bool:
+        """Fix the arrays' length at the first one's and build the filter; False: refused."""
+        channels = self._channels or ()
+        if length == 0 or (channels and channels[-1] >= length):
+            what = (f'shaped_channels names index {channels[-1]}' if length else
+                    'no channel to shape')
+            self._reject(f'dropped command: data has {length} entries, {what}')
+            return False
+        self._length = length
+        self._filter = self._new_filter(length)
+        return True
+
+    def _reject_value(self, sample: tuple[float, ...]) -> None:
+        limit = self._max_abs
+        bad = next(i for i, v in enumerate(sample) if not abs(v) <= limit)
+        name = f'data[{bad}]' if self._kind == 'float64_multi_array' else _COMPONENTS[bad]
+        self._reject(f'dropped command: {name} = {sample[bad]!r} is not finite '
+                     f'or beyond max_abs_command = {limit!r}')
+
+    def _take(self, stamp_ns: int, now_ns: int, sample: tuple[float, ...]) -> None:
+        """Shape a checked command stamped ``stamp_ns`` and answer it."""
         stream_ns = stamp_ns + self._offset_ns
         if self._input_ns is not None and stream_ns < self._input_ns:
             if not self._time_base(stamp_ns, now_ns):
                 return
             stream_ns = stamp_ns + self._offset_ns  # on the new time base
+        channels = self._channels
         try:
-            self._filter.push((stream_ns - self._origin_ns) / NS_PER_S, sample)
+            self._filter.push((stream_ns - self._origin_ns) / NS_PER_S,
+                              sample if channels is None else [sample[i] for i in channels])
         except FlexlinkError as err:
             self._reject(f'dropped command: {err}')
             return
         self._accepted += 1
         self._earlier = 0
-        if frame != self._frame:
-            self._frame, self._frame_id = frame, frame.decode('utf-8', 'replace')
-            self._frame_block = cdr_accel.string_block(frame)
+        self._held = sample
         self._input_ns, self._input_clock_ns = stream_ns, now_ns
         self._publish(stream_ns)
 
@@ -243,7 +350,7 @@ class ShaperNode(Node):
 
     def _take_stranded(self) -> None:
         """Answer the inputs the executor left in the queue (`ros_executor.take_pending`)."""
-        taken = take_pending(self._sub, self._on_command)
+        taken = take_pending(self._sub, self._callback)
         if taken:
             self._stranded += taken
             self._warn('stranded', f'{self._stranded} inputs taken from the queue by the '
@@ -276,7 +383,7 @@ class ShaperNode(Node):
                         self._output_ns + 1)
         self._offset_ns = mapped_ns - stamp_ns
         self.get_logger().warning(
-            f'the commands\' time base jumped back by {(last_ns - stamp_ns) / NS_PER_S:.6f} s '
+            f"the commands' time base jumped back by {(last_ns - stamp_ns) / NS_PER_S:.6f} s "
             f'({self._earlier} commands in a row before the last accepted one; the first '
             f'{self._earlier - 1} were dropped): continuing on the new time base (a controller '
             'restart?)')
@@ -317,9 +424,20 @@ class ShaperNode(Node):
             self._clamped = self._filter.n_clamped
             self._warn('clamped', f'command outside the frequency schedule ({self._clamped} so '
                        'far): its frequencies are held at the table ends')
+        values = y.tolist()
+        if self._channels is not None:
+            values, shaped = list(self._held), values
+            for i, v in zip(self._channels, shaped, strict=True):
+                values[i] = v
         # serialized here: rclpy's conversion of a message object cost twice this
-        sec, nanosec = divmod(stream_ns - self._offset_ns, NS_PER_S)
-        self._pub.publish(cdr_accel.serialize(sec, nanosec, self._frame_block, y.tolist()))
+        if self._kind == 'twist':
+            data = cdr_accel.serialize_twist(values)
+        elif self._kind == 'float64_multi_array':
+            data = cdr_accel.serialize_array(self._prefix, values)
+        else:
+            sec, nanosec = divmod(stream_ns - self._offset_ns, NS_PER_S)
+            data = cdr_accel.serialize(sec, nanosec, self._frame_block, values)
+        self._pub.publish(data)
         self._output_ns = stream_ns
 
     def _reject(self, reason: str) -> None:
