@@ -44,3 +44,7 @@
     # clock_rate_hz: 100.0  (read-only: set at start-up)
     # Commands stamped further than this from the node's clock, ahead or behind, are dropped (another time base, or a fault); 0: no check. [s]
     stamp_tolerance_s: 1.0
+    # Axial command the node takes: accel_stamped (cmd_accel, linear.x), twist_stamped (cmd_vel, linear.x differentiated: the finite difference of consecutive stamped velocities, applied over the interval between them), joint_trajectory (joint_trajectory, trajectory_msgs/JointTrajectory: the accelerations of axis_joint at each point's time_from_start after the header stamp, each held to the next).
+    # command_type: 'accel_stamped'  (read-only: set at start-up)
+    # Joint of a joint_trajectory that is the fork's axis.
+    # axis_joint: 'fork_axis'  (read-only: set at start-up)

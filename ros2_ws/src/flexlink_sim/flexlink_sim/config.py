@@ -63,6 +63,8 @@ class SimConfig:
     # a command path delays by milliseconds; a stamp a second off is on another time base
     # (wall time into a simulator that publishes /clock) or a fault
     stamp_tolerance_s: float = 1.0
+    command_type: str = 'accel_stamped'  # what the node has always taken
+    axis_joint: str = 'fork_axis'  # the fork's axial joint in a JointTrajectory
 
     def __post_init__(self) -> None:
         for param in PARAMS:
@@ -184,7 +186,22 @@ PARAMS: tuple[ParamSpec, ...] = (
         's',
         (0.0, 3600.0),
     ),
+    _row(
+        'command_type',
+        'Axial command the node takes: accel_stamped (cmd_accel, linear.x), twist_stamped '
+        '(cmd_vel, linear.x differentiated: the finite difference of consecutive stamped '
+        'velocities, applied over the interval between them), joint_trajectory '
+        '(joint_trajectory, trajectory_msgs/JointTrajectory: the accelerations of axis_joint '
+        "at each point's time_from_start after the header stamp, each held to the next).",
+        '',
+        None,
+        True,
+    ),
+    _row('axis_joint', "Joint of a joint_trajectory that is the fork's axis.", '', None, True),
 )
+
+#: The values of ``command_type``.
+COMMAND_TYPES = ('accel_stamped', 'twist_stamped', 'joint_trajectory')
 
 PARAMS_BY_NAME: Mapping[str, ParamSpec] = {param.name: param for param in PARAMS}
 
@@ -214,6 +231,14 @@ def _checked_value(param: ParamSpec, value: object) -> ParamValue:
     BeamConfigError
         If the type is wrong, the value is not finite, or it is out of bounds.
     """
+    if isinstance(param.default, str):
+        if not isinstance(value, str) or not value:
+            msg = f'{param.name} must be a non-empty string, got {value!r}'
+            raise BeamConfigError(msg)
+        if param.name == 'command_type' and value not in COMMAND_TYPES:
+            msg = f'command_type must be one of {COMMAND_TYPES}, got {value!r}'
+            raise BeamConfigError(msg)
+        return value
     if isinstance(param.default, bool):
         if not isinstance(value, bool):
             msg = f'{param.name} must be a bool, got {value!r}'

@@ -1,5 +1,26 @@
 """sim_node: the flexible fork under stamped base commands (cmd_accel, base_force -> link_state).
 
+The axial command comes as ``command_type`` says (read-only):
+
+- ``accel_stamped``: geometry_msgs/AccelStamped on cmd_accel, ``accel.linear.x`` [m/s²];
+- ``twist_stamped``: geometry_msgs/TwistStamped on cmd_vel, ``twist.linear.x`` [m/s]
+  differentiated: for consecutive velocities v_{k-1} at t_{k-1} and v_k at t_k, the
+  acceleration (v_k - v_{k-1}) / (t_k - t_{k-1}) holds over [t_{k-1}, t_k) and zero from t_k
+  until the next one, so the base reaches every commanded velocity at its stamp and holds the
+  last one. The command for an interval is known only at its end: ``input_delay_s`` must
+  exceed the velocity period (plus the delivery latency), or the interval applies late
+  (counted). The first velocity starts the stream (the base starts at rest);
+- ``joint_trajectory``: trajectory_msgs/JointTrajectory on joint_trajectory, the
+  accelerations of joint ``axis_joint``: each point's from the header stamp plus its
+  ``time_from_start``, held to the next point (the trajectory's points must be closer than
+  ``command_timeout_s``; trajectory_shaper_node samples every 10 ms). A zero header stamp is
+  the arrival time, as for joint_trajectory_controller. A trajectory supersedes the queued
+  commands from its first point on; it is refused whole if a point lacks the joint's
+  acceleration or one is not finite, too large or unstable, and only its header stamp is held
+  to ``stamp_tolerance_s`` (its points may run for longer).
+
+base_force (geometry_msgs/WrenchStamped, ``force.x``) is taken with every type.
+
 Parameters come from :data:`flexlink_sim.config.PARAMS` and change live with the stock tools'
 semantics (:class:`flexlink_common.ros_params.LiveParameters`: a ``ros2 param load`` request is
 validated as a whole). Physical parameters are live: a change rebuilds the beam model once and
@@ -19,27 +40,34 @@ base acceleration is zero instead.
 """
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-
 from builtin_interfaces.msg import Time as TimeMsg
-from flexlink_msgs.msg import LinkState
 from flexlink_common import ros_qos as qos
 from flexlink_common.ros_executor import run_node
-from flexlink_common.ros_params import declare_table, LiveParameters
-from flexlink_sim.beam import BeamModel
-from flexlink_sim.command_schedule import BaseCommand, CommandSchedule
-from flexlink_sim.config import beam_model_from_config, check_field, config_from_params
-from flexlink_sim.config import PARAMS, SimConfig
-from flexlink_sim.errors import BeamConfigError, FlexlinkError
-from flexlink_sim.sim_clock import SimClock
-from geometry_msgs.msg import AccelStamped, WrenchStamped
+from flexlink_common.ros_params import LiveParameters, declare_table
+from flexlink_msgs.msg import LinkState
+from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
+from trajectory_msgs.msg import JointTrajectory
+
+from flexlink_sim.beam import BeamModel
+from flexlink_sim.command_schedule import BaseCommand, CommandSchedule
+from flexlink_sim.config import (
+    PARAMS,
+    SimConfig,
+    beam_model_from_config,
+    check_field,
+    config_from_params,
+)
+from flexlink_sim.errors import BeamConfigError, FlexlinkError
+from flexlink_sim.sim_clock import SimClock
 
 NS_PER_S = 1_000_000_000
 WARN_THROTTLE_S = 2.0
@@ -73,11 +101,17 @@ class SimNode(Node):
         self._link_pub = self.create_publisher(LinkState, 'link_state', qos.STATE_QOS,
                                                qos_overriding_options=qos.overridable())
         depth = qos.command_qos()
-        self._lost = {'cmd_accel': 0, 'base_force': 0}  # reported by the middleware
-        self.create_subscription(AccelStamped, 'cmd_accel', self._on_accel, depth,
+        msg_type, topic, callback = {
+            'accel_stamped': (AccelStamped, 'cmd_accel', self._on_accel),
+            'twist_stamped': (TwistStamped, 'cmd_vel', self._on_velocity),
+            'joint_trajectory': (JointTrajectory, 'joint_trajectory', self._on_trajectory),
+        }[self._config.command_type]
+        self._velocity: tuple[int, float] | None = None  # the last (stamp [ns], velocity)
+        self._lost = {topic: 0, 'base_force': 0}  # reported by the middleware
+        self.create_subscription(msg_type, topic, callback, depth,
                                  qos_overriding_options=qos.overridable(),
                                  event_callbacks=qos.lost_counter(
-                                     lambda n: self._on_lost('cmd_accel', n)))
+                                     lambda n: self._on_lost(topic, n)))
         self.create_subscription(WrenchStamped, 'base_force', self._on_force, depth,
                                  qos_overriding_options=qos.overridable(),
                                  event_callbacks=qos.lost_counter(
@@ -111,6 +145,75 @@ class SimNode(Node):
         accel = msg.accel.linear.x
         self._push(msg.header.stamp, accel, accel * self._model.total_moving_mass_kg)
 
+    def _on_velocity(self, msg: TwistStamped) -> None:
+        """Differentiate linear.x against the previous velocity (module docstring)."""
+        velocity = msg.twist.linear.x
+        stamp_ns = self._stamp_ns(msg.header.stamp)
+        if not math.isfinite(velocity):
+            self._drop(f'twist.linear.x = {velocity!r} m/s is not finite')
+            return
+        last = self._velocity
+        if last is not None and stamp_ns <= last[0]:
+            self._drop(f'velocity stamp {stamp_ns / NS_PER_S:.6f} s is not after the previous '
+                       f'one, {last[0] / NS_PER_S:.6f} s')
+            return
+        if last is None:
+            commands = [(stamp_ns, 0.0)]
+        else:
+            accel = (velocity - last[1]) / ((stamp_ns - last[0]) / NS_PER_S)
+            commands = [(last[0], accel), (stamp_ns, 0.0)]
+        if self._push_all(commands, stamp_ns):
+            self._velocity = (stamp_ns, velocity)
+
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        """Queue the axis joint's point accelerations (module docstring)."""
+        joint = self._config.axis_joint
+        if joint not in msg.joint_names:
+            self._drop(f'joint_names {list(msg.joint_names)} lacks axis_joint {joint!r}')
+            return
+        j = list(msg.joint_names).index(joint)
+        base_ns = self._stamp_ns(msg.header.stamp)
+        commands = []
+        last_ns = -1
+        for i, point in enumerate(msg.points):
+            if len(point.accelerations) <= j:
+                self._drop(f'points[{i}].accelerations has no entry for {joint!r}')
+                return
+            at_ns = base_ns + point.time_from_start.sec * NS_PER_S \
+                + point.time_from_start.nanosec
+            if at_ns <= last_ns:
+                self._drop(f'points[{i}].time_from_start does not increase')
+                return
+            last_ns = at_ns
+            commands.append((at_ns, float(point.accelerations[j])))
+        if not commands:
+            self._drop('points is empty')
+            return
+        self._push_all(commands, base_ns)
+
+    def _stamp_ns(self, stamp) -> int:
+        """A header stamp [ns]; an unset (zero) one is the arrival time on the physics clock."""
+        stamp_ns = stamp.sec * NS_PER_S + stamp.nanosec
+        return stamp_ns if stamp_ns else self._sim_clock.physics_ns
+
+    def _push_all(self, commands: list[tuple[int, float]], stamp_ns: int) -> bool:
+        """Queue (stamp [ns], accel [m/s^2]) commands of one message, all or none.
+
+        Only ``stamp_ns``, the message's, is held to the stamp tolerance. True if queued.
+        """
+        reason = self._refusal(stamp_ns, commands[0][1])
+        for i, (_, accel) in enumerate(commands):
+            reason = reason or self._refusal(None, accel)
+            if reason:
+                self._drop(reason if len(commands) < 3 else f'points[{i}]: {reason}')
+                return False
+        mass = self._model.total_moving_mass_kg
+        now_s = self._sim_clock.physics_ns / NS_PER_S
+        for at_ns, accel in commands:
+            self._schedule.push(BaseCommand(at_ns / NS_PER_S, accel, accel * mass), now_s=now_s)
+        self._sim_clock.note_command(self._wall.now().nanoseconds)
+        return True
+
     def _on_force(self, msg: WrenchStamped) -> None:
         force = msg.wrench.force.x
         self._push(msg.header.stamp, force / self._model.total_moving_mass_kg, force)
@@ -130,12 +233,12 @@ class SimNode(Node):
                 reason = str(err)
         self._drop(reason)
 
-    def _refusal(self, stamp_ns: int, accel_mps2: float) -> str:
-        """Why a command cannot be queued ('' if it can)."""
+    def _refusal(self, stamp_ns: int | None, accel_mps2: float) -> str:
+        """Why a command cannot be queued ('' if it can); a None stamp is not checked."""
         clock_ns = (self._sim_clock.clock_ns if self._config.publish_clock
                     else self.get_clock().now().nanoseconds)
         tolerance_ns = round(self._config.stamp_tolerance_s * NS_PER_S)
-        if tolerance_ns and abs(stamp_ns - clock_ns) > tolerance_ns:
+        if stamp_ns is not None and tolerance_ns and abs(stamp_ns - clock_ns) > tolerance_ns:
             return (f'stamp {stamp_ns / NS_PER_S:.6f} s is {(stamp_ns - clock_ns) / NS_PER_S:+.3f}'
                     f' s from the clock {clock_ns / NS_PER_S:.6f} s, beyond stamp_tolerance_s = '
                     f'{self._config.stamp_tolerance_s} s: is it on another time base (wall time '

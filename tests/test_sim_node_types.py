@@ -1,0 +1,110 @@
+"""sim_node's command types (command_type): cmd_vel and joint_trajectory, against the core."""
+
+import math
+
+from tests.test_sim_node import (
+    COMMANDS,
+    END_OFFSET_S,
+    NS_PER_S,
+    SIM_ARGS,
+    TIMEOUT_S,
+    _assert_matches_the_core,
+    _stamp_ns,
+)
+
+MATCH_STATES = 100  # 0.2 s of simulated time at the default 500 Hz, 0.1 s of wall time
+# The newest state read may be behind the physics by the test's reading backlog (100 states
+# queued, and a loaded machine): the commands start this much later than it [s].
+LEAD_S = 1.0
+
+
+def _start(start_executable, ros_node, command_type: str, msg_type, topic: str):
+    from flexlink_msgs.msg import LinkState
+
+    proc = start_executable('flexlink_sim', 'sim_node', *SIM_ARGS,
+                            '-p', f'command_type:={command_type}')
+    states: list = []
+    ros_node.node.create_subscription(LinkState, 'link_state', states.append, 100)
+    pub = ros_node.node.create_publisher(msg_type, topic, 10)
+    assert ros_node.spin_until(lambda: pub.get_subscription_count() > 0 and bool(states),
+                               TIMEOUT_S), proc.log()
+    # The publisher has matched the node's reader; the reader may match the publisher a little
+    # later and miss what comes before: let the simulation run on for MATCH_STATES states.
+    seen = len(states)
+    assert ros_node.spin_until(lambda: len(states) >= seen + MATCH_STATES, TIMEOUT_S), proc.log()
+    return proc, pub, states
+
+
+def _twist(stamp_ns: int, velocity_mps: float):
+    from geometry_msgs.msg import TwistStamped
+
+    msg = TwistStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, NS_PER_S)
+    msg.twist.linear.x = velocity_mps
+    return msg
+
+
+def test_cmd_vel_is_differentiated_over_each_interval(start_executable, ros_node) -> None:
+    from geometry_msgs.msg import TwistStamped
+
+    proc, pub, states = _start(start_executable, ros_node, 'twist_stamped', TwistStamped,
+                               'cmd_vel')
+    start_s = _stamp_ns(states[-1]) / NS_PER_S + LEAD_S
+    stamps_ns = [round((start_s + offset_s) * NS_PER_S) for offset_s, _ in COMMANDS]
+    # the velocities that COMMANDS' accelerations reach at the next stamp
+    velocities = [0.0]
+    for k in range(1, len(COMMANDS)):
+        velocities.append(velocities[-1] + COMMANDS[k - 1][1]
+                          * (stamps_ns[k] - stamps_ns[k - 1]) / NS_PER_S)
+    # bad ones first: they must leave no trace
+    pub.publish(_twist(stamps_ns[0], math.nan))
+    pub.publish(_twist(stamps_ns[0], 0.0))
+    pub.publish(_twist(stamps_ns[0], 1.0))  # not after the previous stamp
+    for stamp_ns, velocity in zip(stamps_ns[1:], velocities[1:], strict=True):
+        pub.publish(_twist(stamp_ns, velocity))
+    # the node's finite differences, held over each interval, zero after the last
+    commands = [(stamps_ns[k - 1] / NS_PER_S, (velocities[k] - velocities[k - 1])
+                 / ((stamps_ns[k] - stamps_ns[k - 1]) / NS_PER_S))
+                for k in range(1, len(stamps_ns))] + [(stamps_ns[-1] / NS_PER_S, 0.0)]
+    _assert_matches_the_core(proc, ros_node, states, commands, start_s + END_OFFSET_S)
+    log = proc.log()
+    assert 'twist.linear.x = nan' in log and 'dropped command' in log
+    assert proc.popen.poll() is None
+    assert math.isclose(states[-1].base_velocity, velocities[-1], rel_tol=1e-6)
+
+
+def _trajectory(stamp_ns: int, points: list[tuple[float, float]],
+                joints=('lift', 'fork_axis'), n_accels: int = 2):
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    msg = JointTrajectory()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, NS_PER_S)
+    msg.joint_names = list(joints)
+    for at_s, accel in points:
+        point = JointTrajectoryPoint()
+        point.time_from_start.sec, point.time_from_start.nanosec = divmod(
+            round(at_s * NS_PER_S), NS_PER_S)
+        point.accelerations = [0.5, accel][:n_accels]
+        msg.points.append(point)
+    return msg
+
+
+def test_joint_trajectory_accelerations_of_the_axis_joint(start_executable, ros_node) -> None:
+    from trajectory_msgs.msg import JointTrajectory
+
+    proc, pub, states = _start(start_executable, ros_node, 'joint_trajectory', JointTrajectory,
+                               'joint_trajectory')
+    start_s = _stamp_ns(states[-1]) / NS_PER_S + LEAD_S
+    first_s = COMMANDS[0][0]
+    base_ns = round((start_s + first_s) * NS_PER_S)
+    points = [(offset_s - first_s, accel) for offset_s, accel in COMMANDS]
+    # refused whole: no axis joint, a point without its acceleration, a non-finite one
+    pub.publish(_trajectory(base_ns, points, joints=('lift', 'elbow')))
+    pub.publish(_trajectory(base_ns, points, n_accels=1))
+    pub.publish(_trajectory(base_ns, [(0.0, 1.0), (0.1, math.inf)]))
+    pub.publish(_trajectory(base_ns, points))
+    commands = [(base_ns / NS_PER_S + at_s, accel) for at_s, accel in points]
+    _assert_matches_the_core(proc, ros_node, states, commands, start_s + END_OFFSET_S)
+    log = proc.log()
+    assert "lacks axis_joint 'fork_axis'" in log
+    assert proc.popen.poll() is None
