@@ -20,3 +20,7 @@
     duration_s: 15.0
     # The motion starts (start_delay_s later) once cmd_accel_raw has this many subscribers, so that none misses its beginning. [subscribers]
     wait_for_subscribers: 0
+    # accel_stamped: AccelStamped on cmd_accel_raw, linear.x the profile; twist_stamped, twist: TwistStamped / Twist on cmd_vel_raw, linear.x the profile's exact integral; joint_trajectory: one JointTrajectory of the whole motion on joint_trajectory_raw, a point every 1 / rate_hz with the position, velocity and acceleration of axis_joint.
+    command_type: 'accel_stamped'
+    # The fork's axial joint in a joint_trajectory.
+    axis_joint: 'fork_axis'

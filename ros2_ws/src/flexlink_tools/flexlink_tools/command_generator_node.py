@@ -1,5 +1,13 @@
 """command_generator: publishes an acceleration profile on cmd_accel_raw (a robot controller).
 
+With ``command_type`` it speaks what other controllers send: the profile's velocity (its exact
+integral, `flexlink_tools.profiles.Profile.motion_at`) as TwistStamped or Twist on
+cmd_vel_raw, sampled on the same grid, or the whole motion as one JointTrajectory on
+joint_trajectory_raw, published when the motion would start: header stamp the start time,
+a point every 1 / rate_hz from 0 to duration_s with the exact position, velocity and
+acceleration of ``axis_joint`` (samples of one C2 motion, so a quintic interpolation through
+them follows it).
+
 Samples are stamped on the exact grid ``t_start + k / rate_hz`` of the node's clock (wall time,
 or /clock with ``use_sim_time``) and published as soon as the clock reaches them, so a run is
 reproducible however the timer callbacks happen to fall. Once the profile is done and the
@@ -9,18 +17,20 @@ exits with status 0, as a finished ``ros2 run`` program does.
 
 from typing import Any
 
+import numpy as np
 import rclpy
+from flexlink_common import ros_qos as qos
+from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_params import declare_table
+from geometry_msgs.msg import AccelStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.time import Time
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from flexlink_common import ros_qos as qos
-from flexlink_common.ros_executor import run_node
-from flexlink_common.ros_params import declare_table
-from flexlink_tools.generator_config import GeneratorConfig, PARAMS
-from geometry_msgs.msg import AccelStamped
+from flexlink_tools.generator_config import PARAMS, GeneratorConfig
 
 NS_PER_S = 1_000_000_000
 ACK_TIMEOUT_S = 5.0  # longest wait for the readers to acknowledge the last sample [s]
@@ -35,10 +45,17 @@ class CommandGenerator(Node):
         super().__init__('command_generator', **kwargs)
         self._config = GeneratorConfig(**declare_table(self, PARAMS))
         self._profile = self._config.make_profile()
-        self._pub = self.create_publisher(AccelStamped, 'cmd_accel_raw', qos.command_qos(),
+        msg_type, topic = {'accel_stamped': (AccelStamped, 'cmd_accel_raw'),
+                           'twist_stamped': (TwistStamped, 'cmd_vel_raw'),
+                           'twist': (Twist, 'cmd_vel_raw'),
+                           'joint_trajectory': (JointTrajectory, 'joint_trajectory_raw'),
+                           }[self._config.command_type]
+        self._pub = self.create_publisher(msg_type, topic, qos.command_qos(),
                                           qos_overriding_options=qos.overridable())
         self._period_ns = round(NS_PER_S / self._config.rate_hz)
         self._n_samples = round(self._config.duration_s * self._config.rate_hz) + 1
+        if self._config.command_type == 'joint_trajectory':
+            self._n_samples = 1  # one message: the whole motion
         self._start_ns: int | None = None
         self._k = 0
         # Polled on the wall clock, not on the node's (maybe simulated) clock: a simulator in
@@ -86,11 +103,48 @@ class CommandGenerator(Node):
         return self._start_ns + k * self._period_ns
 
     def _publish(self, k: int) -> None:
+        kind = self._config.command_type
+        t_s = k * self._period_ns / NS_PER_S
+        if kind == 'joint_trajectory':
+            self._pub.publish(self._trajectory())
+            return
+        if kind != 'accel_stamped':
+            velocity = float(self._profile.motion_at(t_s)[0])
+            msg = Twist() if kind == 'twist' else TwistStamped()
+            if kind == 'twist':
+                msg.linear.x = velocity
+            else:
+                msg.header.stamp = Time(nanoseconds=self._stamp_ns(k)).to_msg()
+                msg.header.frame_id = 'fork_base'
+                msg.twist.linear.x = velocity
+            self._pub.publish(msg)
+            return
         msg = AccelStamped()
         msg.header.stamp = Time(nanoseconds=self._stamp_ns(k)).to_msg()
         msg.header.frame_id = 'fork_base'
         msg.accel.linear.x = float(self._profile.accel_at(k * self._period_ns / NS_PER_S))
         self._pub.publish(msg)
+
+
+    def _trajectory(self) -> JointTrajectory:
+        """Build the whole motion: a point per period from the start to duration_s."""
+        n = round(self._config.duration_s * self._config.rate_hz) + 1
+        t_s = np.arange(n) * (self._period_ns / NS_PER_S)
+        accel = self._profile.accel_at(t_s)
+        velocity, position = self._profile.motion_at(t_s)
+        msg = JointTrajectory()
+        msg.header.stamp = Time(nanoseconds=self._stamp_ns(0)).to_msg()
+        msg.header.frame_id = 'fork_base'
+        msg.joint_names = [self._config.axis_joint]
+        for k in range(n):
+            point = JointTrajectoryPoint()
+            point.time_from_start.sec, point.time_from_start.nanosec = divmod(
+                k * self._period_ns, NS_PER_S)
+            point.positions = [float(position[k])]
+            point.velocities = [float(velocity[k])]
+            point.accelerations = [float(accel[k])]
+            msg.points.append(point)
+        return msg
 
 
 def main(args: list[str] | None = None) -> None:

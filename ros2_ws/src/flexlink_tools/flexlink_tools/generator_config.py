@@ -28,11 +28,16 @@ class GeneratorConfig:
     start_delay_s: float = 0.5
     duration_s: float = 15.0
     wait_for_subscribers: int = 0
+    command_type: str = 'accel_stamped'
+    axis_joint: str = 'fork_axis'
 
     def __post_init__(self) -> None:
         kinds = tuple(k.value for k in ProfileKind)
         if self.profile not in kinds:
             msg = f'profile must be one of {kinds}, got {self.profile!r}'
+            raise ToolConfigError(msg)
+        if self.command_type not in COMMAND_TYPES:
+            msg = f'command_type must be one of {COMMAND_TYPES}, got {self.command_type!r}'
             raise ToolConfigError(msg)
         check_bounds(PARAMS, self, ToolConfigError)
         self.make_profile()  # the profile's own checks (moves of a trapezoid, no overlap)
@@ -42,6 +47,11 @@ class GeneratorConfig:
         return Profile(ProfileKind(self.profile), self.accel_mps2, self.ramp_s, self.hold_s,
                        self.moves, self.move_period_s)
 
+
+#: What the generator publishes: accel_stamped (AccelStamped on cmd_accel_raw, the profile),
+#: twist_stamped and twist (TwistStamped / Twist on cmd_vel_raw, linear.x the profile's exact
+#: integral), joint_trajectory (one JointTrajectory of the whole move on joint_trajectory_raw).
+COMMAND_TYPES = ('accel_stamped', 'twist_stamped', 'twist', 'joint_trajectory')
 
 _DEFAULTS = field_defaults(GeneratorConfig)
 
@@ -71,4 +81,13 @@ PARAMS: tuple[ParamSpec, ...] = (
               'The motion starts (start_delay_s later) once cmd_accel_raw has this many '
               'subscribers, so that none misses its beginning.', 'subscribers', 0, 1000,
               read_only=True),
+    ParamSpec('command_type', _DEFAULTS['command_type'],
+              'accel_stamped: AccelStamped on cmd_accel_raw, linear.x the profile; '
+              'twist_stamped, twist: TwistStamped / Twist on cmd_vel_raw, linear.x the '
+              "profile's exact integral; joint_trajectory: one JointTrajectory of the whole "
+              'motion on joint_trajectory_raw, a point every 1 / rate_hz with the position, '
+              'velocity and acceleration of axis_joint.', '', read_only=True,
+              constraints='one of ' + ', '.join(COMMAND_TYPES)),
+    ParamSpec('axis_joint', _DEFAULTS['axis_joint'],
+              "The fork's axial joint in a joint_trajectory.", '', read_only=True),
 )

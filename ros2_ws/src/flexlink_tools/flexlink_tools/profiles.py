@@ -115,3 +115,55 @@ class Profile:
                 level = np.where(t >= self.hold_s, 0.0, level)
             return level
         return np.asarray(np.interp(t, knots_t, knots_a, left=0.0, right=knots_a[-1]), dtype=float)
+
+    def _segments(self) -> tuple[list[tuple[float, float, float, float]], float]:
+        """One move's linear pieces (t_start, t_end, a_start, a_end) [s, m/s²] and the
+        acceleration held after the last one (a zero-length ramp is a jump between pieces).
+        """
+        a, up = self.accel_mps2, self.ramp_s
+        if self.kind is ProfileKind.STEP or (self.kind is ProfileKind.RAMP_HOLD and up == 0.0):
+            return [], a
+        if self.kind is ProfileKind.RAMP_HOLD:
+            return [(0.0, up, 0.0, a)], a
+        pieces = [(up, up + self.hold_s, a, a)]
+        if up > 0.0:
+            pieces = [(0.0, up, 0.0, a), *pieces, (up + self.hold_s, 2 * up + self.hold_s, a, 0.0)]
+        else:
+            pieces = [(0.0, self.hold_s, a, a)]
+        return pieces, 0.0
+
+    def motion_at(self, t_s: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Velocity [m/s] and position [m] at times `t_s` [s]: `accel_at` integrated exactly.
+
+        The acceleration is piecewise linear, so on a piece from t_i where it starts at a_i
+        with slope s_i, v = v_i + a_i τ + s_i τ²/2 and x = x_i + v_i τ + a_i τ²/2 + s_i τ³/6
+        (τ = t - t_i): the trapezoid rule on the knots, exact; both are 0 before t = 0. Moves
+        superpose: each starts move_period_s after the last, so the motion is the sum of one
+        move's shifted by k move_period_s.
+        """
+        t = np.asarray(t_s, dtype=float)
+        v, x = np.zeros_like(t), np.zeros_like(t)
+        for k in range(self.moves):
+            dv, dx = self._one_move(t - k * self.move_period_s)
+            v, x = v + dv, x + dx
+        return v, x
+
+    def _one_move(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+        pieces, final = self._segments()
+        v, x = np.zeros_like(t), np.zeros_like(t)
+        v0 = x0 = 0.0
+        end = 0.0
+        for t0, t1, a0, a1 in pieces:
+            slope = (a1 - a0) / (t1 - t0) if t1 > t0 else 0.0
+            tau = np.clip(t - t0, 0.0, t1 - t0)
+            inside = t >= t0
+            v = np.where(inside, v0 + a0 * tau + slope * tau**2 / 2, v)
+            x = np.where(inside, x0 + v0 * tau + a0 * tau**2 / 2 + slope * tau**3 / 6, x)
+            d = t1 - t0
+            v0, x0 = v0 + a0 * d + slope * d**2 / 2, x0 + v0 * d + a0 * d**2 / 2 + slope * d**3 / 6
+            end = t1
+        tau = t - end
+        after = tau >= 0.0
+        v = np.where(after, v0 + final * tau, v)
+        x = np.where(after, x0 + v0 * tau + final * tau**2 / 2, x)
+        return v, x
