@@ -1,8 +1,8 @@
 """The repository stands alone: no tracked file points at documents outside it.
 
 A clone has no sibling folders, style guides or issue tracker of the team that wrote it, so a
-file that says "see ../shared/..." or "issue 5's definition" tells its reader nothing: it must
-state the fact or the definition itself.
+file that points at one of those, or at a ticket by its number, tells its reader nothing: it
+must state the fact or the definition itself.
 """
 
 import re
