@@ -125,15 +125,15 @@ def one_line_error(done: subprocess.CompletedProcess[str]) -> str:
     ('args', 'texts'),
     [
         # used to be accepted and print a 9 m sag on the 1.8 m fork
-        (('--kappa', '5'), ('--kappa', '>= 0.001 and <= 0.3', 'got 5.0')),
-        (('--kappa', '0.0001'), ('--kappa', '>= 0.001 and <= 0.3')),
-        (('--length-m', '25'), ('--length-m', '<= 20.0 m')),
-        (('--height-m', '1'), ('--height-m', '<= 0.5 m')),
-        (('--youngs-modulus-pa', '1e3'), ('--youngs-modulus-pa', '>= 1000000.0 Pa')),
-        (('--density-kgpm3', '3e4'), ('--density-kgpm3', '<= 25000.0 kg/m^3')),
-        (('--gravity-mps2', '40'), ('--gravity-mps2', '<= 30.0 m/s^2')),
-        (('--payload-kg', '2000'), ('--payload-kg', '<= 1000.0 kg')),
-        (('--modes', '21'), ('--modes', '<= 20')),
+        (('--kappa', '5'), ('--kappa', '[0.001, 0.3] [-]', 'got 5.0')),
+        (('--kappa', '0.0001'), ('--kappa', '[0.001, 0.3] [-]')),
+        (('--length-m', '25'), ('--length-m', '[0.05, 20.0] [m]')),
+        (('--height-m', '1'), ('--height-m', '0.5] [m]')),
+        (('--youngs-modulus-pa', '1e3'), ('--youngs-modulus-pa', '[1000000.0, ')),
+        (('--density-kgpm3', '3e4'), ('--density-kgpm3', '25000.0] [kg/m^3]')),
+        (('--gravity-mps2', '40'), ('--gravity-mps2', '30.0] [m/s^2]')),
+        (('--payload-kg', '2000'), ('--payload-kg', '1000.0] [kg]')),
+        (('--modes', '21'), ('--modes', '[1, 20]')),
     ],
 )
 def test_sim_node_ranges_bound_the_fork_options(args, texts):

@@ -103,13 +103,13 @@ def one_line_error(done: subprocess.CompletedProcess[str]) -> str:
     (('--duration-s', '0'), ('--duration-s', '> 0 s')),
     # a shaper lasting days makes the default run too long: the option to set is named
     (('--type', 'zv', '--frequency-hz', '1e-6'), ('--duration-s', 'the default')),
-    (('--sim-rate-hz', '1e6'), ('--sim-rate-hz', '>= 1.0 Hz and <= 10000.0 Hz')),
-    (('--command-rate-hz', '0'), ('--command-rate-hz', '> 0.0 Hz and <= 10000.0 Hz')),
-    (('--command-rate-hz', '2e4'), ('--command-rate-hz', '<= 10000.0 Hz')),
+    (('--sim-rate-hz', '1e6'), ('--sim-rate-hz', '[1.0, 10000.0] [Hz]')),
+    (('--command-rate-hz', '0'), ('--command-rate-hz', '(0.0, 10000.0] [Hz]')),
+    (('--command-rate-hz', '2e4'), ('--command-rate-hz', '10000.0] [Hz]')),
     (('--accel-mps2', '200'), ('--accel-mps2', '[-100.0, 100.0] [m/s^2]')),
     (('--hold-s', '4000'), ('--hold-s', '[0.0, 3600.0] [s]')),
-    (('--kappa', '5'), ('--kappa', '>= 0.001 and <= 0.3')),
-    (('--modal-damping', '2'), ('--modal-damping', '<= 0.99')),
+    (('--kappa', '5'), ('--kappa', '[0.001, 0.3] [-]')),
+    (('--modal-damping', '2'), ('--modal-damping', '0.99] [-]')),
     (('--type', 'zv', '--frequency-hz', '1e12'),
      ('--frequency-hz', 'frequencies_hz[0]', '(0.0, 1000.0] [Hz]')),
 ])
