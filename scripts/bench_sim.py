@@ -317,7 +317,7 @@ def bench_node(factors: Sequence[float], window_s: float) -> None:
             latest: list[int] = []
             node.create_subscription(
                 Clock, '/clock',
-                lambda m: latest.append(m.clock.sec * NS_PER_S + m.clock.nanosec),
+                lambda m, latest=latest: latest.append(m.clock.sec * NS_PER_S + m.clock.nanosec),
                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
             proc = RosProcess('flexlink_sim', 'sim_node',
                               ['-p', 'publish_clock:=true', '-p', f'real_time_factor:={factor!r}'],

@@ -6,13 +6,13 @@ README section between ``<!-- params:<node> -->`` markers from the node's ``PARA
 """
 
 import argparse
-from pathlib import Path
 import re
 import sys
+from pathlib import Path
 
+from flexlink_common.param_table import ParamSpec, markdown_table, to_yaml
 from flexlink_shaper import config as shaper_config
 from flexlink_shaper import trajectory_config
-from flexlink_common.param_table import markdown_table, ParamSpec, to_yaml
 from flexlink_sim import config as sim_config
 from flexlink_tools import generator_config, identifier_config, recorder_config, replay_config
 
@@ -33,7 +33,7 @@ NODES: dict[str, tuple[str, tuple[ParamSpec, ...]]] = {
 
 
 def yaml_path(node: str) -> Path:
-    """The node's defaults file in its package's config/ folder."""
+    """Return the path of the node's defaults file in its package's config/ folder."""
     return SRC / NODES[node][0] / 'config' / f'{node}.yaml'
 
 
@@ -49,6 +49,7 @@ def rendered_readme(text: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Write (or with --check, only compare) every node's defaults file and README table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--check', action='store_true', help='only report stale files')
     args = parser.parse_args(argv)

@@ -1,9 +1,9 @@
 """The main demo, end to end through real processes, as ``scripts/flexlink demo`` runs it."""
 
 import json
-from pathlib import Path
 import subprocess
 import sys
+from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 AGREEMENT = 0.02  # ROS pipeline vs pure-core simulate on the same scenario [-]

@@ -1,12 +1,12 @@
 """The workspace layout and the executables, exactly as ``ros2 run`` sees them."""
 
 import math
-from pathlib import Path
 import subprocess
 import sys
+from pathlib import Path
 
-from ament_index_python.packages import get_package_prefix, get_package_share_directory
 import pytest
+from ament_index_python.packages import get_package_prefix, get_package_share_directory
 
 ROOT = Path(__file__).resolve().parents[1]
 NODES = [('flexlink_sim', 'sim_node'), ('flexlink_shaper', 'shaper_node')]
@@ -119,7 +119,8 @@ def _load_flexlink(monkeypatch, venv: Path):
     import importlib.util
 
     monkeypatch.setenv('FLEXLINK_VENV', str(venv))
-    loader = importlib.machinery.SourceFileLoader('flexlink_cli', str(ROOT / 'scripts' / 'flexlink'))
+    loader = importlib.machinery.SourceFileLoader('flexlink_cli',
+                                                  str(ROOT / 'scripts' / 'flexlink'))
     spec = importlib.util.spec_from_loader('flexlink_cli', loader)
     module = importlib.util.module_from_spec(spec)
     loader.exec_module(module)

@@ -1,8 +1,8 @@
 """Static checks of the pure cores: ruff and mypy --strict."""
 
-from pathlib import Path
 import subprocess
 import sys
+from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ('flexlink_common', 'flexlink_shaper', 'flexlink_sim', 'flexlink_tools')

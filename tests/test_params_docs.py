@@ -1,11 +1,10 @@
 """The parameter YAML files and README tables are rendered from the nodes' PARAMS tables."""
 
-from pathlib import Path
 import subprocess
 import sys
+from pathlib import Path
 
 import yaml
-
 from flexlink_shaper.config import PARAMS as SHAPER_PARAMS
 from flexlink_sim.config import PARAMS as SIM_PARAMS
 from flexlink_tools.generator_config import PARAMS as GENERATOR_PARAMS

@@ -10,16 +10,15 @@
 """
 
 import os
-from pathlib import Path
 import subprocess
 import sys
+from pathlib import Path
 
-from ament_index_python.packages import get_package_share_directory
 import numpy as np
 import pytest
 import yaml
-
-from flexlink_shaper.config import build_shaper, params_yaml, ShaperConfig
+from ament_index_python.packages import get_package_share_directory
+from flexlink_shaper.config import ShaperConfig, build_shaper, params_yaml
 from flexlink_sim.beam import BeamModel, BeamSpec
 from flexlink_tools.tuning import recommend
 
@@ -51,7 +50,8 @@ def modes_schedule_file(tmp_path: Path) -> Path:
 
 def tune_file(tmp_path: Path) -> Path:
     """What ``scripts/flexlink tune RUN -o F`` writes (its renderer, on a modelled run)."""
-    from flexlink_tools.tuning import mode_ranges, params_yaml as tuned_yaml
+    from flexlink_tools.tuning import mode_ranges
+    from flexlink_tools.tuning import params_yaml as tuned_yaml
 
     model = BeamModel(BeamSpec(kappa=0.10))  # the paper's Fig. 7 move softens it to 10.576
     final = model.natural_frequencies_hz(10.576)

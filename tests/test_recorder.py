@@ -55,8 +55,8 @@ class Publishers:
     """LinkState (reliable depth 100, as sim_node) and AccelStamped (a command) in NS."""
 
     def __init__(self, ros_node) -> None:
-        from flexlink_msgs.msg import LinkState
         from flexlink_common import ros_qos
+        from flexlink_msgs.msg import LinkState
         from geometry_msgs.msg import AccelStamped
 
         self.ros_node = ros_node
@@ -369,7 +369,8 @@ def test_the_recorder_dies_with_its_wrapper(tmp_path, ros_node, signum) -> None:
     try:
         run = read_bag(bag)
     except BagError as err:
-        raise AssertionError(f'{err}\n{cli.log()}') from None
+        msg = f'{err}\n{cli.log()}'
+        raise AssertionError(msg) from None
     link = link_state_arrays(run[f'{NS}/link_state'])
     assert link['tip_deflection_m'].tolist() == [float(k) for k in range(200)], cli.log()
 

@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 import yaml
-
 from flexlink_shaper.shapers import design_multimode
 
 NS_PER_S = 1_000_000_000

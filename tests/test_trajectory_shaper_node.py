@@ -3,11 +3,10 @@
 import math
 import re
 
-from builtin_interfaces.msg import Duration
 import numpy as np
 import pytest
-
-from flexlink_shaper.trajectory_config import build_shaper_of, TrajectoryShaperConfig
+from builtin_interfaces.msg import Duration
+from flexlink_shaper.trajectory_config import TrajectoryShaperConfig, build_shaper_of
 from flexlink_shaper.trajectory_shaping import NS_PER_S, RawTrajectory, TrajectoryShaper
 
 TIMEOUT_S = 30.0
@@ -130,7 +129,7 @@ def test_a_trajectory_comes_back_shaped_and_a_replacement_splices_in(link) -> No
     got = core.shape(_raw(_move(scale=-0.5, duration_s=1.0), now_ns), now_ns, shaper,
                      np.array([False, True, True]), round(config.sample_period_s * NS_PER_S))
     assert got.spliced
-    tfs2, pos2, vel2, _ = _arrays(second)
+    _, pos2, vel2, _ = _arrays(second)
     np.testing.assert_allclose(pos2, got.positions, rtol=0, atol=1e-12)
     np.testing.assert_allclose(vel2, got.velocities, rtol=0, atol=1e-12)
     assert np.array_equal(pos2[-1], _move(scale=-0.5, duration_s=1.0)[-1][0])

@@ -17,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer='flexlink developers',
     maintainer_email='flexlink-dev@example.com',
-    description='Online input shaping (ZV, ZVD, EI family) of acceleration commands with live ROS parameters.',
+    description=('Online input shaping (ZV, ZVD, EI family) of acceleration commands '
+                 'with live ROS parameters.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -17,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer='flexlink developers',
     maintainer_email='flexlink-dev@example.com',
-    description='Simulator of an axially translating flexible link: assumed-modes Euler-Bernoulli cantilever with dynamic stiffening (Shin and Rhim 2015).',
+    description=('Simulator of an axially translating flexible link: assumed-modes '
+                 'Euler-Bernoulli cantilever with dynamic stiffening (Shin and Rhim 2015).'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

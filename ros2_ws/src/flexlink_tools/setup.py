@@ -17,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer='flexlink developers',
     maintainer_email='flexlink-dev@example.com',
-    description='Tools around the flexlink nodes: command generator, MCAP recorder and replay, bag analysis and shaper tuning.',
+    description=('Tools around the flexlink nodes: command generator, MCAP recorder and replay, '
+                 'bag analysis and shaper tuning.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -12,12 +12,13 @@ from collections.abc import Callable
 from typing import Any
 
 import rclpy
-from flexlink_common.errors import FlexlinkError
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.subscription import Subscription
+
+from flexlink_common.errors import FlexlinkError
 
 EXECUTOR_POLL_S = 0.1  # wake-up period of the spin_once loop, to notice a shutdown [s]
 
@@ -81,7 +82,7 @@ def spin(node: Node, name: str = 'single_threaded') -> None:
 
 def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = None,
              run: Callable[[Node], None] | None = None) -> None:
-    """The Jazzy main() idiom of every flexlink node, in one place.
+    """Run a node the Jazzy main() way, for every flexlink node in one place.
 
     ``rclpy.init``; build the node; spin it with the executor its ``executor_name`` names
     (default single-threaded), or hand it to ``run``; end quietly on SIGINT; on a

@@ -8,8 +8,6 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
-from flexlink_common.errors import FlexlinkError
-from flexlink_common.param_table import ParamSpec, ParamValue, normalise
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -21,6 +19,9 @@ from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from flexlink_common.errors import FlexlinkError
+from flexlink_common.param_table import ParamSpec, ParamValue, normalise
+
 _TYPES: dict[type, int] = {
     bool: ParameterType.PARAMETER_BOOL,
     int: ParameterType.PARAMETER_INTEGER,
@@ -31,7 +32,7 @@ _TYPES: dict[type, int] = {
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """The descriptor of one parameter: type, description, range and read-only flag."""
+    """Describe one parameter: type, description, range and read-only flag."""
     desc = ParameterDescriptor(name=spec.name, type=_TYPES[type(spec.default)],
                                description=spec.summary, read_only=spec.read_only,
                                additional_constraints=spec.constraints)
@@ -58,7 +59,7 @@ def declare_table(node: Node, table: Sequence[ParamSpec]) -> dict[str, ParamValu
 
 
 def changes(table: Sequence[ParamSpec], params: Sequence[Parameter]) -> dict[str, Any]:
-    """The changes of a set-parameters request that belong to ``table``."""
+    """Return the changes of a set-parameters request that belong to ``table``."""
     return normalise(table, {p.name: p.value for p in params})
 
 
@@ -246,6 +247,6 @@ _PARAMETER_TYPE: dict[type, Parameter.Type] = {
 
 
 def _value(param: Parameter) -> Any:
-    """A parameter's value as the config holds it (arrays as tuples)."""
+    """Return a parameter's value as the config holds it (arrays as tuples)."""
     value = param.value
     return tuple(value) if isinstance(value, list | tuple) or hasattr(value, 'tolist') else value

@@ -1,14 +1,20 @@
 """The suite's one bounds type and its checks, and the parameter table's use of them."""
 
-from dataclasses import dataclass
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
 from flexlink_common.errors import ConfigError, FlexlinkError
-from flexlink_common.param_table import check_bounds, markdown_table, ParamSpec
+from flexlink_common.param_table import ParamSpec, check_bounds, markdown_table
 from flexlink_common.validation import (
-    Bounds, broadcast, checked, checked_int, checked_sequence, finite_float)
+    Bounds,
+    broadcast,
+    checked,
+    checked_int,
+    checked_sequence,
+    finite_float,
+)
 
 
 class MyError(ConfigError):
@@ -36,11 +42,11 @@ def test_checks_raise_the_callers_error_naming_the_field() -> None:
     bounds = Bounds(0.0, 1.0, low_open=True, unit='Hz')
     assert checked('f_hz', 0.5, bounds, MyError) == 0.5
     for bad in (0.0, 2.0, math.nan, math.inf, 'x', True):
-        with pytest.raises(MyError, match='^f_hz must be'):
+        with pytest.raises(MyError, match=r'^f_hz must be'):
             checked('f_hz', bad, bounds, MyError)
     with pytest.raises(ConfigError, match=r'^f_hz\[1\] must be in \(0.0, 1.0\] \[Hz\]'):
         checked_sequence('f_hz', [0.5, 3.0], bounds)
-    with pytest.raises(MyError, match='^x must be finite'):
+    with pytest.raises(MyError, match=r'^x must be finite'):
         finite_float('x', math.nan, '-', MyError)
     assert issubclass(MyError, FlexlinkError) and issubclass(MyError, ValueError)
 
@@ -77,6 +83,6 @@ def test_a_table_row_states_its_range_as_bounds() -> None:
     check_bounds(TABLE, Rates(), MyError)
     with pytest.raises(MyError, match=r'^rate_hz must be in \(0.0, 10000.0\] \[Hz\], got 0.0'):
         check_bounds(TABLE, Rates(rate_hz=0.0), MyError)
-    with pytest.raises(MyError, match='^gain must be'):
+    with pytest.raises(MyError, match=r'^gain must be'):
         check_bounds(TABLE, Rates(gain=math.nan), MyError)
     assert '| `rate_hz` | `100.0` | (0.0, 10000.0] |' in markdown_table(TABLE)

@@ -30,19 +30,28 @@ import dataclasses
 from typing import Any
 
 import numpy as np
+from flexlink_common import ros_qos as qos
+from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_params import LiveParameters, declare_table
+from flexlink_msgs.msg import ShaperStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-
-from flexlink_msgs.msg import ShaperStatus
-from flexlink_common import ros_qos as qos
-from flexlink_shaper.errors import FlexlinkError, TrajectoryError
-from flexlink_common.ros_executor import run_node
-from flexlink_common.ros_params import declare_table, LiveParameters
-from flexlink_shaper.trajectory_config import build_shaper_of, check_field, config_from_params
-from flexlink_shaper.trajectory_config import PARAMS, TrajectoryShaperConfig
-from flexlink_shaper.trajectory_shaping import NS_PER_S, RawTrajectory, ShapedTrajectory
-from flexlink_shaper.trajectory_shaping import TrajectoryShaper
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from flexlink_shaper.errors import FlexlinkError, TrajectoryError
+from flexlink_shaper.trajectory_config import (
+    PARAMS,
+    TrajectoryShaperConfig,
+    build_shaper_of,
+    check_field,
+    config_from_params,
+)
+from flexlink_shaper.trajectory_shaping import (
+    NS_PER_S,
+    RawTrajectory,
+    ShapedTrajectory,
+    TrajectoryShaper,
+)
 
 WARN_THROTTLE_S = 2.0
 

@@ -7,8 +7,12 @@ import pytest
 from flexlink_shaper.errors import TrajectoryError
 from flexlink_shaper.shapers import ShaperType, design_multimode, design_shaper
 from flexlink_shaper.trajectory_interpolation import JointSpline
-from flexlink_shaper.trajectory_shaping import NS_PER_S, RawTrajectory, TrajectoryShaper
-from flexlink_shaper.trajectory_shaping import shaped_motion
+from flexlink_shaper.trajectory_shaping import (
+    NS_PER_S,
+    RawTrajectory,
+    TrajectoryShaper,
+    shaped_motion,
+)
 from numpy.testing import assert_allclose
 from scipy.interpolate import BPoly, CubicHermiteSpline
 
@@ -229,7 +233,7 @@ def test_a_replacement_keeps_the_running_shaper_and_a_later_one_takes_the_new():
 def test_a_replacement_in_the_future_runs_the_old_motion_until_its_start():
     now_ns = START_NS + 500_000_000
     first_raw, _, _ = _first_and_replacement('cubic', 0.4, now_ns)
-    t, p, v, a = _waypoints('cubic')
+    t, p, v, _ = _waypoints('cubic')
     later = _raw(t, p * 0.2, v * 0.2, None, start_ns=now_ns + 300_000_000)
     core = TrajectoryShaper()
     core.shape(first_raw, START_NS, SHAPER, np.ones(3, bool), PERIOD_NS)
@@ -268,7 +272,7 @@ def test_a_replacement_with_other_joints_is_refused_and_the_state_kept():
     core = TrajectoryShaper()
     first = core.shape(_raw(t, p, v, a), START_NS, SHAPER, np.ones(3, bool), PERIOD_NS)
     other = _raw(t, p, v, a, names=('x', 'joint_2', 'joint_3'))
-    with pytest.raises(TrajectoryError, match='^joint_names must be the joints of the running'):
+    with pytest.raises(TrajectoryError, match=r'^joint_names must be the joints of the running'):
         core.shape(other, START_NS + 10**8, SHAPER, np.ones(3, bool), PERIOD_NS)
     assert core.running(first.end_ns - 1) and not core.running(first.end_ns)
     # joints in another order are fine: the output follows the new order

@@ -1,7 +1,6 @@
 import math
 
 import pytest
-
 from flexlink_sim.command_schedule import BaseCommand, CommandSchedule
 from flexlink_sim.errors import InvalidInputError
 
@@ -60,5 +59,5 @@ def test_newer_command_supersedes_queued_later_stamps() -> None:
 
 @pytest.mark.parametrize('timeout', [0.0, -1.0, math.nan, math.inf])
 def test_bad_timeout(timeout: float) -> None:
-    with pytest.raises(InvalidInputError, match='^timeout_s'):
+    with pytest.raises(InvalidInputError, match=r'^timeout_s'):
         CommandSchedule(timeout_s=timeout)

@@ -1,5 +1,7 @@
 """SimClock: when the simulator steps, how many steps, lockstep and the published clock."""
 
+import itertools
+
 from flexlink_sim.sim_clock import MAX_BATCH_STEPS, MAX_TICK_WALL_NS, SimClock
 
 MS = 1_000_000  # [ns]
@@ -125,4 +127,4 @@ def test_the_published_clock_never_runs_back_after_a_delay_cut() -> None:
     clock.delay_ns = 0  # physics + delay is now 10 ms behind the clock published
     _, published = _run_tick(clock, 40 * MS)
     assert published == [START_NS + 3 * PERIOD_NS]
-    assert all(b > a for a, b in zip(published, published[1:], strict=False))
+    assert all(b > a for a, b in itertools.pairwise(published))

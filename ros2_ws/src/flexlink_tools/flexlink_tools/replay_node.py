@@ -4,11 +4,12 @@ The CDR bytes of the bag are published as they are (``publish(bytes)``), so a su
 exactly what the recorder received; header stamps stay as recorded. Message i goes out
 ``(t_i - t_0) / rate`` of wall time after the first one, where t are the recorded log (receive)
 times. Publishing starts once every replayed topic has a subscriber, and /clock too with
-``clock_rate_hz`` (or after ``wait_for_subscribers_s``), and the node exits when the last message is acknowledged by the
-reliable readers (or after ``DRAIN_TIMEOUT_S``). With ``clock_rate_hz`` it also publishes
-/clock (rosgraph_msgs/Clock, sim_node's QoS) at that rate of wall time, reading the recorded
-time the replay has reached, t_0 + rate · (wall time since the start): nodes with
-``use_sim_time`` then run on the bag's time base, as with ``ros2 bag play --clock``.
+``clock_rate_hz`` (or after ``wait_for_subscribers_s``), and the node exits when the last
+message is acknowledged by the reliable readers (or after ``DRAIN_TIMEOUT_S``). With
+``clock_rate_hz`` it also publishes /clock (rosgraph_msgs/Clock, sim_node's QoS) at that rate
+of wall time, reading the recorded time the replay has reached, t_0 + rate · (wall time since
+the start): nodes with ``use_sim_time`` then run on the bag's time base, as with
+``ros2 bag play --clock``.
 
 The node is not spun: it serves no callbacks, and a plain loop sleeping to each instant keeps
 the timing to the scheduler's wake-up precision (tens of µs), which a 1 kHz timer would not.

@@ -1,7 +1,7 @@
-"""One closed-loop run through real processes over DDS, recorded to a bag (a launch, by hand).
+r"""One closed-loop run through real processes over DDS, recorded to a bag (a launch, by hand).
 
     command_generator -> cmd_accel_raw -> shaper_node -> cmd_accel -> sim_node -> link_state
-                                   \\______________ recorder (all four topics) ______________/
+                                   \______________ recorder (all four topics) ______________/
 
 Every node runs in the run's namespace; sim_node is the time source (/clock, faster than real
 time) and the others follow it (``use_sim_time``), so a run takes seconds and its result does
@@ -16,28 +16,28 @@ Each process can run elsewhere (:class:`Placement`: a command prefix and environ
 two "hosts" joined by a veth pair (:mod:`flexlink_tools.netns`).
 """
 
-from collections.abc import Callable, Mapping
 import dataclasses
-from dataclasses import dataclass, field
 import json
 import os
-from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import rclpy
+from geometry_msgs.msg import AccelStamped
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 
 from flexlink_tools.errors import FlexlinkError
 from flexlink_tools.netns import TwoHosts
 from flexlink_tools.processes import RosProcess
-from geometry_msgs.msg import AccelStamped
-from rosgraph_msgs.msg import Clock
 
 NS_PER_S = 1_000_000_000
 SIM_START_S = 1.0  # sim_node's first simulated instant [s] (ROS reads 0 as "unset")
@@ -244,11 +244,11 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
         count = graph.node.count_subscribers
         # cmd_accel: recorder and sim_node, and shaper_node publishing it; the others: the
         # recorder.
+        needed = {'cmd_accel': 2, 'link_state': 1, 'shaper_status': 1}
         connected = graph.spin_until(
-            lambda: count(f'{ns}/cmd_accel') >= 2 and count(f'{ns}/shaper_status') >= 1
-            and count(f'{ns}/link_state') >= 1
+            lambda: all(count(f'{ns}/{topic}') >= n for topic, n in needed.items())
             and graph.node.count_publishers(f'{ns}/cmd_accel') >= 1
-            and all(count(f'{ns}/{topic}') >= {'cmd_accel': 2, 'link_state': 1, 'shaper_status': 1}.get(topic, 0) + n
+            and all(count(f'{ns}/{topic}') >= needed.get(topic, 0) + n
                     for topic, n in spec.extra_subscribers.items()),
             CONNECT_TIMEOUT_S, check)
         if not connected:

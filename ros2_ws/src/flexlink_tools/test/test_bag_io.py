@@ -64,8 +64,8 @@ def status(store, k: int):
         design_frequencies=np.array([1.0]), damping_ratios=np.array([0.01]),
         vibration_tolerance=0.05, amplitudes=np.array([0.5, 0.5]), times=np.array([0.0, 0.5]),
         duration=0.5, accepted_inputs=k, rejected_inputs=0, rejected_parameter_changes=0,
-        last_rejection='', far_stamped_inputs=0, clock_waiting=False, lost_inputs=0, scheduled=False,
-        scheduled_frequencies=np.zeros(0), clamped_commands=0, velocity_trims=0)
+        last_rejection='', far_stamped_inputs=0, clock_waiting=False, lost_inputs=0,
+        scheduled=False, scheduled_frequencies=np.zeros(0), clamped_commands=0, velocity_trims=0)
 
 
 def write_run(path: Path, namespaces=('/zv',)) -> Path:

@@ -115,7 +115,8 @@ def test_final_value_and_velocity_are_exact_with_the_trim(model, schedule):
     zv = design_multimode('zv', schedule.reference_frequencies_hz, ZETA)
     shaped = shape_scheduled(stamps, raw, zv, schedule)
     free = shape_scheduled(stamps, raw, zv, schedule, velocity_trim=False)
-    assert shaped[-1] == pytest.approx(0.0, abs=1e-12) and free[-1] == pytest.approx(0.0, abs=1e-12)
+    assert shaped[-1] == pytest.approx(0.0, abs=1e-12)
+    assert free[-1] == pytest.approx(0.0, abs=1e-12)
     error, free_error = (float(np.sum(y - raw) * dt) for y in (shaped, free))
     print(f'scheduled ZV, Fig. 7 trapezoid: velocity off by {free_error:.4f} m/s of '
           f'{speed:.2f} without the trim, {error:.2g} with it')
