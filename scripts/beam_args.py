@@ -8,7 +8,14 @@ and then to the model's own checks; the help shows the same rows. Errors name th
 
 import argparse
 
-from cli_common import OneLineArgumentParser, option_flag, options_named, row_range  # noqa: F401
+from cli_common import (  # noqa: F401 (OneLineArgumentParser: re-exported)
+    OneLineArgumentParser,
+    OptionTarget,
+    option_flag,
+    options_named,
+    row_range,
+)
+from flexlink_common.param_table import config_from
 from flexlink_sim.beam import BeamSpec
 from flexlink_sim.config import PARAMS_BY_NAME, SimConfig, beam_spec_from_config
 from flexlink_sim.validation import checked_range
@@ -42,7 +49,7 @@ def _range(name: str) -> str:
     return row_range(PARAMS_BY_NAME[name])
 
 
-def add_beam_arguments(parser: argparse.ArgumentParser, modal_damping: bool = False) -> None:
+def add_beam_arguments(parser: OptionTarget, modal_damping: bool = False) -> None:
     """Add the fork's geometry, material, payload and mode-count options to `parser`.
 
     Parameters
@@ -112,4 +119,4 @@ def beam_spec_from_args(args: argparse.Namespace) -> BeamSpec:
         if args.height_m is not None:
             # 0.0 means "derive from kappa" in sim_node; on the command line it is an error.
             fields['height_m'] = checked_range('height_m', args.height_m, 'm', above=0.0)
-        return beam_spec_from_config(SimConfig(**fields))
+        return beam_spec_from_config(config_from(SimConfig, fields))

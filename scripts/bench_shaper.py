@@ -42,6 +42,7 @@ import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -68,7 +69,7 @@ def run_relay() -> None:
     """Run the baseline: republish every message unchanged, spun by the EventsExecutor."""
     import rclpy
     from flexlink_common import ros_qos
-    from flexlink_common.ros_executor import run_node
+    from flexlink_common.ros_executor import run_node, spin
     from geometry_msgs.msg import AccelStamped
 
     def make() -> rclpy.node.Node:
@@ -76,10 +77,9 @@ def run_relay() -> None:
         pub = node.create_publisher(AccelStamped, 'cmd_accel', ros_qos.command_qos())
         node.create_subscription(AccelStamped, 'cmd_accel_raw', pub.publish,
                                  ros_qos.command_qos())
-        node.executor_name = 'events'
         return node
 
-    run_node(make, 'relay')
+    run_node(make, 'relay', run=lambda node: spin(node, 'events'))
 
 
 def run_publisher(rate_hz: float, duration_s: float, out: str) -> None:
@@ -188,13 +188,14 @@ def ros_environment() -> Iterator[dict[str, str]]:
                'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
 
 
-def start(argv: list[str], env: dict[str, str], **kwargs: object) -> subprocess.Popen:
+def start(argv: list[str], env: dict[str, str], stdout: int,
+          text: bool = False) -> subprocess.Popen[Any]:
     """Start a child in its own process group (a background child ignores SIGINT otherwise)."""
     return subprocess.Popen(argv, env=env, start_new_session=True, stderr=subprocess.DEVNULL,
-                            **kwargs)  # type: ignore[call-overload]
+                            stdout=stdout, text=text)
 
 
-def stop(proc: subprocess.Popen) -> None:
+def stop(proc: subprocess.Popen[Any]) -> None:
     """SIGINT the child's group, then SIGKILL it if it does not end; always reap it."""
     with contextlib.suppress(ProcessLookupError):
         os.killpg(proc.pid, signal.SIGINT)
@@ -206,7 +207,7 @@ def stop(proc: subprocess.Popen) -> None:
         proc.wait()
 
 
-def ready(receiver: subprocess.Popen) -> bool:
+def ready(receiver: subprocess.Popen[Any]) -> bool:
     """Wait until the receiver has matched the node's output, within the discovery timeout."""
     if receiver.stdout is None:
         return False

@@ -315,9 +315,12 @@ def bench_node(factors: Sequence[float], window_s: float) -> None:
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             latest: list[int] = []
+
+            def on_clock(msg: Clock, latest: list[int] = latest) -> None:
+                latest.append(msg.clock.sec * NS_PER_S + msg.clock.nanosec)
+
             node.create_subscription(
-                Clock, '/clock',
-                lambda m, latest=latest: latest.append(m.clock.sec * NS_PER_S + m.clock.nanosec),
+                Clock, '/clock', on_clock,
                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
             proc = RosProcess('flexlink_sim', 'sim_node',
                               ['-p', 'publish_clock:=true', '-p', f'real_time_factor:={factor!r}'],

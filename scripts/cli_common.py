@@ -12,6 +12,10 @@ from typing import Any, NoReturn
 from flexlink_common.errors import FlexlinkError
 from flexlink_common.param_table import ParamSpec
 
+#: Where an options helper (add_beam_arguments, add_shaper_arguments) adds its options: a
+#: parser, or an argument group of one (what ``add_argument_group`` returns).
+OptionTarget = argparse.ArgumentParser | argparse._ArgumentGroup
+
 
 class OneLineArgumentParser(argparse.ArgumentParser):
     """ArgumentParser whose usage errors are a single line on stderr (exit status 2)."""

@@ -14,6 +14,7 @@ publisher appears, with the type and QoS it offers. Ctrl-C closes the bag (summa
 ``metadata.yaml``); if the recorder is killed instead, ``--recover`` rewrites what it flushed.
 """
 
+import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -56,7 +57,7 @@ def build_parser() -> OneLineArgumentParser:
     return parser
 
 
-def ros_args(args) -> list[str]:
+def ros_args(args: argparse.Namespace) -> list[str]:
     """Return the recorder's ``--ros-args`` for the parsed options."""
     out = ['-p', f'output_dir:={args.output_dir}', '-p', f'topics:={" ".join(args.topics)}',
            '-p', f'flush_period_s:={float(args.flush_period_s)!r}',

@@ -41,10 +41,12 @@ def rendered_readme(text: str) -> str:
     """README text with every node's marked parameter section re-rendered."""
     for node, (_, table) in NODES.items():
         pattern = re.compile(rf'(<!-- params:{node} -->\n).*?(<!-- /params:{node} -->)', re.S)
-        if not pattern.search(text):
+        found = pattern.search(text)
+        if not found:
             msg = f'README.md has no <!-- params:{node} --> section'
             raise SystemExit(msg)
-        text = pattern.sub(lambda m, t=table: m.group(1) + markdown_table(t) + m.group(2), text)
+        text = (text[:found.start()] + found.group(1) + markdown_table(table) + found.group(2)
+                + text[found.end():])
     return text
 
 

@@ -9,7 +9,11 @@ through the core, which does all the validation. Its errors name the option and 
 import argparse
 from dataclasses import dataclass
 
-from cli_common import OneLineArgumentParser, options_named  # noqa: F401 (re-exported)
+from cli_common import (  # noqa: F401 (OneLineArgumentParser: re-exported)
+    OneLineArgumentParser,
+    OptionTarget,
+    options_named,
+)
 from flexlink_shaper.config import ShaperConfig
 from flexlink_shaper.shapers import (
     DAMPING_RATIO_BOUNDS,
@@ -55,7 +59,7 @@ class ShaperOptions:
     shaper: Shaper
 
 
-def add_shaper_arguments(parser: argparse.ArgumentParser) -> None:
+def add_shaper_arguments(parser: OptionTarget) -> None:
     """Add the shaper options to `parser`; `shaper_from_args` reads them back.
 
     Parameters

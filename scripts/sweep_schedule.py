@@ -109,12 +109,14 @@ def run_case(case: Case) -> dict[str, Any]:
     runs: dict[str, tuple[Shaper | None, FrequencySchedule | None, bool]] = {
         'none': (None, None, True)}
     for name in FIXED:
-        runs[name.upper()] = (design_multimode(name, base_hz, zeta, EI2_TOLERANCE), None, True)
+        fixed = design_multimode(name, base_hz.tolist(), zeta, EI2_TOLERANCE)
+        runs[name.upper()] = (fixed, None, True)
     for name in SCHEDULED:
-        runs[f'sched {name.upper()}'] = (design_multimode(name, ref_hz, zeta), schedule, True)
+        scheduled = design_multimode(name, ref_hz.tolist(), zeta)
+        runs[f'sched {name.upper()}'] = (scheduled, schedule, True)
     # mode 1 only: all that ramps of 0.25 s and longer excite, without mode 2's extra delay
     first = FrequencySchedule(schedule.accelerations_mps2, schedule.frequencies_hz[:, :1])
-    zv1 = design_multimode('zv', ref_hz[:1], zeta[:1])
+    zv1 = design_multimode('zv', ref_hz[:1].tolist(), zeta[:1])
     runs['sched ZV1'] = (zv1, first, True)
     runs['ZV1 free'] = (zv1, first, False)
     residual_m, delay_s, final_s = {}, {}, {}
@@ -252,6 +254,7 @@ def draw_sweep(rows: list[dict[str, Any]]) -> Any:
     matplotlib.use('Agg')
     from matplotlib import colors
     from matplotlib import pyplot as plt
+    from matplotlib.patches import Rectangle
 
     figure = plt.figure(figsize=(14.0, 13.0))
     # the heat maps, then a narrow column for their colour bar
@@ -294,13 +297,13 @@ def draw_sweep(rows: list[dict[str, Any]]) -> Any:
         for r in rows:
             i = moves.index((r['profile'], r['payload_fraction'], r['accel_fraction']))
             j = ramps.index(r['ramp_s'])
-            (delay,), (residual,) = relative_to_ei2([r], column)
-            cells[i, j] = math.log10(residual)
-            axes.text(j, i, f'{ratio_text(residual)}\n{delay:.2f}x', ha='center', va='center',
-                      fontsize='x-small')
+            (cell_delay,), (cell_residual,) = relative_to_ei2([r], column)
+            cells[i, j] = math.log10(cell_residual)
+            axes.text(j, i, f'{ratio_text(cell_residual)}\n{cell_delay:.2f}x', ha='center',
+                      va='center', fontsize='x-small')
             if r[goal_key]:
-                axes.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1.0, 1.0, fill=False,
-                                             linewidth=2.0, edgecolor='black'))
+                axes.add_patch(Rectangle((j - 0.5, i - 0.5), 1.0, 1.0, fill=False,
+                                         linewidth=2.0, edgecolor='black'))
         image = axes.imshow(cells, cmap='RdYlGn_r', norm=norm, aspect='auto')
         axes.set_xticks(range(len(ramps)), [f'{t:g}' for t in ramps])
         axes.set_yticks(range(len(moves)),

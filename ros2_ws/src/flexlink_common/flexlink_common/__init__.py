@@ -7,9 +7,10 @@ modules load without rclpy):
 - ``validation``: `Bounds`, the one range type, and the checks `finite_float`, `checked`,
   `checked_int`, `checked_sequence`, `broadcast`.
 - ``param_table``: `ParamSpec`, one row of a node's parameter table, and what derives from a
-  table (defaults, bounds checks, parameter files, README tables).
+  table (defaults, bounds checks, parameter files, README tables, `config_from`).
 - ``executor_names``: the values of a node's ``executor`` parameter.
 - ``ros_params`` (rclpy): declaring a table and `LiveParameters`, validated live changes.
 - ``ros_qos`` (rclpy): the QoS profiles and overrides of the nodes' topics.
 - ``ros_executor`` (rclpy): building an executor and the nodes' ``main()`` idiom.
+- ``ros_logging`` (rclpy): `node_logger`, a node's logger through a call mypy can check.
 """

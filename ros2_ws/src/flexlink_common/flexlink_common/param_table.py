@@ -6,15 +6,16 @@ range is a `flexlink_common.validation.Bounds`, the one bounds type of the suite
 """
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import MISSING, dataclass, fields
-from typing import Any, cast
+from typing import Any, TypeVar, cast
 
 from flexlink_common.errors import FlexlinkError
 from flexlink_common.validation import Bounds, checked
 
 #: Python types a parameter value may have; lists are DOUBLE_ARRAY parameters.
 ParamValue = bool | int | float | str | tuple[float, ...]
+C = TypeVar('C')
 
 
 @dataclass(frozen=True)
@@ -102,6 +103,25 @@ def check_bounds(table: Iterable[ParamSpec], config: object,
         if isinstance(value, bool | str | tuple) or bounds is None:
             continue
         checked(spec.name, value, bounds, error)
+
+
+def config_from(config_type: Callable[..., C], values: Mapping[str, object]) -> C:
+    """Build a config of ``config_type`` from parameter values by field name.
+
+    Statically a value is only a parameter value: which field type a name has is known at run
+    time only. At run time the types agree where the values come from a node's declared
+    parameters (rclpy refuses an override of another type than the declared default's), and
+    the config's ``__post_init__`` checks what it must (ranges; types of values read from
+    files). This is the one place where the values' static type is widened to the fields'.
+
+    Raises
+    ------
+    FlexlinkError
+        Whatever the config's checks raise for a bad value.
+    TypeError
+        If a name is not a field of ``config_type``.
+    """
+    return config_type(**values)
 
 
 def defaults(table: Iterable[ParamSpec]) -> dict[str, ParamValue]:

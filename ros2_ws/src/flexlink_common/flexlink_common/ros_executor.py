@@ -9,7 +9,7 @@ default, and scripts/bench_shaper.py measures shaper_node against an events rela
 """
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar
 
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
@@ -19,6 +19,8 @@ from rclpy.node import Node
 from rclpy.subscription import Subscription
 
 from flexlink_common.errors import FlexlinkError
+
+NodeT = TypeVar('NodeT', bound=Node)
 
 EXECUTOR_POLL_S = 0.1  # wake-up period of the spin_once loop, to notice a shutdown [s]
 
@@ -80,8 +82,8 @@ def spin(node: Node, name: str = 'single_threaded') -> None:
         executor.shutdown()
 
 
-def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = None,
-             run: Callable[[Node], None] | None = None) -> None:
+def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None = None,
+             run: Callable[[NodeT], None] | None = None) -> None:
     """Run a node the Jazzy main() way, for every flexlink node in one place.
 
     ``rclpy.init``; build the node; spin it with the executor its ``executor_name`` names
@@ -110,5 +112,11 @@ def run_node(make_node: Callable[[], Node], name: str, args: list[str] | None = 
         raise SystemExit(1) from None
     finally:
         if node is not None:
-            node.destroy_node()
+            _destroy(node)
         rclpy.try_shutdown()
+
+
+def _destroy(node: Node) -> None:
+    # Called on a value typed Node, rclpy's unannotated destroy_node (the node's override, if
+    # any, at run time) is a call mypy's untyped_calls_exclude forgives; on a NodeT it is not.
+    node.destroy_node()

@@ -11,7 +11,7 @@ any of them through the read-only ``qos_overrides.<topic>.*`` parameters that
 
 from collections.abc import Callable
 
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.qos import (
     HistoryPolicy,
     QoSPolicyKind,
@@ -63,4 +63,7 @@ def lost_counter(on_lost: Callable[[int], None]) -> SubscriptionEventCallbacks:
     node's callback could take it (Fast DDS: a gap in a best-effort stream); ``on_lost`` gets
     the total count since the subscription was created.
     """
-    return SubscriptionEventCallbacks(message_lost=lambda info: on_lost(int(info.total_count)))
+    def lost(info: QoSMessageLostInfo) -> None:
+        on_lost(int(info.total_count))
+
+    return SubscriptionEventCallbacks(message_lost=lost)

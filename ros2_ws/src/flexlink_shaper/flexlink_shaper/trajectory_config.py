@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import cast
 
-from flexlink_common.param_table import ParamSpec, to_yaml
+from flexlink_common.param_table import ParamSpec, config_from, to_yaml
 
 from flexlink_shaper.config import PARAMS_BY_NAME as SHAPER_PARAMS
 from flexlink_shaper.config import ShaperConfig, build_shaper
@@ -126,7 +126,7 @@ def config_from_params(params: Mapping[str, object]) -> TrajectoryShaperConfig:
     if unknown:
         msg = f'unknown trajectory shaper parameter(s) {unknown}'
         raise ShaperConfigError(msg)
-    return TrajectoryShaperConfig(**params)  # type: ignore[arg-type]  # checked on build
+    return config_from(TrajectoryShaperConfig, params)
 
 
 #: Rows of the shaper node's table whose description says another thing here.

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from flexlink_common import ros_qos as qos
 from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import LiveParameters, declare_table
 from flexlink_msgs.msg import ShaperStatus
 from rclpy.clock import Clock, ClockType
@@ -119,7 +120,7 @@ class TrajectoryShaperNode(Node):
     def _reject(self, reason: str) -> None:
         self._rejected += 1
         self._last_rejection = f'dropped trajectory: {reason}'
-        self.get_logger().warning(f'{self._last_rejection} ({self._rejected} dropped so far)',
+        node_logger(self).warning(f'{self._last_rejection} ({self._rejected} dropped so far)',
                                   throttle_duration_sec=WARN_THROTTLE_S)
         self._publish_status()
 
@@ -133,7 +134,7 @@ class TrajectoryShaperNode(Node):
         if old.status_rate_hz != new.status_rate_hz:
             self.destroy_timer(self._status_timer)
             self._status_timer = self._make_status_timer()
-        self.get_logger().info(f'shaper now {new.shaper_type} at {list(new.frequencies_hz)} Hz, '
+        node_logger(self).info(f'shaper now {new.shaper_type} at {list(new.frequencies_hz)} Hz, '
                                f'{self._shaper.duration_s:.3f} s long (from the next '
                                'trajectory that starts at rest)')
         self._publish_status()
@@ -154,7 +155,7 @@ class TrajectoryShaperNode(Node):
         self._status_pub.publish(status)
 
 
-def _doubles(row: np.ndarray) -> array.array:
+def _doubles(row: np.ndarray) -> array.array[float]:
     """Return a float64 row as the array.array rclpy stores float64[] fields in (no checks)."""
     out = array.array('d')
     out.frombytes(np.ascontiguousarray(row, dtype=np.float64).tobytes())

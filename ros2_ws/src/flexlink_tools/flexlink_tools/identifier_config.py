@@ -1,6 +1,7 @@
 """Parameters of the online identifier node (pure): one PARAMS table and its frozen config."""
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any
@@ -75,7 +76,7 @@ class IdentifierConfig:
                             self.max_damping_ratio)
 
 
-def changed(config: IdentifierConfig, changes: dict[str, Any]) -> IdentifierConfig:
+def changed(config: IdentifierConfig, changes: Mapping[str, Any]) -> IdentifierConfig:
     """Return `config` with `changes`, validated (raises ToolConfigError)."""
     return dataclasses.replace(config, **changes)
 

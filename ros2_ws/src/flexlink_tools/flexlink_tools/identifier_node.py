@@ -12,7 +12,9 @@ of ``shaper_node`` in one ``set_parameters_atomically`` request, never while one
 from typing import Any
 
 from flexlink_common import ros_qos as qos
+from flexlink_common.param_table import config_from
 from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import LiveParameters, declare_table
 from flexlink_msgs.msg import LinkState, ModalEstimate, ShaperStatus
 from geometry_msgs.msg import AccelStamped
@@ -32,7 +34,7 @@ WARN_THROTTLE_S = 2.0
 
 
 def _stamp_s(stamp: Any) -> float:
-    return stamp.sec + stamp.nanosec / NS_PER_S
+    return float(stamp.sec + stamp.nanosec / NS_PER_S)
 
 
 class IdentifierNode(Node):
@@ -41,7 +43,7 @@ class IdentifierNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         """Build the node; ``kwargs`` are rclpy Node's (``namespace``, ``context``, ...)."""
         super().__init__('identifier_node', **kwargs)
-        config = IdentifierConfig(**declare_table(self, PARAMS))  # invalid: no start
+        config = config_from(IdentifierConfig, declare_table(self, PARAMS))  # invalid: no start
         self.executor_name = config.executor  # run_node spins the node with it
         self._windows = MoveWindows(config.window)
         self._design: ShaperDesign | None = None
@@ -121,7 +123,7 @@ class IdentifierNode(Node):
             msg.quality = fit.quality
         if reason:
             self._counts['rejected'] += 1
-            self.get_logger().warning(
+            node_logger(self).warning(
                 f'window {window.start_s:.3f} s to {window.end_s:.3f} s not used '
                 f'({self._counts["rejected"]} so far): {reason}')
         elif fit is not None:
@@ -139,16 +141,16 @@ class IdentifierNode(Node):
     def _consider(self, freqs: tuple[float, ...], dampings: tuple[float, ...]) -> tuple[int, bool]:
         """Run the policy on a trusted estimate; start a retune if it decides so."""
         if self._design is None:
-            self.get_logger().info('estimate not weighed: no shaper_status seen yet',
+            node_logger(self).info('estimate not weighed: no shaper_status seen yet',
                                    throttle_duration_sec=WARN_THROTTLE_S)
             return 0, False
         decision, self._history = decide(self._history, self._design, freqs, dampings,
                                          self.config.policy)
-        self.get_logger().info(f'estimate {freqs} Hz, zeta {dampings}: {decision.reason}')
+        node_logger(self).info(f'estimate {freqs} Hz, zeta {dampings}: {decision.reason}')
         if not (decision.retune and self.config.auto_retune) or self._pending:
             return decision.moves_used, False
         if not self._client.services_are_ready():
-            self.get_logger().warning(f'retune skipped: the parameter services of '
+            node_logger(self).warning(f'retune skipped: the parameter services of '
                                       f'{self.config.shaper_node} are not available')
             return decision.moves_used, False
         new = ShaperDesign(self._design.shaper_type, decision.frequencies_hz,
@@ -166,12 +168,12 @@ class IdentifierNode(Node):
         if result is not None and result.result.successful:
             self._counts['retunes'] += 1
             self._design = new
-            self.get_logger().info(f'retuned {self.config.shaper_node}: frequencies_hz '
+            node_logger(self).info(f'retuned {self.config.shaper_node}: frequencies_hz '
                                    f'{list(new.frequencies_hz)}, damping_ratios '
                                    f'{list(new.damping_ratios)}')
         else:
             reason = 'no reply' if result is None else result.result.reason
-            self.get_logger().warning(f'retune of {self.config.shaper_node} refused: {reason}')
+            node_logger(self).warning(f'retune of {self.config.shaper_node} refused: {reason}')
 
 
 def main(args: list[str] | None = None) -> None:

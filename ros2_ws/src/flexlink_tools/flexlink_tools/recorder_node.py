@@ -36,9 +36,11 @@ Both keep up with the required 2 x 1 kHz; the default executor drops silently fr
 import time
 from typing import Any
 
+from flexlink_common.param_table import config_from
 from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import declare_table
-from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
+from rclpy.clock import Clock, ClockType, JumpThreshold, ROSClock, TimeJump
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.logging import get_logger
@@ -65,7 +67,8 @@ class Recorder(Node):
 
     def __init__(self) -> None:
         super().__init__('recorder')
-        self._config = RecorderConfig(**declare_table(self, PARAMS))  # invalid: no start
+        # an invalid value raises here: the node does not start
+        self._config = config_from(RecorderConfig, declare_table(self, PARAMS))
         self._missing = [self.resolve_topic_name(name) for name in self._config.topic_names]
         self._writer: BagWriter | None = BagWriter(self._config.output_dir,
                                                    flush_period_s=self._config.flush_period_s)
@@ -84,7 +87,7 @@ class Recorder(Node):
         self._warned = False
         self.create_timer(self._config.flush_period_s / 2.0, self._flush, clock=wall)
         self._discovery = self.create_timer(DISCOVERY_POLL_S, self._discover, clock=wall)
-        self.get_logger().info(f'recording {", ".join(self._missing)} to '
+        node_logger(self).info(f'recording {", ".join(self._missing)} to '
                                f'{self._writer.folder} ({self._config.executor} executor)')
         self._discover()
 
@@ -104,20 +107,20 @@ class Recorder(Node):
             self._discovery.cancel()
         elif not self._warned and self._elapsed_s() > self._config.discovery_timeout_s:
             self._warned = True
-            self.get_logger().warning(
+            node_logger(self).warning(
                 f'no publisher after {self._config.discovery_timeout_s} s for '
                 f'{", ".join(self._missing)}; recording them once they appear')
 
     def _subscribe(self, topic: str, infos: list[TopicEndpointInfo]) -> None:
         msgtype = infos[0].topic_type
         if any(i.topic_type != msgtype for i in infos):
-            self.get_logger().warning(f'{topic}: publishers disagree on the type; '
+            node_logger(self).warning(f'{topic}: publishers disagree on the type; '
                                       f'recording {msgtype}')
         try:
             type_info = bag_types.type_info(msgtype)
             msg_class = message_class(msgtype)
         except (FlexlinkError, ImportError, AttributeError) as err:
-            self.get_logger().error(f'{topic}: not recorded: {err}')
+            node_logger(self).error(f'{topic}: not recorded: {err}')
             return
         qos = subscription_qos([i.qos_profile for i in infos], self._config.queue_depth)
         if (writer := self._writer) is None:
@@ -143,8 +146,8 @@ class Recorder(Node):
         except UnsupportedEventTypeError:
             self.create_subscription(msg_class, topic, on_raw, qos, raw=True)
             self._lost.add_topic(topic, reported=False)
-            self.get_logger().warning(f'{topic}: this rmw does not report lost messages')
-        self.get_logger().info(f'{topic}: {msgtype}, {qos.reliability.name.lower()}')
+            node_logger(self).warning(f'{topic}: this rmw does not report lost messages')
+        node_logger(self).info(f'{topic}: {msgtype}, {qos.reliability.name.lower()}')
 
     def _elapsed_s(self) -> float:
         return (self._wall.now().nanoseconds - self._start_ns) / 1e9
@@ -152,14 +155,14 @@ class Recorder(Node):
     # ------------------------------------------------------------------ recording
     def _on_clock_step(self, _jump: TimeJump) -> None:
         clock = self.get_clock()
-        if clock.ros_time_is_active:
+        if isinstance(clock, ROSClock) and clock.ros_time_is_active:
             self._log_clock.step(clock.now().nanoseconds, time.monotonic_ns())
 
     def _log_time_ns(self) -> int:
         """Return the receive time [ns]: the node clock, between /clock steps as LogClock says."""
         clock = self.get_clock()
         now_ns = clock.now().nanoseconds
-        if not clock.ros_time_is_active or now_ns == 0:
+        if not (isinstance(clock, ROSClock) and clock.ros_time_is_active) or now_ns == 0:
             return now_ns  # the system clock, or no /clock yet
         return self._log_clock.stamp(now_ns, time.monotonic_ns())
 
@@ -209,7 +212,7 @@ class Recorder(Node):
     def destroy_node(self) -> None:
         """Close the bag before the node goes (run_node calls this on every exit)."""
         self.close()
-        super().destroy_node()
+        super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy leaves it unannotated
 
     def close(self) -> None:
         """Close the bag (summary, metadata.yaml) and log what it holds."""

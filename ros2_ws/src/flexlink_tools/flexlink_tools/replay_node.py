@@ -17,7 +17,9 @@ the timing to the scheduler's wake-up precision (tens of µs), which a 1 kHz tim
 
 import time
 
+from flexlink_common.param_table import config_from
 from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import declare_table
 from flexlink_common.ros_qos import CLOCK_QOS
 from rclpy.duration import Duration
@@ -41,7 +43,7 @@ class Replay(Node):
 
     def __init__(self) -> None:
         super().__init__('replay')
-        self._config = ReplayConfig(**declare_table(self, PARAMS))  # invalid: no start
+        self._config = config_from(ReplayConfig, declare_table(self, PARAMS))  # invalid: no start
         self._bag = read_raw(self._config.bag, self._config.topic_names)
         if not self._bag.messages:
             msg = f'{self._config.bag}: no messages on {", ".join(self._bag.msgtypes)}'
@@ -65,7 +67,7 @@ class Replay(Node):
         messages = self._bag.messages
         offsets_s = schedule_s([m.log_time_ns for m in messages], self._config.rate)
         names = ', '.join(p.topic_name for p in self._pubs.values())
-        self.get_logger().info(f'replaying {len(messages)} messages on {names} over '
+        node_logger(self).info(f'replaying {len(messages)} messages on {names} over '
                                f'{offsets_s[-1]:.3f} s (rate {self._config.rate})')
         t0_ns, tick = messages[0].log_time_ns, Clock()
         start_s = time.monotonic()
@@ -98,7 +100,7 @@ class Replay(Node):
             if waiting:
                 time.sleep(GRAPH_POLL_S)  # the graph updates in the background: just poll it
         if waiting:
-            self.get_logger().warning(
+            node_logger(self).warning(
                 f'no subscriber after {self._config.wait_for_subscribers_s} s on '
                 f'{", ".join(p.topic_name for p in waiting)}; replaying anyway')
 

@@ -26,7 +26,8 @@ def message_class(msgtype: str) -> type:
         If the package's Python messages are not installed or lack the type.
     """
     package, _, name = msgtype.split('/')
-    return getattr(importlib.import_module(f'{package}.msg'), name)
+    cls: type = getattr(importlib.import_module(f'{package}.msg'), name)
+    return cls
 
 
 def offered_qos(profile: QoSProfile) -> dict[str, Any]:

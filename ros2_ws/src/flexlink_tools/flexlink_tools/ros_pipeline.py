@@ -266,7 +266,7 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
             start_s = graph.motion_start_s
             if start_s is None:
                 return False
-            physics_s = graph.clock_s - float(sim['input_delay_s'])
+            physics_s = graph.clock_s - lead_s  # sim_node's input_delay_s
             if during is not None:
                 during(graph.node, physics_s, start_s)
             if progress is not None:

@@ -21,7 +21,7 @@ under a ZV shaper at its true first frequency and damping, cut the same way.
 import dataclasses
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,7 +32,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
-from flexlink_tools.bag_reader import accel_arrays, link_state_arrays, read_bag
+from flexlink_tools.bag_reader import TopicSeries, accel_arrays, link_state_arrays, read_bag
 from flexlink_tools.errors import BagError
 from flexlink_tools.move_windows import MoveWindows, Window, WindowConfig
 from flexlink_tools.profiles import Profile, ProfileKind
@@ -196,7 +196,7 @@ def table(bag: Path, change_s: float) -> RetuneRun:
     return RetuneRun(tuple(rows), bare_hz, loaded_hz, reference, change_s, bag)
 
 
-def _one(series: dict, name: str):  # type: ignore[no-untyped-def]
+def _one(series: Mapping[str, TopicSeries], name: str) -> TopicSeries:
     """Return the recorded topic whose base name is `name`."""
     found = [s for topic, s in series.items() if topic.rsplit('/', 1)[-1] == name]
     if not found:
