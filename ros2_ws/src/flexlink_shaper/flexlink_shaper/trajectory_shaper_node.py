@@ -155,7 +155,7 @@ class TrajectoryShaperNode(Node):
         self._status_pub.publish(status)
 
 
-def _doubles(row: np.ndarray) -> array.array[float]:
+def _doubles(row: np.ndarray) -> 'array.array[float]':  # subscriptable at run time in 3.12+
     """Return a float64 row as the array.array rclpy stores float64[] fields in (no checks)."""
     out = array.array('d')
     out.frombytes(np.ascontiguousarray(row, dtype=np.float64).tobytes())
