@@ -6,13 +6,13 @@ README section between ``<!-- params:<node> -->`` markers from the node's ``PARA
 """
 
 import argparse
-from pathlib import Path
 import re
 import sys
+from pathlib import Path
 
+from flexlink_common.param_table import ParamSpec, markdown_table, to_yaml
 from flexlink_shaper import config as shaper_config
 from flexlink_shaper import trajectory_config
-from flexlink_common.param_table import markdown_table, ParamSpec, to_yaml
 from flexlink_sim import config as sim_config
 from flexlink_tools import generator_config, identifier_config, recorder_config, replay_config
 
@@ -33,7 +33,7 @@ NODES: dict[str, tuple[str, tuple[ParamSpec, ...]]] = {
 
 
 def yaml_path(node: str) -> Path:
-    """The node's defaults file in its package's config/ folder."""
+    """Return the path of the node's defaults file in its package's config/ folder."""
     return SRC / NODES[node][0] / 'config' / f'{node}.yaml'
 
 
@@ -41,14 +41,17 @@ def rendered_readme(text: str) -> str:
     """README text with every node's marked parameter section re-rendered."""
     for node, (_, table) in NODES.items():
         pattern = re.compile(rf'(<!-- params:{node} -->\n).*?(<!-- /params:{node} -->)', re.S)
-        if not pattern.search(text):
+        found = pattern.search(text)
+        if not found:
             msg = f'README.md has no <!-- params:{node} --> section'
             raise SystemExit(msg)
-        text = pattern.sub(lambda m, t=table: m.group(1) + markdown_table(t) + m.group(2), text)
+        text = (text[:found.start()] + found.group(1) + markdown_table(table) + found.group(2)
+                + text[found.end():])
     return text
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Write (or with --check, only compare) every node's defaults file and README table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--check', action='store_true', help='only report stale files')
     args = parser.parse_args(argv)

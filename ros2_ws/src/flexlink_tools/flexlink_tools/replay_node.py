@@ -4,11 +4,12 @@ The CDR bytes of the bag are published as they are (``publish(bytes)``), so a su
 exactly what the recorder received; header stamps stay as recorded. Message i goes out
 ``(t_i - t_0) / rate`` of wall time after the first one, where t are the recorded log (receive)
 times. Publishing starts once every replayed topic has a subscriber, and /clock too with
-``clock_rate_hz`` (or after ``wait_for_subscribers_s``), and the node exits when the last message is acknowledged by the
-reliable readers (or after ``DRAIN_TIMEOUT_S``). With ``clock_rate_hz`` it also publishes
-/clock (rosgraph_msgs/Clock, sim_node's QoS) at that rate of wall time, reading the recorded
-time the replay has reached, t_0 + rate · (wall time since the start): nodes with
-``use_sim_time`` then run on the bag's time base, as with ``ros2 bag play --clock``.
+``clock_rate_hz`` (or after ``wait_for_subscribers_s``), and the node exits when the last
+message is acknowledged by the reliable readers (or after ``DRAIN_TIMEOUT_S``). With
+``clock_rate_hz`` it also publishes /clock (rosgraph_msgs/Clock, sim_node's QoS) at that rate
+of wall time, reading the recorded time the replay has reached, t_0 + rate · (wall time since
+the start): nodes with ``use_sim_time`` then run on the bag's time base, as with
+``ros2 bag play --clock``.
 
 The node is not spun: it serves no callbacks, and a plain loop sleeping to each instant keeps
 the timing to the scheduler's wake-up precision (tens of µs), which a 1 kHz timer would not.
@@ -16,7 +17,9 @@ the timing to the scheduler's wake-up precision (tens of µs), which a 1 kHz tim
 
 import time
 
+from flexlink_common.param_table import config_from
 from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import declare_table
 from flexlink_common.ros_qos import CLOCK_QOS
 from rclpy.duration import Duration
@@ -40,7 +43,7 @@ class Replay(Node):
 
     def __init__(self) -> None:
         super().__init__('replay')
-        self._config = ReplayConfig(**declare_table(self, PARAMS))  # invalid: no start
+        self._config = config_from(ReplayConfig, declare_table(self, PARAMS))  # invalid: no start
         self._bag = read_raw(self._config.bag, self._config.topic_names)
         if not self._bag.messages:
             msg = f'{self._config.bag}: no messages on {", ".join(self._bag.msgtypes)}'
@@ -64,7 +67,7 @@ class Replay(Node):
         messages = self._bag.messages
         offsets_s = schedule_s([m.log_time_ns for m in messages], self._config.rate)
         names = ', '.join(p.topic_name for p in self._pubs.values())
-        self.get_logger().info(f'replaying {len(messages)} messages on {names} over '
+        node_logger(self).info(f'replaying {len(messages)} messages on {names} over '
                                f'{offsets_s[-1]:.3f} s (rate {self._config.rate})')
         t0_ns, tick = messages[0].log_time_ns, Clock()
         start_s = time.monotonic()
@@ -97,7 +100,7 @@ class Replay(Node):
             if waiting:
                 time.sleep(GRAPH_POLL_S)  # the graph updates in the background: just poll it
         if waiting:
-            self.get_logger().warning(
+            node_logger(self).warning(
                 f'no subscriber after {self._config.wait_for_subscribers_s} s on '
                 f'{", ".join(p.topic_name for p in waiting)}; replaying anyway')
 
