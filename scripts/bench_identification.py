@@ -31,7 +31,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from beam_args import OneLineArgumentParser
+from cli_common import OneLineArgumentParser
 from flexlink_tools.errors import AnalysisError
 from flexlink_tools.identification import identify_modes
 from flexlink_tools.synthetic_decay import TrueMode, Truth

@@ -117,8 +117,10 @@ class Profile:
         return np.asarray(np.interp(t, knots_t, knots_a, left=0.0, right=knots_a[-1]), dtype=float)
 
     def _segments(self) -> tuple[list[tuple[float, float, float, float]], float]:
-        """One move's linear pieces (t_start, t_end, a_start, a_end) [s, m/s²] and the
-        acceleration held after the last one (a zero-length ramp is a jump between pieces).
+        """Return one move's linear pieces and the acceleration held after the last one.
+
+        Pieces are (t_start, t_end, a_start, a_end) [s, m/s²]; a zero-length ramp is a jump
+        between pieces.
         """
         a, up = self.accel_mps2, self.ramp_s
         if self.kind is ProfileKind.STEP or (self.kind is ProfileKind.RAMP_HOLD and up == 0.0):
