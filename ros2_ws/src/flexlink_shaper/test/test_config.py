@@ -50,8 +50,9 @@ def test_defaults_are_valid_and_design_the_papers_shaper():
 def test_structural_parameters_are_read_only():
     read_only = {spec.name for spec in PARAMS if spec.read_only}
     # Rates and the QoS depth are live (the node re-creates its timers and topics); the
-    # safety limit on the delay and the executor are fixed at start-up.
-    assert read_only == {'max_delay_s', 'executor'}
+    # safety limit on the delay, the executor, the message type and the shaped channels (they
+    # fix the topics and the channel count) are fixed at start-up.
+    assert read_only == {'max_delay_s', 'executor', 'command_type', 'shaped_channels'}
 
 
 def test_bounds_come_from_the_core():

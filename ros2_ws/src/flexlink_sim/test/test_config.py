@@ -27,7 +27,7 @@ SUFFIX_UNITS = {
     '_hz': 'Hz',
     '_s': 's',
 }
-NUMERIC_PARAMS = [p for p in PARAMS if not isinstance(p.default, bool)]
+NUMERIC_PARAMS = [p for p in PARAMS if not isinstance(p.default, bool | str)]
 
 
 def test_params_and_config_fields_match_one_to_one():
@@ -49,7 +49,7 @@ def test_beam_fields_of_config_are_those_of_the_beam_spec():
 @pytest.mark.parametrize('param', PARAMS, ids=lambda p: p.name)
 def test_defaults_are_typed_and_inside_bounds(param):
     default = param.default
-    if isinstance(default, bool):
+    if isinstance(default, bool | str):
         assert param.min_value is None and param.max_value is None
         return
     values = default if isinstance(default, tuple) else (default,)
@@ -75,8 +75,14 @@ def test_structural_parameters_are_read_only():
     # The time base (clock source, its rate, lockstep) is fixed at start-up: the node anchors
     # its simulated time to it. The physics lag (input_delay_s) is live: a raise holds the
     # physics, a cut lets the published clock wait, so time never runs back.
+    # The message type and the axis joint fix the input topic.
     assert read_only == {'num_modes', 'publish_rate_hz', 'clock_rate_hz', 'publish_clock',
-                         'lockstep'}
+                         'lockstep', 'command_type', 'axis_joint'}
+
+
+def test_an_unknown_command_type_is_refused_by_name():
+    with pytest.raises(BeamConfigError, match='^command_type must be one of'):
+        config_from_params({'command_type': 'wrench'})
 
 
 def test_empty_params_give_defaults_and_the_paper_model():
