@@ -81,7 +81,7 @@ def test_structural_parameters_are_read_only():
 
 
 def test_an_unknown_command_type_is_refused_by_name():
-    with pytest.raises(BeamConfigError, match='^command_type must be one of'):
+    with pytest.raises(BeamConfigError, match=r'^command_type must be one of'):
         config_from_params({'command_type': 'wrench'})
 
 
