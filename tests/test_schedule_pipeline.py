@@ -101,9 +101,11 @@ def test_nodes_on_the_schedule_reproduce_simulate_and_tune_fits_the_run(tmp_path
     assert twin.residual_p2p_m <= 0.005 * none.residual_p2p_m
     # the status's duration (real seconds at the final command) is the twin's measured delay
     assert nodes['shaper_duration_s'] == pytest.approx(twin.delay_s, abs=0.011)
-    # tune --schedule fits the run's link_state back to the model's schedule
+    # tune --schedule fits the run's link_state back to the model's schedule. The scheduled ZV
+    # leaves mode 2 too small to identify from the decay, and tune designs only for identified
+    # modes unless told to take link_state's frequencies: the fit of both is asked for.
     out = tmp_path / 'tuned.yaml'
-    tuned = run_script('tune.py', str(bag), '--schedule', '-o', str(out))
+    tuned = run_script('tune.py', str(bag), '--schedule', '--use-reported', '-o', str(out))
     assert tuned.returncode == 0, tuned.stderr
     assert 'frequency schedule fitted to the run' in tuned.stdout
     fitted = build_schedule(config_from_params(params_of(out)))
