@@ -54,6 +54,20 @@ SIM_CLOCK_RATE_HZ = 50.0  # /clock rate: every node on simulated time wakes up a
 COMMAND_TIMEOUT_S = 0.5  # sim_node's command timeout: tolerates a loaded machine [s]
 
 
+#: Fast DDS profile variables (2.x and 3.x names): the test harness and scripts/flexlink point
+#: them at a loopback-only profile, which a process on another "host" must not inherit.
+FAST_DDS_PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def _process_env(extra: Mapping[str, str]) -> dict[str, str]:
+    """Return this process's environment with ``extra``; over SUBNET without the profile."""
+    env = {**os.environ, **extra}
+    if extra.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'SUBNET':
+        for var in FAST_DDS_PROFILE_VARS:
+            env.pop(var, None)
+    return env
+
+
 class PipelineError(FlexlinkError, RuntimeError):
     """A process of the run died, or the graph did not connect in time."""
 
@@ -209,7 +223,7 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
         where = (placement or {}).get(exe, Placement())
         procs.append(RosProcess(package, exe, [*remap, *extra, *_param_args(params)],
                                 logs / f'{spec.name}-{exe}.log',
-                                env={**os.environ, **where.env}, prefix=where.prefix))
+                                env=_process_env(where.env), prefix=where.prefix))
 
     def check() -> None:
         for proc in procs:
@@ -326,7 +340,7 @@ def run_across_hosts(spec: RunSpec, run_dir: Path, hosts: TwoHosts, domain_id: i
         child = subprocess.Popen(
             [*hosts.a.prefix, sys.executable, '-m', 'flexlink_tools.ros_pipeline', str(job)],
             stdout=subprocess.PIPE, stderr=log, text=True, start_new_session=True,
-            env={**os.environ, **hosts.ros_env(hosts.a, domain_id)})
+            env=_process_env(hosts.ros_env(hosts.a, domain_id)))
         try:
             assert child.stdout is not None
             for line in child.stdout:
