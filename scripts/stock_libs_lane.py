@@ -30,7 +30,7 @@ PREFERRED_PYTHONS = ((3, 12), (3, 11))  # Ubuntu 24.04's, then the wheels'
 # The environment of a sourced ROS or of scripts/flexlink env: none of it may reach the lane.
 ROS_VARS = ('AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'PYTHONPATH', 'LD_LIBRARY_PATH',
             'ROS_DISTRO', 'ROS_VERSION', 'ROS_PYTHON_VERSION', 'COLCON_PREFIX_PATH', 'PYTHONHOME')
-PURE_PACKAGES = ('flexlink_shaper', 'flexlink_sim', 'flexlink_tools')
+PURE_PACKAGES = ('flexlink_common', 'flexlink_shaper', 'flexlink_sim', 'flexlink_tools')
 SYSTEM_LIBS = ('numpy', 'scipy')  # what a ros-base install brings of the stack
 
 
