@@ -102,6 +102,11 @@ def module_needs_ros(path: Path) -> str | None:
             ros = sorted({n.split('.')[0] if not n.startswith('flexlink_') else n
                           for n in module_level_imports(path) if is_ros_module(n)})
             reason = f'imports {", ".join(ros)}' if ros else None
+        for name in module_level_imports(path):  # a test module built on another one
+            other = ROOT / Path(*name.split('.')).with_suffix('.py')
+            if reason is None and name.startswith('tests.') and other.is_file():
+                inner = module_needs_ros(other)
+                reason = None if inner is None else f'imports {name}, which {inner}'
         _module_verdicts[path] = reason
     return _module_verdicts[path]
 
