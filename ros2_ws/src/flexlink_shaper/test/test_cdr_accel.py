@@ -47,6 +47,10 @@ def test_big_endian_is_read() -> None:
                                   serialize_message(_message('fork', 1, 2))[:-1],
                                   b'\x00\x01\x00\x00' + struct.pack('<iII', 1, 2, 0) + bytes(48),
                                   b'\x00\x01\x00\x00' + struct.pack('<iII', 1, 2, 4) + b'abcd'
-                                  + bytes(48)])
+                                  + bytes(48)],
+                         # named: rclpy leaves the string's padding bytes uninitialised, and
+                         # the id of a test must be the same in every process that collects it
+                         ids=['empty', 'header_only', 'unknown_encapsulation', 'truncated',
+                              'zero_frame_length', 'frame_without_nul'])
 def test_what_is_not_a_command_is_refused(data: bytes) -> None:
     assert cdr_accel.parse(data) is None
