@@ -40,6 +40,7 @@ from flexlink_tools.analysis import RunMetrics, analyze_run
 from flexlink_tools.command_interfaces import DEFAULT_INTERFACE, INTERFACES
 from flexlink_tools.errors import FlexlinkError
 from flexlink_tools.generator_config import GeneratorConfig
+from flexlink_tools.loss_tally import lost_by_topic
 from flexlink_tools.netns import NamespaceError, TwoHosts
 from flexlink_tools.profiles import Profile
 from flexlink_tools.ros_pipeline import (
@@ -376,8 +377,15 @@ def report(out: Path, rows: list[Row]) -> int:
         ('EI leaves less than ZV (the frequency moves during the motion)',
          by_name['ei2'] < by_name['zv']),
     ]
+    # A residual read off fewer samples than the run had is not the run's: the recorder must
+    # have every link_state (its metadata.yaml counts what the middleware lost on the way).
+    recorded = [row.bag for row in rows] + [out / TWO_HOSTS_DIR / row.case.name
+                                            for row in rows if row.across is not None]
+    lost = sum(n for bag in recorded for topic, n in lost_by_topic(bag).items()
+               if topic.endswith('/link_state'))
+    claims.append((f'the recorder got every link_state of every run ({lost} lost)', lost == 0))
     agree = max(abs(row.live.residual_p2p_m / row.twin.residual_p2p_m - 1) for row in rows)
-    lines += ['', "the paper's claims (sec. 5-6):"]
+    lines += ['', "the paper's claims (sec. 5-6), and the recording:"]
     lines += [f'  [{"ok" if held else "FAILED"}] {text}' for text, held in claims]
     lines.append(f'  ROS pipeline vs pure-core simulate: residuals agree within '
                  f'{100 * agree:.2f} %')

@@ -8,13 +8,11 @@ linear, so all three carry the same shaped motion; the residuals must agree with
 the acceleration one with the pure-core twin.
 """
 
-import json
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -31,11 +29,9 @@ RUN_TIMEOUT_S = 600  # three closed-loop runs on a loaded 2-core machine [s]
 
 def _lost_link_states(bag: Path) -> int:
     """Return the link_state messages the recorder reports lost (its metadata.yaml)."""
-    from flexlink_tools.loss_tally import LOST_BY_TOPIC_KEY
+    from flexlink_tools.loss_tally import lost_by_topic
 
-    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    lost = json.loads(info['custom_data'][LOST_BY_TOPIC_KEY])
-    return sum(n for topic, n in lost.items() if topic.endswith('/link_state'))
+    return sum(n for topic, n in lost_by_topic(bag).items() if topic.endswith('/link_state'))
 
 
 @pytest.mark.timeout(RUN_TIMEOUT_S)

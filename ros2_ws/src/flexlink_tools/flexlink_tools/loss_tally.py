@@ -3,10 +3,14 @@
 rmw's ``message_lost`` event carries ``total_count``, the messages of a subscription the
 middleware knows it never delivered (Fast DDS: the sequence-number gaps of a best-effort
 topic; it does not report samples that a full KEEP_LAST queue overwrote). The tally keeps the
-newest total of each topic, for the recorder's summary line and ``metadata.yaml``.
+newest total of each topic, for the recorder's summary line and ``metadata.yaml``;
+`lost_by_topic` reads them back from a closed bag.
 """
 
 import json
+from pathlib import Path
+
+import yaml
 
 #: ``custom_data`` keys of metadata.yaml (rosbag2 v9: a map of strings).
 LOST_KEY = 'messages_lost'
@@ -46,3 +50,21 @@ class LossTally:
             else '(none reported lost before reaching the recorder)'
         unknown = sorted(t for t, n in self._lost.items() if n is None)
         return text + (f'; loss not reported for {", ".join(unknown)}' if unknown else '')
+
+
+def lost_by_topic(bag: Path) -> dict[str, int]:
+    """Return the totals a recorder wrote into the ``metadata.yaml`` of ``bag`` [messages].
+
+    Parameters
+    ----------
+    bag : Path
+        A bag folder the recorder closed.
+
+    Returns
+    -------
+    dict of str to int
+        Lost messages by full topic name; {} for a bag without the totals (another writer).
+    """
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    custom = info.get('custom_data') or {}
+    return {str(t): int(n) for t, n in json.loads(custom.get(LOST_BY_TOPIC_KEY, '{}')).items()}

@@ -23,6 +23,7 @@ two "hosts" joined by a veth pair (:mod:`flexlink_tools.netns`).
 
 import dataclasses
 import json
+import math
 import os
 import signal
 import subprocess
@@ -34,6 +35,7 @@ from pathlib import Path
 
 import rclpy
 from flexlink_msgs.msg import ShaperStatus
+from flexlink_sim.config import SimConfig
 from geometry_msgs.msg import AccelStamped, TwistStamped
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -65,6 +67,13 @@ COMMAND_TIMEOUT_S = 0.5  # sim_node's command timeout: tolerates a loaded machin
 # recorder keeps up with on a loaded 2-core machine; at 20x (10 kHz) it fell behind and did not
 # close its bag within the stop timeout.
 UNPACED_MAX_REAL_TIME_FACTOR = 4.0  # [-]
+# A stalled recorder makes link_state and the raw command wait instead of being dropped: the
+# writers' queues (sim_node's, the generator's) and the recorder's reader queues hold this much
+# wall time of them at the run's pace. The nodes' default writer depth, 100, is 0.02 s of
+# link_state at 10x; Fast DDS drops a reliable keep-last sample once the writer's history is
+# full, acknowledged or not, and the reader counts it as lost.
+QUEUE_BUFFER_S = 2.0  # [s, wall]
+MIN_QUEUE_DEPTH = 1000  # the recorder's own default [messages]
 
 
 #: Fast DDS profile variables (2.x and 3.x names): the test harness and scripts/flexlink point
@@ -229,6 +238,24 @@ def real_time_factor(spec: RunSpec) -> float:
     return min(spec.real_time_factor, UNPACED_MAX_REAL_TIME_FACTOR)
 
 
+def queue_depth(spec: RunSpec, rate_hz: float) -> int:
+    """Return the depth that holds `QUEUE_BUFFER_S` of a `rate_hz` topic of `spec`'s run.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run (its real-time factor).
+    rate_hz : float
+        The topic's rate in simulated time [Hz].
+
+    Returns
+    -------
+    int
+        The depth [messages], at least `MIN_QUEUE_DEPTH`.
+    """
+    return max(MIN_QUEUE_DEPTH, math.ceil(QUEUE_BUFFER_S * rate_hz * real_time_factor(spec)))
+
+
 def run_closed_loop(spec: RunSpec, run_dir: Path,
                     progress: Callable[[float], None] | None = None,
                     placement: Mapping[str, Placement] | None = None,
@@ -297,8 +324,12 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
     graph.watch_status(f'{ns}/{interface.status_topic}')
     try:
         topics = spec.record_topics or interface.record_topics
-        start('flexlink_tools', 'recorder', {'output_dir': str(bag), 'topics': topics},
-              sim_time)
+        state_depth = queue_depth(spec, float(spec.sim.get(  # type: ignore[arg-type]
+            'publish_rate_hz', SimConfig().publish_rate_hz)))
+        command_depth = queue_depth(spec, rate_hz)
+        start('flexlink_tools', 'recorder',
+              {'output_dir': str(bag), 'topics': topics,
+               'queue_depth': max(state_depth, command_depth)}, sim_time)
         start('flexlink_shaper', interface.shaper_executable,
               {**interface.shaper_params, **spec.shaper}, sim_time)
         for package, exe, params in spec.extra_nodes:
@@ -307,7 +338,7 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
                'input_delay_s': SIM_INPUT_DELAY_S, 'command_timeout_s': COMMAND_TIMEOUT_S,
                'clock_rate_hz': SIM_CLOCK_RATE_HZ, 'lockstep': True,
                'lockstep_timeout_s': LOCKSTEP_TIMEOUT_S, 'command_type': interface.sim_type,
-               **spec.sim}
+               f'qos_overrides.{ns}/link_state.publisher.depth': state_depth, **spec.sim}
         start('flexlink_sim', 'sim_node', sim, [])
         count = graph.node.count_subscribers
         shaped = f'{ns}/{interface.shaped_topic}'
@@ -333,6 +364,7 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
         # The raw command: the shaper, the recorder and this process's watcher.
         generator = {'start_delay_s': GENERATOR_START_DELAY_S, 'wait_for_subscribers': 3,
                      'duration_s': spec.record_s + 1.0,
+                     f'qos_overrides.{ns}/{interface.raw_topic}.publisher.depth': command_depth,
                      'command_type': interface.generator_type, **spec.generator}
         start('flexlink_tools', 'command_generator', generator, sim_time)
         ideal_s = (GENERATOR_START_DELAY_S + spec.record_s) / real_time_factor(spec)

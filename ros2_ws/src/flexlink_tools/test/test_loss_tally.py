@@ -20,3 +20,18 @@ def test_totals_summary_and_custom_data() -> None:
     data = tally.custom_data()
     assert data['messages_lost'] == '7'
     assert json.loads(data['messages_lost_by_topic']) == {'/a': 5, '/b': 2}
+
+
+def test_the_totals_are_read_back_from_a_closed_bag(tmp_path) -> None:
+    from flexlink_tools.bag_writer import BagWriter
+    from flexlink_tools.loss_tally import lost_by_topic
+
+    tally = LossTally()
+    tally.add_topic('/zv/link_state', reported=True)
+    tally.update('/zv/link_state', 135)
+    writer = BagWriter(tmp_path / 'lossy')
+    writer.custom_data.update(tally.custom_data())
+    folder = writer.close()
+    assert lost_by_topic(folder) == {'/zv/link_state': 135}
+    plain = BagWriter(tmp_path / 'plain').close()  # a writer that adds no totals
+    assert lost_by_topic(plain) == {}
