@@ -9,6 +9,8 @@
   ends with how many of each there were. domain_coordinator and rclpy are imported only by the
   ROS fixtures, so this file loads without ROS.
 - ``ros_context`` gives a test its own rclpy Context; ``ros_node`` a node with an executor.
+- ``start_in_process`` builds a node class in the test's process and Context, spun with
+  ``ros_node`` (tests/in_process.py), and always destroys it.
 - ``start_executable`` starts an installed executable, resolved through the ament index exactly
   as ``ros2 run PKG EXE`` does, in its own process group, and always reaps it
   (:class:`flexlink_tools.processes.RosProcess`).
@@ -295,6 +297,30 @@ def ros_node(ros_context: object, request: pytest.FixtureRequest) -> Iterator[Ro
         yield node
     finally:
         node.close()
+
+
+@pytest.fixture
+def start_in_process(ros_node: RosTestNode) -> Iterator[Callable[..., object]]:
+    """Factory: start_in_process(node_class, *ros_args, **node_kwargs) -> NodeUnderTest.
+
+    The node is built in the test's Context, next to ``ros_node`` (tests/in_process.py); it is
+    destroyed after the test, also when the test fails, and what a callback of it raised fails
+    the test.
+    """
+    from tests.in_process import NodeUnderTest
+
+    started: list[NodeUnderTest] = []
+
+    def start(node_class: type, *ros_args: str, **node_kwargs: object) -> NodeUnderTest:
+        started.append(NodeUnderTest(ros_node, node_class, ros_args, **node_kwargs))
+        return started[-1]
+
+    try:
+        yield start
+    finally:
+        errors = [err for node in reversed(started) if (err := node.close()) is not None]
+        if errors:
+            raise errors[0]
 
 
 @pytest.fixture

@@ -1,4 +1,9 @@
-"""shaper_node, the installed executable, through real topics."""
+"""shaper_node through real topics: built in the test's process, or the installed executable.
+
+Most tests build the node in the test's own process and Context (conftest.py's
+``start_in_process``); those of what only a process shows start the installed executable: its
+``--params-file``, its exit status after bad input, its default executor.
+"""
 
 import math
 import time
@@ -78,7 +83,17 @@ LOADED_MACHINE_ARGS = ('-p', 'stamp_tolerance_s:=10.0')
 
 
 @pytest.fixture
-def link(start_executable, ros_node, request):
+def link(start_in_process, ros_node, request):
+    """shaper_node built in the test's process; ``request.param``: its ``--ros-args``."""
+    from flexlink_shaper.shaper_node import ShaperNode
+
+    args = getattr(request, 'param', ())
+    return Link(ros_node, start_in_process(ShaperNode, *LOADED_MACHINE_ARGS, *args))
+
+
+@pytest.fixture
+def process_link(start_executable, ros_node, request):
+    """The installed executable shaper_node; ``request.param``: its ``--ros-args``."""
     args = getattr(request, 'param', ())
     proc = start_executable('flexlink_shaper', 'shaper_node', *LOADED_MACHINE_ARGS, *args)
     return Link(ros_node, proc)
@@ -166,7 +181,9 @@ def test_live_parameter_change_and_rejections(link) -> None:
     assert first.accel.linear.x == pytest.approx(want.amplitudes[0], rel=1e-9)
 
 
-def test_bad_input_is_dropped_counted_and_the_node_lives(link) -> None:
+def test_bad_input_is_dropped_counted_and_the_node_lives(process_link) -> None:
+    """Through the executable: after the bad input it still runs, and exits 0 on SIGINT."""
+    link = process_link
     t0 = link.now_ns()
     link.stream([t0], [(1.0, 0, 0, 0, 0, 0)])
     bad = [(t0 + 10_000_000, (math.nan, 0, 0, 0, 0, 0)),
@@ -180,7 +197,7 @@ def test_bad_input_is_dropped_counted_and_the_node_lives(link) -> None:
     assert link.status[-1].accepted_inputs == 2
     assert 'dropped command' in link.status[-1].last_rejection
     assert all(all(math.isfinite(v) for v in _vector(m)) for m in link.shaped)
-    assert link.proc.popen.poll() is None
+    assert link.proc.running()
     assert link.proc.stop() == 0
 
 
@@ -188,9 +205,11 @@ PARAMS_FILE = str(Path(get_package_share_directory('flexlink_shaper')) / 'config
                   / 'shaper_node.yaml')
 
 
-@pytest.mark.parametrize('link', [('--params-file', PARAMS_FILE, '-p', 'shaper_type:=zvd')],
+@pytest.mark.parametrize('process_link',
+                         [('--params-file', PARAMS_FILE, '-p', 'shaper_type:=zvd')],
                          indirect=True)
-def test_params_file_and_override_load(link) -> None:
+def test_params_file_and_override_load(process_link) -> None:
+    link = process_link
     assert link.ros.get_remote('shaper_node', ['shaper_type', 'vibration_tolerance']) == \
         ['zvd', ShaperConfig().vibration_tolerance]
     assert link.status[-1].shaper_type == 'zvd'
@@ -239,7 +258,7 @@ def test_far_stamps_are_dropped_without_locking_the_stream_out(link) -> None:
     link.wait_for(lambda: link.status[-1].accepted_inputs == 30)
     assert link.status[-1].rejected_inputs == 3
     assert max(_ns(m) for m in link.shaped) < stamps_ns[-1] + 10 * NS_PER_S
-    assert 'stamp_tolerance_s' in link.proc.log()
+    link.wait_for(lambda: 'stamp_tolerance_s' in link.proc.log())
 
 
 @pytest.mark.parametrize('link', [('-p', 'use_sim_time:=true')], indirect=True)
@@ -291,15 +310,15 @@ def test_a_time_base_that_jumps_back_is_taken_over_bumplessly(link) -> None:
     # no bump at the jump: the output holds 1 until the step, then rises to 2 without a dip
     assert taken[:20 - (count - 1)] == pytest.approx([1.0] * (20 - (count - 1)), abs=1e-12)
     assert np.all(np.diff(taken) >= -1e-12) and taken[-1] > 1.0
-    assert 'time base jumped back' in link.proc.log()
+    link.wait_for(lambda: 'time base jumped back' in link.proc.log())
     link.wait_for(lambda: _vector(link.shaped[-1])[0] == pytest.approx(2.0, abs=1e-12))
 
 
 BEST_EFFORT_INPUT = ('-p', 'qos_overrides./cmd_accel_raw.subscription.reliability:=best_effort')
 
 
-@pytest.mark.parametrize('link', [BEST_EFFORT_INPUT], indirect=True)
-def test_inputs_the_middleware_loses_are_counted(link) -> None:
+@pytest.mark.parametrize('process_link', [BEST_EFFORT_INPUT], indirect=True)
+def test_inputs_the_middleware_loses_are_counted(process_link) -> None:
     """A best-effort burst of large commands the middleware drops: lost_inputs counts it.
 
     Through the node's default executor (the events executor): its message-lost events reach
@@ -308,6 +327,7 @@ def test_inputs_the_middleware_loses_are_counted(link) -> None:
     from geometry_msgs.msg import AccelStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+    link = process_link
     pub = link.ros.node.create_publisher(
         AccelStamped, 'cmd_accel_raw',
         QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
@@ -327,4 +347,4 @@ def test_inputs_the_middleware_loses_are_counted(link) -> None:
     last = link.status[-1]
     print(f'sent {sent}, accepted {last.accepted_inputs}, reported lost {last.lost_inputs}')
     assert last.accepted_inputs + last.rejected_inputs + last.lost_inputs <= sent
-    assert link.proc.popen.poll() is None
+    assert link.proc.running()

@@ -3,6 +3,7 @@
 ``ros2 param load NODE FILE`` is ``AsyncParameterClient.load_parameter_file(FILE,
 use_wildcard=True)``: one non-atomic SetParameters request of the file's entries, which the
 node validates as a whole (a sequence of a new length cannot pass one array at a time).
+The node is built in the test's own process and Context (conftest.py's ``start_in_process``).
 """
 
 from pathlib import Path
@@ -69,10 +70,16 @@ def _assert_shapes_with(link: Link, shaper: Shaper) -> None:
         rtol=1e-9, atol=1e-12)
 
 
-def test_a_loaded_custom_shaper_shapes_as_the_batch_convolution(start_executable, ros_node,
+def _start(start_in_process, ros_node, *ros_args: str) -> Link:
+    """shaper_node built in the test's process with LOADED_MACHINE_ARGS, then ``ros_args``."""
+    from flexlink_shaper.shaper_node import ShaperNode
+
+    return Link(ros_node, start_in_process(ShaperNode, *LOADED_MACHINE_ARGS, *ros_args))
+
+
+def test_a_loaded_custom_shaper_shapes_as_the_batch_convolution(start_in_process, ros_node,
                                                                 tmp_path) -> None:
-    link = Link(ros_node, start_executable('flexlink_shaper', 'shaper_node',
-                                           *LOADED_MACHINE_ARGS))
+    link = _start(start_in_process, ros_node)
     assert link.status[-1].shaper_type == 'ei2'
     # type and both arrays in one file: three impulses where the parameters held one
     path = _params_file(tmp_path / 'custom.yaml', shaper_type='custom',
@@ -93,10 +100,9 @@ START_ARGS = ('-p', 'shaper_type:=custom',
               '-p', f'custom_times_s:={START_TIMES_S}')
 
 
-def test_a_bad_custom_set_is_refused_and_the_old_one_keeps_shaping(start_executable, ros_node,
+def test_a_bad_custom_set_is_refused_and_the_old_one_keeps_shaping(start_in_process, ros_node,
                                                                    tmp_path) -> None:
-    link = Link(ros_node, start_executable('flexlink_shaper', 'shaper_node',
-                                           *LOADED_MACHINE_ARGS, *START_ARGS))
+    link = _start(start_in_process, ros_node, *START_ARGS)
     link.wait_for(lambda: _in_force(link, START_AMPLITUDES, START_TIMES_S))
     bad = [  # (file entries, the parameter the refusal names)
         ({'custom_amplitudes': [0.6, -0.2, 0.7], 'custom_times_s': TIMES_S}, 'custom_amplitudes'),
@@ -120,4 +126,4 @@ def test_a_bad_custom_set_is_refused_and_the_old_one_keeps_shaping(start_executa
         [START_AMPLITUDES, START_TIMES_S, False]
     assert _in_force(link, START_AMPLITUDES, START_TIMES_S)
     _assert_shapes_with(link, Shaper.given(START_AMPLITUDES, START_TIMES_S))
-    assert link.proc.popen.poll() is None
+    assert link.proc.running()

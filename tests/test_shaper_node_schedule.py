@@ -1,4 +1,7 @@
-"""shaper_node with ``schedule``: the installed executable against the pure core, live changes."""
+"""shaper_node with ``schedule`` against the pure core, live changes.
+
+The node is built in the test's own process and Context (conftest.py's ``start_in_process``).
+"""
 
 import time
 
@@ -72,10 +75,11 @@ class Link:
 
 
 @pytest.fixture
-def link(start_executable, ros_node):
+def link(start_in_process, ros_node):
+    from flexlink_shaper.shaper_node import ShaperNode
+
     # a loaded machine can run the test's paced stamp grid more than the default 1 s behind
-    return Link(ros_node, start_executable('flexlink_shaper', 'shaper_node', '--ros-args',
-                                           *_param_args(SCHEDULED), '-p',
+    return Link(ros_node, start_in_process(ShaperNode, *_param_args(SCHEDULED), '-p',
                                            'stamp_tolerance_s:=10.0'))
 
 
@@ -133,7 +137,7 @@ def test_schedule_changes_live_and_bad_tables_are_refused(link) -> None:
     link.send([link.now_ns()], [25.0])
     link.wait_for(lambda: link.status[-1].clamped_commands >= 1)
     link.wait_for(lambda: link.shaped[-1].accel.linear.x == pytest.approx(25.0, rel=1e-12))
-    assert link.proc.popen.poll() is None
+    assert link.proc.running()
 
 
 def closed_move_velocity(link, start_s: float) -> tuple[float, float]:
@@ -174,4 +178,4 @@ def test_the_velocity_trim_through_the_node(link) -> None:
     assert ros.set_remote('shaper_node', off)[0].successful is True
     raw, shaped = closed_move_velocity(link, link.now_ns() / NS_PER_S)
     assert abs(shaped - raw) >= 1e-3 * raw  # the split's surplus stays
-    assert link.proc.popen.poll() is None
+    assert link.proc.running()

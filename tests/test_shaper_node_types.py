@@ -1,4 +1,7 @@
-"""shaper_node's command types (command_type, shaped_channels), the installed executable."""
+"""shaper_node's command types (command_type, shaped_channels), through real topics.
+
+The node is built in the test's own process and Context (conftest.py's ``start_in_process``).
+"""
 
 import math
 import time
@@ -102,12 +105,14 @@ class Link:
         assert self.ros.spin_until(condition, TIMEOUT_S), self.proc.log()
 
 
-def _start(start_executable, ros_node, name: str, *params: str) -> Link:
+def _start(start_in_process, ros_node, name: str, *params: str) -> Link:
+    from flexlink_shaper.shaper_node import ShaperNode
+
     args = ['-p', f'command_type:={name}', '-p', f'max_interp_gap_s:={GAP_S}',
             '-p', 'stamp_tolerance_s:=10.0']
     for p in params:
         args += ['-p', p]
-    proc = start_executable('flexlink_shaper', 'shaper_node', *args)
+    proc = start_in_process(ShaperNode, *args)
     return Link(ros_node, proc, Kind(name))
 
 
@@ -126,8 +131,8 @@ def _increment(samples: np.ndarray) -> float:
 
 @pytest.mark.parametrize('name', ['accel_stamped', 'twist_stamped'])
 def test_stamped_types_shape_the_named_channels_and_pass_the_others(
-        start_executable, ros_node, name) -> None:
-    link = _start(start_executable, ros_node, name, 'shaped_channels:=linear.x angular.z')
+        start_in_process, ros_node, name) -> None:
+    link = _start(start_in_process, ros_node, name, 'shaped_channels:=linear.x angular.z')
     start_ns = ros_node.node.get_clock().now().nanoseconds
     stamps_ns = start_ns + np.arange(N_SAMPLES) * round(NS_PER_S / RATE_HZ)
     samples = _ramp(N_SAMPLES, 6)
@@ -161,9 +166,9 @@ def _answers(link: Link, n: int, sent_s: list[float]) -> np.ndarray:
 
 
 @pytest.mark.parametrize('name', ['twist', 'float64_multi_array'])
-def test_unstamped_types_are_shaped_on_arrival_time(start_executable, ros_node, name) -> None:
+def test_unstamped_types_are_shaped_on_arrival_time(start_in_process, ros_node, name) -> None:
     width = 6 if name == 'twist' else 3
-    link = _start(start_executable, ros_node, name)
+    link = _start(start_in_process, ros_node, name)
     samples = _ramp(N_SAMPLES, width)
     sent_s = link.stream([0] * N_SAMPLES, samples)
     link.wait_for(lambda: len(link.shaped) > N_SAMPLES and np.allclose(
@@ -189,8 +194,8 @@ def test_unstamped_types_are_shaped_on_arrival_time(start_executable, ros_node, 
     assert link.status[-1].accepted_inputs == N_SAMPLES
 
 
-def test_an_array_of_another_length_is_dropped_and_named(start_executable, ros_node) -> None:
-    link = _start(start_executable, ros_node, 'float64_multi_array', 'shaped_channels:=0 2')
+def test_an_array_of_another_length_is_dropped_and_named(start_in_process, ros_node) -> None:
+    link = _start(start_in_process, ros_node, 'float64_multi_array', 'shaped_channels:=0 2')
     samples = _ramp(N_SAMPLES, 3)
     sent_s = link.stream([0] * N_SAMPLES, samples)
     link.wait_for(lambda: len(link.shaped) >= N_SAMPLES)

@@ -1,4 +1,8 @@
-"""sim_node, the installed executable, against the pure beam core."""
+"""sim_node against the pure beam core: built in the test's process, or the installed executable.
+
+Most tests build the node in the test's own process and Context (conftest.py's
+``start_in_process``); the one of the exit status after live changes starts the executable.
+"""
 
 import math
 
@@ -32,18 +36,35 @@ def _stamp_ns(msg) -> int:
     return msg.header.stamp.sec * NS_PER_S + msg.header.stamp.nanosec
 
 
-@pytest.fixture
-def sim(start_executable, ros_node):
-    """A running sim_node (time source, 2x real time), a command publisher and its states."""
+def start_sim(start_in_process, *ros_args: str):
+    """sim_node built in the test's process with SIM_ARGS, then ``ros_args``."""
+    from flexlink_sim.sim_node import SimNode
+
+    return start_in_process(SimNode, *SIM_ARGS, *ros_args)
+
+
+def _attach(proc, ros_node):
+    """The test's command publisher and state list, once the node reads the commands."""
     from flexlink_msgs.msg import LinkState
     from geometry_msgs.msg import AccelStamped
 
-    proc = start_executable('flexlink_sim', 'sim_node', *SIM_ARGS)
     states: list = []
     ros_node.node.create_subscription(LinkState, 'link_state', states.append, 100)
     pub = ros_node.node.create_publisher(AccelStamped, 'cmd_accel', 10)
     assert ros_node.spin_until(lambda: pub.get_subscription_count() > 0, TIMEOUT_S), proc.log()
     return proc, pub, states
+
+
+@pytest.fixture
+def sim(start_in_process, ros_node):
+    """A sim_node (time source, 2x real time), a command publisher and its states."""
+    return _attach(start_sim(start_in_process), ros_node)
+
+
+@pytest.fixture
+def sim_process(start_executable, ros_node):
+    """As ``sim``, the installed executable."""
+    return _attach(start_executable('flexlink_sim', 'sim_node', *SIM_ARGS), ros_node)
 
 
 def test_tip_deflection_matches_the_core(sim, ros_node) -> None:
@@ -56,13 +77,13 @@ def test_tip_deflection_matches_the_core(sim, ros_node) -> None:
     _assert_matches_the_core(proc, ros_node, states, commands, start_s + END_OFFSET_S)
 
 
-def test_batches_in_lockstep_at_50x_match_the_core(start_executable, ros_node) -> None:
+def test_batches_in_lockstep_at_50x_match_the_core(start_in_process, ros_node) -> None:
     """At 50x real time a tick takes dozens of steps: the batch path (BeamModel.simulate)."""
     from flexlink_msgs.msg import LinkState
     from geometry_msgs.msg import AccelStamped
 
-    proc = start_executable('flexlink_sim', 'sim_node', *SIM_ARGS, '-p', 'lockstep:=true',
-                            '-p', 'real_time_factor:=50.0')  # overrides SIM_ARGS'
+    proc = start_sim(start_in_process, '-p', 'lockstep:=true',
+                     '-p', 'real_time_factor:=50.0')  # overrides SIM_ARGS'
     states: list = []
     ros_node.node.create_subscription(LinkState, 'link_state', states.append, 10000)
     pub = ros_node.node.create_publisher(AccelStamped, 'cmd_accel', 10)
@@ -117,12 +138,13 @@ def test_bad_commands_are_dropped_and_the_node_keeps_running(sim, ros_node) -> N
     assert ros_node.spin_until(
         lambda: bool(states) and states[-1].base_acceleration == 1.5, TIMEOUT_S), proc.log()
     assert all(math.isfinite(s.tip_deflection) for s in states)
-    assert 'dropped command' in proc.log()
-    assert proc.popen.poll() is None
+    assert ros_node.spin_until(lambda: 'dropped command' in proc.log(), TIMEOUT_S), proc.log()
+    assert proc.running()
 
 
-def test_parameters_live_and_rejected(sim, ros_node) -> None:
-    proc, _, states = sim
+def test_parameters_live_and_rejected(sim_process, ros_node) -> None:
+    """Through the executable: after the live changes it exits 0 on SIGINT."""
+    proc, _, states = sim_process
     assert ros_node.spin_until(lambda: bool(states), TIMEOUT_S), proc.log()
     base_hz = states[-1].natural_frequencies[0]
     # Out of the descriptor's range: rclpy refuses before any callback.
@@ -164,14 +186,13 @@ def test_model_change_that_would_buckle_the_held_command_is_refused(sim, ros_nod
     assert all(s.stable for s in states)
 
 
-def test_a_model_change_is_checked_against_the_queued_commands(start_executable,
+def test_a_model_change_is_checked_against_the_queued_commands(start_in_process,
                                                                ros_node) -> None:
     from flexlink_msgs.msg import LinkState
     from geometry_msgs.msg import AccelStamped
 
     # queued far enough ahead (30 s of simulated time) that it is still queued at the change
-    proc = start_executable('flexlink_sim', 'sim_node', *SIM_ARGS,
-                            '-p', 'stamp_tolerance_s:=60.0')  # overrides SIM_ARGS'
+    proc = start_sim(start_in_process, '-p', 'stamp_tolerance_s:=60.0')  # overrides SIM_ARGS'
     states: list = []
     ros_node.node.create_subscription(LinkState, 'link_state', states.append, 100)
     pub = ros_node.node.create_publisher(AccelStamped, 'cmd_accel', 10)
@@ -187,7 +208,7 @@ def test_a_model_change_is_checked_against_the_queued_commands(start_executable,
     # a harmless change goes through, and input_delay_s is live
     assert ros_node.set_remote('sim_node', [Parameter('input_delay_s', value=0.05)])[0] \
         .successful
-    assert proc.popen.poll() is None
+    assert proc.running()
     assert all(s.stable for s in states)
 
 
@@ -207,4 +228,4 @@ def test_a_wall_time_stamp_into_simulated_time_is_dropped_with_both_times(sim,
     assert ros_node.spin_until(lambda: states[-1].base_acceleration == 1.5, TIMEOUT_S), \
         proc.log()
     assert all(s.base_acceleration != 3.0 for s in states)
-    assert proc.popen.poll() is None
+    assert proc.running()

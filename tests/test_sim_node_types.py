@@ -1,4 +1,7 @@
-"""sim_node's command types (command_type): cmd_vel and joint_trajectory, against the core."""
+"""sim_node's command types (command_type): cmd_vel and joint_trajectory, against the core.
+
+The node is built in the test's own process and Context (conftest.py's ``start_in_process``).
+"""
 
 import math
 
@@ -6,10 +9,10 @@ from tests.test_sim_node import (
     COMMANDS,
     END_OFFSET_S,
     NS_PER_S,
-    SIM_ARGS,
     TIMEOUT_S,
     _assert_matches_the_core,
     _stamp_ns,
+    start_sim,
 )
 
 MATCH_STATES = 100  # 0.2 s of simulated time at the default 500 Hz, 0.1 s of wall time
@@ -18,11 +21,10 @@ MATCH_STATES = 100  # 0.2 s of simulated time at the default 500 Hz, 0.1 s of wa
 LEAD_S = 1.0
 
 
-def _start(start_executable, ros_node, command_type: str, msg_type, topic: str):
+def _start(start_in_process, ros_node, command_type: str, msg_type, topic: str):
     from flexlink_msgs.msg import LinkState
 
-    proc = start_executable('flexlink_sim', 'sim_node', *SIM_ARGS,
-                            '-p', f'command_type:={command_type}')
+    proc = start_sim(start_in_process, '-p', f'command_type:={command_type}')
     states: list = []
     ros_node.node.create_subscription(LinkState, 'link_state', states.append, 100)
     pub = ros_node.node.create_publisher(msg_type, topic, 10)
@@ -44,10 +46,10 @@ def _twist(stamp_ns: int, velocity_mps: float):
     return msg
 
 
-def test_cmd_vel_is_differentiated_over_each_interval(start_executable, ros_node) -> None:
+def test_cmd_vel_is_differentiated_over_each_interval(start_in_process, ros_node) -> None:
     from geometry_msgs.msg import TwistStamped
 
-    proc, pub, states = _start(start_executable, ros_node, 'twist_stamped', TwistStamped,
+    proc, pub, states = _start(start_in_process, ros_node, 'twist_stamped', TwistStamped,
                                'cmd_vel')
     start_s = _stamp_ns(states[-1]) / NS_PER_S + LEAD_S
     stamps_ns = [round((start_s + offset_s) * NS_PER_S) for offset_s, _ in COMMANDS]
@@ -67,18 +69,18 @@ def test_cmd_vel_is_differentiated_over_each_interval(start_executable, ros_node
                  / ((stamps_ns[k] - stamps_ns[k - 1]) / NS_PER_S))
                 for k in range(1, len(stamps_ns))] + [(stamps_ns[-1] / NS_PER_S, 0.0)]
     _assert_matches_the_core(proc, ros_node, states, commands, start_s + END_OFFSET_S)
-    log = proc.log()
-    assert 'twist.linear.x = nan' in log and 'dropped command' in log
-    assert proc.popen.poll() is None
+    assert ros_node.spin_until(lambda: 'twist.linear.x = nan' in proc.log()
+                               and 'dropped command' in proc.log(), TIMEOUT_S), proc.log()
+    assert proc.running()
     assert math.isclose(states[-1].base_velocity, velocities[-1], rel_tol=1e-6)
 
 
-def test_a_late_velocity_supersedes_from_the_newest_one_before_it(start_executable,
+def test_a_late_velocity_supersedes_from_the_newest_one_before_it(start_in_process,
                                                                   ros_node) -> None:
     """A shaper's provisional tail overtaken by a late input: the stream goes back in time."""
     from geometry_msgs.msg import TwistStamped
 
-    proc, pub, states = _start(start_executable, ros_node, 'twist_stamped', TwistStamped,
+    proc, pub, states = _start(start_in_process, ros_node, 'twist_stamped', TwistStamped,
                                'cmd_vel')
     start_s = _stamp_ns(states[-1]) / NS_PER_S + LEAD_S
     at_ns = [round((start_s + offset_s) * NS_PER_S) for offset_s in (0.0, 0.3, 0.6, 0.9, 1.2)]
@@ -93,7 +95,7 @@ def test_a_late_velocity_supersedes_from_the_newest_one_before_it(start_executab
                 (late_ns / NS_PER_S, 0.0), (end_ns / NS_PER_S, 0.0)]
     _assert_matches_the_core(proc, ros_node, states, commands, start_s + END_OFFSET_S)
     assert math.isclose(states[-1].base_velocity, 0.9, rel_tol=1e-6)
-    assert proc.popen.poll() is None
+    assert proc.running()
 
 
 def _trajectory(stamp_ns: int, points: list[tuple[float, float]],
@@ -112,10 +114,10 @@ def _trajectory(stamp_ns: int, points: list[tuple[float, float]],
     return msg
 
 
-def test_joint_trajectory_accelerations_of_the_axis_joint(start_executable, ros_node) -> None:
+def test_joint_trajectory_accelerations_of_the_axis_joint(start_in_process, ros_node) -> None:
     from trajectory_msgs.msg import JointTrajectory
 
-    proc, pub, states = _start(start_executable, ros_node, 'joint_trajectory', JointTrajectory,
+    proc, pub, states = _start(start_in_process, ros_node, 'joint_trajectory', JointTrajectory,
                                'joint_trajectory')
     start_s = _stamp_ns(states[-1]) / NS_PER_S + LEAD_S
     first_s = COMMANDS[0][0]
@@ -128,6 +130,6 @@ def test_joint_trajectory_accelerations_of_the_axis_joint(start_executable, ros_
     pub.publish(_trajectory(base_ns, points))
     commands = [(base_ns / NS_PER_S + at_s, accel) for at_s, accel in points]
     _assert_matches_the_core(proc, ros_node, states, commands, start_s + END_OFFSET_S)
-    log = proc.log()
-    assert "lacks axis_joint 'fork_axis'" in log
-    assert proc.popen.poll() is None
+    assert ros_node.spin_until(lambda: "lacks axis_joint 'fork_axis'" in proc.log(),
+                               TIMEOUT_S), proc.log()
+    assert proc.running()

@@ -1,4 +1,9 @@
-"""trajectory_shaper_node, the installed executable, through real topics."""
+"""trajectory_shaper_node through real topics: built in the test's process, or the executable.
+
+Most tests build the node in the test's own process and Context (conftest.py's
+``start_in_process``); the one of bad trajectories starts the installed executable, whose
+process must outlive them.
+"""
 
 import math
 import re
@@ -82,11 +87,21 @@ class Link:
 SHAPED = 'axial wrist'
 
 
+ARGS = ('-p', f'shaped_joints:={SHAPED}', '-p', 'shaper_type:=zvd')
+
+
 @pytest.fixture
-def link(start_executable, ros_node):
-    proc = start_executable('flexlink_shaper', 'trajectory_shaper_node', '-p',
-                            f'shaped_joints:={SHAPED}', '-p', 'shaper_type:=zvd')
-    return Link(ros_node, proc)
+def link(start_in_process, ros_node):
+    """trajectory_shaper_node built in the test's process, with ARGS."""
+    from flexlink_shaper.trajectory_shaper_node import TrajectoryShaperNode
+
+    return Link(ros_node, start_in_process(TrajectoryShaperNode, *ARGS))
+
+
+@pytest.fixture
+def process_link(start_executable, ros_node):
+    """The installed executable trajectory_shaper_node, with ARGS."""
+    return Link(ros_node, start_executable('flexlink_shaper', 'trajectory_shaper_node', *ARGS))
 
 
 def _config() -> TrajectoryShaperConfig:
@@ -157,7 +172,8 @@ BAD = [
 ]
 
 
-def test_bad_trajectories_are_dropped_counted_and_the_node_goes_on(link) -> None:
+def test_bad_trajectories_are_dropped_counted_and_the_node_goes_on(process_link) -> None:
+    link = process_link
     for k, (_, make, match) in enumerate(BAD, start=1):
         link.send(make())
         link.wait_for(lambda k=k: bool(link.status) and link.status[-1].rejected_inputs == k)

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import rclpy
+from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.logging import get_logger
@@ -25,12 +26,12 @@ NodeT = TypeVar('NodeT', bound=Node)
 EXECUTOR_POLL_S = 0.1  # wake-up period of the spin_once loop, to notice a shutdown [s]
 
 
-def make_executor(name: str) -> Executor:
-    """Return a new executor: 'single_threaded' or 'events'."""
+def make_executor(name: str, context: Context | None = None) -> Executor:
+    """Return a new executor: 'single_threaded' or 'events', of ``context`` (default rclpy's)."""
     if name == 'events':
-        return EventsExecutor()
+        return EventsExecutor(context=context)
     if name == 'single_threaded':
-        return SingleThreadedExecutor()
+        return SingleThreadedExecutor(context=context)
     msg = f"executor must be 'single_threaded' or 'events', got {name!r}"
     raise ValueError(msg)
 
