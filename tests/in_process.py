@@ -99,7 +99,7 @@ class NodeUnderTest:
         return '\n'.join(self._lines)
 
     def running(self) -> bool:
-        """True if no callback of the node raised and it still answers on its parameter services."""
+        """True if no callback of the node raised, and it answers on its parameter services."""
         if self._closed or self._error is not None or not self._thread.is_alive():
             return False
         if self._client is None:
