@@ -9,11 +9,9 @@ talk to the node through the middleware exactly as they would to another process
 process to start and no imports to repeat. conftest.py's ``start_in_process`` fixture builds
 them and destroys them after the test, also when it fails.
 
-Why not one executor for both: rclpy 7.1.6's SingleThreadedExecutor spinning shaper_node and
-the peer together was seen leaving a 100 Hz stream's inputs in the node's queue for 160 ms,
-so that the node, taking the input for silent, published its tail in the middle of the
-stream (tests/test_shaper_node.py's sorted-stamps check caught it); the node's own executor
-in its own thread, as in its process, does not.
+Not one executor for both: rclpy 7.1.6's SingleThreadedExecutor spinning shaper_node and the
+peer together was seen leaving a stream's inputs in the node's queue long enough for the node
+to publish its tail mid-stream (docs/design/node_tests.md).
 
 ``ros_args`` are the arguments an executable takes after ``--ros-args`` (``-p name:=value``,
 ``--params-file FILE``, ``-r __ns:=/arm``): rcl parses them for this node alone, as it parses
