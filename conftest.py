@@ -19,7 +19,8 @@ A test needs ROS when (the rules, in this order):
 2. its module imports a ROS package at module level (rclpy, the ament index, launch, any
    ``*_msgs`` / ``*_interfaces`` package, domain_coordinator) or a ROS-side flexlink module
    (``*_node``, ``ros_*``) — such a module cannot even be imported without ROS;
-3. it is listed in ``ROS_THROUGH_SUBPROCESS``: it starts nodes through a script.
+3. it is listed in ``ROS_THROUGH_SUBPROCESS``: it starts nodes through a script, or runs a
+   script through ``scripts/flexlink``, which checks the ROS environment first.
 """
 
 import ast
@@ -42,6 +43,7 @@ ROS_THROUGH_SUBPROCESS = {
     'tests/test_demo_interfaces.py': "scripts/demo.py's runs start the nodes",
     'tests/test_bench_shaper.py': 'scripts/bench_shaper.py starts the nodes',
     'tests/test_bench_sim.py': 'scripts/bench_sim.py starts sim_node',
+    'tests/test_scripts_entry.py': 'scripts/flexlink checks the ROS environment first',
 }
 # Tests that need no ROS but whose verdict does not carry over to the --no-ros lane's libraries.
 NOT_ON_STOCK_LIBS = {
@@ -319,17 +321,7 @@ def start_executable(tmp_path: Path, ros_domain: int) -> Iterator[Callable[..., 
 
 @pytest.fixture(scope='session')
 def script_module() -> Callable[[str], object]:
-    """Return an importer of a module of scripts/ by name (with scripts/ on the path meanwhile).
+    """Return an importer of a module of scripts/ by name (tests/cli_runner.py's)."""
+    from tests.cli_runner import import_script
 
-    The scripts import each other by their bare names, as ``scripts/flexlink`` runs them.
-    """
-    import importlib
-    import sys
-
-    def load(name: str) -> object:
-        sys.path.insert(0, str(ROOT / 'scripts'))
-        try:
-            return importlib.import_module(name)
-        finally:
-            sys.path.remove(str(ROOT / 'scripts'))
-    return load
+    return import_script

@@ -202,6 +202,9 @@ def prepare(root: Path, stock_install_command: Callable[[Path], list[str]],
     src = root / 'ros2_ws' / 'src'
     env['PYTHONPATH'] = os.pathsep.join(str(src / pkg) for pkg in PURE_PACKAGES)
     env['AMENT_PREFIX_PATH'] = str(message_prefix(root, lane))
+    # One BLAS thread unless the user asks for more, as in the main lane (scripts/flexlink's
+    # base_env): the CLIs' tests run in the pytest process and inherit its BLAS.
+    env.setdefault('OPENBLAS_NUM_THREADS', '1')
     argv = [str(lane / 'bin' / 'python'), '-m', 'pytest', '-c', str(root / 'pyproject.toml'),
             '--rootdir', str(root), '--no-ros', *pytest_args]
     return env, argv

@@ -1,23 +1,20 @@
 """bench-identification end to end: the per-cell table against the Cramér-Rao bound."""
 
 import json
-import os
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.cli_runner import run_script
+
 VERDICTS = {'met', 'bound above goal', 'at the bound', 'missed'}
 
 
-def _bench(*args: str) -> subprocess.CompletedProcess:
-    # one BLAS thread: a multi-threaded one spins on the pencil's SVD on a loaded machine
-    env = dict(os.environ, OPENBLAS_NUM_THREADS='1')
-    return subprocess.run([sys.executable, str(ROOT / 'scripts' / 'bench_identification.py'),
-                           *args], capture_output=True, text=True, env=env, timeout=600,
-                          check=False)
+def _bench(*args: str) -> subprocess.CompletedProcess[str]:
+    # one BLAS thread (a multi-threaded one spins on the pencil's SVD on a loaded machine):
+    # OpenBLAS reads OPENBLAS_NUM_THREADS once, when it loads, so it is the test process's,
+    # which scripts/flexlink sets to 1
+    return run_script('bench_identification.py', *args)
 
 
 def test_the_goal_cells_carry_their_bound_and_verdict() -> None:

@@ -1,16 +1,13 @@
-"""scripts/modes.py as a subprocess: the --json contract, the table, the plot and bad input."""
+"""scripts/modes.py run in-process: the --json contract, the table, the plot and bad input."""
 
 import json
 import math
-import os
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / 'scripts' / 'modes.py'
+from tests.cli_runner import run_script
+
 JSON_KEYS = {
     'height_m',
     'base_frequencies_hz',
@@ -24,19 +21,7 @@ LITERATURE_BETA_L = (1.875104, 4.694091, 7.854757, 10.995541)
 
 
 def run_modes(*args: str) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join(
-        [str(ROOT / 'ros2_ws' / 'src' / 'flexlink_sim'), env.get('PYTHONPATH', '')]
-    )
-    env['MPLBACKEND'] = 'Agg'
-    return subprocess.run(
-        [sys.executable, str(SCRIPT), *args],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=120,
-        check=False,
-    )
+    return run_script('modes.py', *args)
 
 
 def test_json_contract_and_closed_form():

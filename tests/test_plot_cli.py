@@ -1,9 +1,7 @@
 """scripts/plot.py on small bags: a PNG for several runs, one-line errors for bad input."""
 
-import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +9,8 @@ import pytest
 from flexlink_tools import bag_types
 from flexlink_tools.bag_writer import BagWriter, qos_dict
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.cli_runner import run_script
+
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 START_S = 5.0  # the runs' stamps start here, as on a sim clock [s]
 DELAY_S = 0.4  # "shaper" delay of the shaped command [s]
@@ -77,9 +76,7 @@ def bags(tmp_path_factory) -> dict[str, Path]:
 
 
 def run_plot(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(ROOT / 'scripts' / 'plot.py'), *args],
-                          capture_output=True, text=True, timeout=60, check=False,
-                          env=dict(os.environ))
+    return run_script('plot.py', *args)
 
 
 def test_plot_overlays_runs_into_a_png(bags, tmp_path) -> None:

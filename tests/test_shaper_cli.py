@@ -1,26 +1,17 @@
-"""scripts/shaper.py as a subprocess: the --json contract, the table, the plot and bad input."""
+"""scripts/shaper.py run in-process: the --json contract, the table, the plot and bad input."""
 
 import itertools
 import json
 import math
-import os
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / 'scripts' / 'shaper.py'
+from tests.cli_runner import run_script
 
 
 def run_shaper(*args: str) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join(
-        [str(ROOT / 'ros2_ws' / 'src' / 'flexlink_shaper'), env.get('PYTHONPATH', '')])
-    env['MPLBACKEND'] = 'Agg'
-    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True,
-                          text=True, env=env, timeout=120, check=False)
+    return run_script('shaper.py', *args)
 
 
 def test_json_contract_matches_the_damped_zv_closed_form():

@@ -1,29 +1,19 @@
-"""scripts/simulate.py as a subprocess: the --json contract, the summary, the plot, bad input."""
+"""scripts/simulate.py run in-process: the --json contract, the summary, the plot, bad input."""
 
 import json
-import os
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / 'scripts' / 'simulate.py'
+from tests.cli_runner import run_script
+
 REQUIRED_KEYS = {'residual_p2p_m', 'final_static_tip_m', 'shaper_duration_s', 'freq_ratio_min',
                  'freq_ratio_max', 'peak_tip_deflection_m', 'settling_time_s'}
 FIG7_SHAPER = ('--frequency-hz', '1.4606', '9.1533')
 
 
 def run_simulate(*args: str) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ)
-    src = ROOT / 'ros2_ws' / 'src'
-    env['PYTHONPATH'] = os.pathsep.join(
-        [str(src / p) for p in ('flexlink_shaper', 'flexlink_sim', 'flexlink_tools')]
-        + [env.get('PYTHONPATH', '')])
-    env['MPLBACKEND'] = 'Agg'
-    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True,
-                          env=env, timeout=120, check=False)
+    return run_script('simulate.py', *args)
 
 
 def json_of(*args: str) -> dict:
