@@ -1,9 +1,7 @@
-"""scripts/analyze.py and scripts/tune.py as subprocesses, on bags written from simulated runs."""
+"""scripts/analyze.py and scripts/tune.py run in-process, on bags written from simulated runs."""
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,24 +17,14 @@ from flexlink_tools.simulation import SimulationRun, run_pipeline
 from flexlink_tools.synthetic_decay import CORRUPTIONS, TrueMode, Truth, write_run_bag
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPTS = ROOT / 'scripts'
+from tests.cli_runner import run_script
+
 LINK = 'flexlink_msgs/msg/LinkState'
 STATUS = 'flexlink_msgs/msg/ShaperStatus'
 ACCEL = 'geometry_msgs/msg/AccelStamped'
 START_NS = 2_000_000_000  # the run's stamps start here, as on a sim clock
 FIG7 = Profile(ProfileKind.RAMP_HOLD, 10.576, ramp_s=1.0)
 TIMEOUT_S = 30.0
-
-
-def run_script(name: str, *args: str) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ)
-    src = ROOT / 'ros2_ws' / 'src'
-    env['PYTHONPATH'] = os.pathsep.join(
-        [str(src / p) for p in ('flexlink_shaper', 'flexlink_sim', 'flexlink_tools')]
-        + [env.get('PYTHONPATH', '')])
-    return subprocess.run([sys.executable, str(SCRIPTS / name), *args], capture_output=True,
-                          text=True, env=env, timeout=120, check=False)
 
 
 # --------------------------------------------------------------------------- bags

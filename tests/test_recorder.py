@@ -16,6 +16,8 @@ from flexlink_tools.bag_reader import accel_arrays, link_state_arrays, read_bag
 from flexlink_tools.bag_recover import stream_counts
 from flexlink_tools.errors import BagError
 
+from tests.cli_runner import run_script
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / 'scripts'
 TIMEOUT_S = 30.0
@@ -134,11 +136,6 @@ class RecordCli:
             raise
 
 
-def run_cli(script: str, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(SCRIPTS / script), *args], capture_output=True,
-                          text=True, timeout=TIMEOUT_S, check=False, env=dict(os.environ))
-
-
 def test_recorded_bag_reads_back_without_ros(tmp_path, ros_node) -> None:
     bag = tmp_path / 'run'
     cli = RecordCli(tmp_path, '-o', str(bag), '--namespace', NS,
@@ -184,7 +181,7 @@ def test_sigkilled_recording_is_recovered(tmp_path, start_executable, ros_node) 
     sent = pubs.sent
     assert not (bag / 'metadata.yaml').exists()
 
-    done = run_cli('record.py', '--recover', str(bag))
+    done = run_script('record.py', '--recover', str(bag))
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith('recovered ')
     recovered = read_bag(tmp_path / 'killed-recovered')
@@ -226,7 +223,7 @@ def test_cli_bad_input_is_one_line(tmp_path) -> None:
         ('bag_recover.py', (str(taken),), 'no .mcap file'),
     ]
     for script, args, text in cases:
-        done = run_cli(script, *args)
+        done = run_script(script, *args)
         assert done.returncode != 0, (script, args)
         assert 'Traceback' not in done.stderr
         lines = done.stderr.strip().splitlines()
@@ -393,20 +390,20 @@ def test_analyze_and_bag_recover_agree_on_a_corrupt_metadata_yaml(tmp_path) -> N
     writer.close()
     (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: 9}\n')
 
-    analyzed = run_cli('analyze.py', str(bag))
+    analyzed = run_script('analyze.py', str(bag))
     assert analyzed.returncode != 0 and 'Traceback' not in analyzed.stderr
     line = analyzed.stderr.strip()
     assert '\n' not in line and 'corrupt metadata.yaml' in line, line
     assert f'run scripts/flexlink bag-recover {bag}' in line
     problem = line.split(f'{bag}: ', 1)[1].split('; run ')[0]
 
-    repaired = run_cli('bag_recover.py', str(bag), '--in-place')
+    repaired = run_script('bag_recover.py', str(bag), '--in-place')
     assert repaired.returncode == 0, repaired.stderr
     assert f'(was: {problem})' in repaired.stdout
     values = accel_arrays(read_bag(bag)[f'{NS}/cmd_accel'])['accel_mps2'][:, 0]
     assert values.tolist() == [float(k) for k in range(50)]  # nothing lost
-    again = run_cli('bag_recover.py', str(bag))
+    again = run_script('bag_recover.py', str(bag))
     assert again.returncode != 0 and 'nothing to do' in again.stderr
-    analyzed = run_cli('analyze.py', str(bag))  # now a bag error of content, not of files
+    analyzed = run_script('analyze.py', str(bag))  # now a bag error of content, not of files
     assert 'needs a raw command with messages (cmd_accel_raw' in analyzed.stderr, \
         analyzed.stderr

@@ -6,9 +6,6 @@ schedule back. The ``modes --schedule-yaml`` file must be what shaper_node loads
 """
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -27,19 +24,10 @@ from flexlink_tools.generator_config import GeneratorConfig
 from flexlink_tools.ros_pipeline import RunSpec, run_closed_loop
 from flexlink_tools.simulation import longest_delay_s, model_schedule, run_pipeline
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.cli_runner import run_script
+
 AGREEMENT = 0.02  # ROS pipeline vs pure-core simulate on the same scenario [-]
 MARGIN_S = 0.5  # recorded beyond the residual window [s]
-
-
-def run_script(name: str, *args: str) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ)
-    src = ROOT / 'ros2_ws' / 'src'
-    env['PYTHONPATH'] = os.pathsep.join(
-        [str(src / p) for p in ('flexlink_shaper', 'flexlink_sim', 'flexlink_tools')]
-        + [env.get('PYTHONPATH', '')])
-    return subprocess.run([sys.executable, str(ROOT / 'scripts' / name), *args],
-                          capture_output=True, text=True, env=env, timeout=300, check=False)
 
 
 def params_of(path: Path) -> dict:

@@ -1,0 +1,66 @@
+"""The CLIs' real entry points: ``scripts/flexlink COMMAND`` starts the script as a process.
+
+The CLIs' behaviour is tested in-process (tests/cli_runner.py calls their ``main``); this
+covers what those tests skip: the dispatch of ``scripts/flexlink`` (its shebang, setup check
+and exec) and each script's ``sys.exit(main())``, once per script with ``--help`` (status 0,
+the usage on stdout) and once with an unknown option (status 2, one ``prog: error:`` line on
+stderr).
+"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TIMEOUT_S = 120.0  # a loaded 2-core machine: setup check, then the script's imports [s]
+#: scripts/flexlink command -> the prog its errors start with.
+COMMANDS = {
+    'analyze': 'flexlink analyze',
+    'bag-recover': 'flexlink bag-recover',
+    'bench-identification': 'flexlink bench-identification',
+    'modes': 'flexlink modes',
+    'plot': 'flexlink plot',
+    'record': 'flexlink record',
+    'shape-trajectory': 'flexlink shape-trajectory',
+    'shaper': 'flexlink shaper',
+    'simulate': 'flexlink simulate',
+    'sweep': 'flexlink sweep',
+    'tune': 'flexlink tune',
+}
+#: Scripts the tests run in-process that scripts/flexlink has no command for.
+WITHOUT_COMMAND = ('bench_shaper_batch.py',)
+
+
+def flexlink(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(ROOT / 'scripts' / 'flexlink'), *args], capture_output=True,
+                          text=True, timeout=TIMEOUT_S, check=False)
+
+
+@pytest.mark.parametrize('command', sorted(COMMANDS))
+def test_help_and_a_bad_option_through_flexlink(command: str) -> None:
+    prog = COMMANDS[command]
+    helped = flexlink(command, '--help')
+    assert helped.returncode == 0, helped.stderr
+    assert helped.stdout.startswith(f'usage: {prog} '), helped.stdout
+    assert helped.stderr == ''
+    refused = flexlink(command, '--no-such-option')
+    assert refused.returncode == 2
+    assert refused.stdout == ''
+    assert refused.stderr.startswith(f'{prog}: error: ') and refused.stderr.count('\n') == 1, \
+        refused.stderr
+
+
+@pytest.mark.parametrize('script', WITHOUT_COMMAND)
+def test_help_and_a_bad_option_of_a_script_without_command(script: str) -> None:
+    path = ROOT / 'scripts' / script
+    helped = subprocess.run([sys.executable, str(path), '--help'], capture_output=True,
+                            text=True, timeout=TIMEOUT_S, check=False)
+    assert helped.returncode == 0, helped.stderr
+    assert helped.stdout.startswith(f'usage: {script} '), helped.stdout
+    refused = subprocess.run([sys.executable, str(path), '--no-such-option'],
+                             capture_output=True, text=True, timeout=TIMEOUT_S, check=False)
+    assert refused.returncode == 2 and refused.stdout == ''
+    assert refused.stderr.endswith(f'{script}: error: unrecognized arguments: '
+                                   '--no-such-option\n'), refused.stderr
