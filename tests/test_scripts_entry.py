@@ -4,7 +4,7 @@ The CLIs' behaviour is tested in-process (tests/cli_runner.py calls their ``main
 covers what those tests skip: the dispatch of ``scripts/flexlink`` (its shebang, setup check
 and exec) and each script's ``sys.exit(main())``, once per script with ``--help`` (status 0,
 the usage on stdout) and once with an unknown option (status 2, one ``prog: error:`` line on
-stderr).
+stderr). And that an in-process run gives what the process gives: status, stdout, stderr.
 """
 
 import subprocess
@@ -12,6 +12,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from tests.cli_runner import run_script
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT_S = 120.0  # a loaded 2-core machine: setup check, then the script's imports [s]
@@ -64,3 +66,18 @@ def test_help_and_a_bad_option_of_a_script_without_command(script: str) -> None:
     assert refused.returncode == 2 and refused.stdout == ''
     assert refused.stderr.endswith(f'{script}: error: unrecognized arguments: '
                                    '--no-such-option\n'), refused.stderr
+
+
+@pytest.mark.parametrize('args', [
+    ('--type', 'zv', '--frequency-hz', '2.0', '--json'),  # a result on stdout, status 0
+    ('--frequency-hz', '0'),  # a usage error: status 2
+    ('--plot', 'MISSING/x.png'),  # a one-line SystemExit message: status 1
+], ids=['result', 'usage-error', 'exit-message'])
+def test_an_in_process_run_gives_what_the_process_gives(args: tuple[str, ...],
+                                                          tmp_path: Path) -> None:
+    argv = [a.replace('MISSING', str(tmp_path / 'missing')) for a in args]
+    done = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'shaper.py'), *argv],
+                          capture_output=True, text=True, timeout=TIMEOUT_S, check=False)
+    here = run_script('shaper.py', *argv)
+    assert (here.returncode, here.stdout, here.stderr) == \
+        (done.returncode, done.stdout, done.stderr)
