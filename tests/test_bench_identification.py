@@ -12,8 +12,8 @@ VERDICTS = {'met', 'bound above goal', 'at the bound', 'missed'}
 
 def _bench(*args: str) -> subprocess.CompletedProcess[str]:
     # one BLAS thread (a multi-threaded one spins on the pencil's SVD on a loaded machine):
-    # OpenBLAS reads OPENBLAS_NUM_THREADS once, when it loads, so it is the test process's,
-    # which scripts/flexlink sets to 1
+    # OpenBLAS reads OPENBLAS_NUM_THREADS when it loads, so it is the test process's, which
+    # scripts/flexlink test sets to 1 in both lanes
     return run_script('bench_identification.py', *args)
 
 

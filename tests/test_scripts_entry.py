@@ -3,8 +3,11 @@
 The CLIs' behaviour is tested in-process (tests/cli_runner.py calls their ``main``); this
 covers what those tests skip: the dispatch of ``scripts/flexlink`` (its shebang, setup check
 and exec) and each script's ``sys.exit(main())``, once per script with ``--help`` (status 0,
-the usage on stdout) and once with an unknown option (status 2, one ``prog: error:`` line on
-stderr). And that an in-process run gives what the process gives: status, stdout, stderr.
+the usage on stdout), and one unknown option (status 2, one line on stderr). That an
+in-process run gives what the process gives (status, stdout, stderr) is checked on one script
+for each way a run ends: a result, a usage error, a ``SystemExit`` message.
+
+Each process costs the imports of its script (1-3 s of CPU), hence one run per script.
 """
 
 import subprocess
@@ -17,7 +20,7 @@ from tests.cli_runner import run_script
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT_S = 120.0  # a loaded 2-core machine: setup check, then the script's imports [s]
-#: scripts/flexlink command -> the prog its errors start with.
+#: scripts/flexlink command -> the prog its usage starts with.
 COMMANDS = {
     'analyze': 'flexlink analyze',
     'bag-recover': 'flexlink bag-recover',
@@ -41,31 +44,25 @@ def flexlink(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 @pytest.mark.parametrize('command', sorted(COMMANDS))
-def test_help_and_a_bad_option_through_flexlink(command: str) -> None:
-    prog = COMMANDS[command]
+def test_help_through_flexlink(command: str) -> None:
     helped = flexlink(command, '--help')
     assert helped.returncode == 0, helped.stderr
-    assert helped.stdout.startswith(f'usage: {prog} '), helped.stdout
+    assert helped.stdout.startswith(f'usage: {COMMANDS[command]} '), helped.stdout
     assert helped.stderr == ''
-    refused = flexlink(command, '--no-such-option')
-    assert refused.returncode == 2
-    assert refused.stdout == ''
-    assert refused.stderr.startswith(f'{prog}: error: ') and refused.stderr.count('\n') == 1, \
-        refused.stderr
+
+
+def test_a_bad_option_through_flexlink_is_status_2_and_one_line() -> None:
+    refused = flexlink('shaper', '--no-such-option')
+    assert refused.returncode == 2 and refused.stdout == ''
+    assert refused.stderr == 'flexlink shaper: error: unrecognized arguments: --no-such-option\n'
 
 
 @pytest.mark.parametrize('script', WITHOUT_COMMAND)
-def test_help_and_a_bad_option_of_a_script_without_command(script: str) -> None:
-    path = ROOT / 'scripts' / script
-    helped = subprocess.run([sys.executable, str(path), '--help'], capture_output=True,
-                            text=True, timeout=TIMEOUT_S, check=False)
+def test_help_of_a_script_without_command(script: str) -> None:
+    helped = subprocess.run([sys.executable, str(ROOT / 'scripts' / script), '--help'],
+                            capture_output=True, text=True, timeout=TIMEOUT_S, check=False)
     assert helped.returncode == 0, helped.stderr
     assert helped.stdout.startswith(f'usage: {script} '), helped.stdout
-    refused = subprocess.run([sys.executable, str(path), '--no-such-option'],
-                             capture_output=True, text=True, timeout=TIMEOUT_S, check=False)
-    assert refused.returncode == 2 and refused.stdout == ''
-    assert refused.stderr.endswith(f'{script}: error: unrecognized arguments: '
-                                   '--no-such-option\n'), refused.stderr
 
 
 @pytest.mark.parametrize('args', [
