@@ -9,7 +9,6 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import oaconvolve
 
 from flexlink_shaper.errors import SampleError
 from flexlink_shaper.raw_command import (
@@ -176,6 +175,9 @@ def _fir_batch(
     level_is_zero = not np.any(start)
     # zero before the first sample, so the convolution's zero padding is the level
     increments = values if level_is_zero else values - start
+    # deferred: scipy.signal costs ~1 s of start-up, and only whole-trajectory runs need it
+    from scipy.signal import oaconvolve
+
     kernel = fractional_delay_kernel(shaper, period_s)
     n = values.shape[0]
     y = oaconvolve(increments, kernel[:, None], axes=0)[:n]

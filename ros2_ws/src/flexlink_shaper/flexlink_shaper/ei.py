@@ -55,7 +55,6 @@ from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import fsolve
 
 from flexlink_shaper.errors import ShaperConfigError
 from flexlink_shaper.sensitivity import vibration_phasor
@@ -197,6 +196,9 @@ def _is_valid(x: FloatArray, n_humps: int) -> bool:
 
 def _solve(x0: FloatArray, n_humps: int, zeta: float, v_tol: float) -> FloatArray | None:
     """Run the root finder from `x0`; return the root, or None if it is not a valid shaper."""
+    # deferred: scipy.optimize costs ~0.7 s of start-up, and only an EI design needs it
+    from scipy.optimize import fsolve
+
     x, _info, ier, _mesg = fsolve(_equations, x0, args=(n_humps, zeta, v_tol),
                                   full_output=True, xtol=1e-13)
     root = np.asarray(x, dtype=np.float64)

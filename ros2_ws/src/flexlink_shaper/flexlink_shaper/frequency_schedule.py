@@ -9,7 +9,9 @@ Rhim 2015, sec. 3, eqs. 29-31, Fig. 4). A `FrequencySchedule` is that relation a
 Between the table's points each mode's frequency is interpolated with a monotone cubic
 (``scipy.interpolate.PchipInterpolator``: smooth, no overshoot, monotone data stay monotone).
 For speed (the shaper evaluates it per sample at up to 1 kHz) the interpolant is tabulated on
-`DENSE_POINTS` points and read with ``np.interp``. Outside the table the frequencies are held
+`DENSE_POINTS` points and read with ``np.interp``; the table is made on the first reading (a
+schedule built only to validate the parameters, as shaper_node's with ``schedule`` false, never
+needs it, nor scipy.interpolate). Outside the table the frequencies are held
 at the end values (clamped); `contains` tells callers when to warn.
 
 The excitation transform
@@ -43,16 +45,17 @@ import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Generic, TypeVar, overload
 
 import numpy as np
 import numpy.typing as npt
-from scipy.interpolate import PchipInterpolator
 
 from flexlink_shaper.errors import ShaperConfigError
 from flexlink_shaper.shapers import FREQUENCY_BOUNDS_HZ
 from flexlink_shaper.validation import Bounds, checked_sequence
 
 FloatArray = npt.NDArray[np.float64]
+_T = TypeVar('_T')
 
 #: Parameter names of the table (shaper_node's); messages start with them.
 ACCELERATIONS_NAME = 'schedule_accelerations_mps2'
@@ -74,6 +77,29 @@ EXCITATION_EXPONENT = 1.5
 def _frozen(array: FloatArray) -> FloatArray:
     array.setflags(write=False)
     return array
+
+
+class _Tabulated(Generic[_T]):
+    """An attribute of a `FrequencySchedule` made, with its other dense tables, when first read.
+
+    A non-data descriptor: reading it runs the schedule's ``_tabulate``, which stores every
+    table in the instance's ``__dict__``; from then on the instance's own attribute is read, as
+    fast as a plain one.
+    """
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self._name = name
+
+    @overload
+    def __get__(self, instance: None, owner: type) -> '_Tabulated[_T]': ...
+    @overload
+    def __get__(self, instance: 'FrequencySchedule', owner: type) -> _T: ...
+    def __get__(self, instance: 'FrequencySchedule | None', owner: type) -> '_T | _Tabulated[_T]':
+        if instance is None:
+            return self
+        instance._tabulate()
+        value: _T = instance.__dict__[self._name]
+        return value
 
 
 class _ScalarTable:
@@ -128,19 +154,22 @@ class FrequencySchedule:
 
     accelerations_mps2: FloatArray
     frequencies_hz: FloatArray
-    # the dense table (accelerations, frequencies, excitations) and e's end slopes [1/(m/s²)]
-    _dense_a: FloatArray = field(init=False, repr=False)
-    _dense_f: FloatArray = field(init=False, repr=False)
-    _dense_u: FloatArray = field(init=False, repr=False)
-    _dense_lag: FloatArray = field(init=False, repr=False)
-    _slopes: tuple[float, float] = field(init=False, repr=False)
-    # the same tables read at scalars (`_ScalarTable`), the range and the frequency at rest
-    _read: dict[str, _ScalarTable] = field(init=False, repr=False)
+    # the dense table (accelerations, frequencies, excitations) and e's end slopes [1/(m/s²)],
+    # made on the first reading of any of them (`_tabulate`)
+    # (class attributes, not annotated: descriptors, not dataclass fields)
+    _dense_a = _Tabulated[FloatArray]()
+    _dense_f = _Tabulated[FloatArray]()
+    _dense_u = _Tabulated[FloatArray]()
+    _dense_lag = _Tabulated[FloatArray]()
+    _slopes = _Tabulated[tuple[float, float]]()
+    # the same tables read at scalars (`_ScalarTable`) and the frequency at rest
+    _read = _Tabulated[dict[str, _ScalarTable]]()
+    _ref_hz = _Tabulated[float]()
+    # the table's range [m/s²]
     _range: tuple[float, float] = field(init=False, repr=False)
-    _ref_hz: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        """Validate, freeze and tabulate."""
+        """Validate and freeze (the dense tables are made on their first reading)."""
         accels = np.array(checked_sequence(ACCELERATIONS_NAME, np.ravel(self.accelerations_mps2),
                                            ACCELERATION_BOUNDS_MPS2))
         freqs = np.array(self.frequencies_hz, dtype=np.float64)
@@ -164,6 +193,17 @@ class FrequencySchedule:
             raise ShaperConfigError(msg)
         object.__setattr__(self, 'accelerations_mps2', _frozen(accels))
         object.__setattr__(self, 'frequencies_hz', _frozen(freqs))
+        object.__setattr__(self, '_range', (float(accels[0]), float(accels[-1])))
+
+    def _tabulate(self) -> None:
+        """Tabulate the interpolant and what is read from it (once, on the first reading)."""
+        if '_read' in self.__dict__:
+            return
+        # deferred: scipy.interpolate costs ~0.8 s of start-up, and only a schedule in use
+        # needs it (a table is validated without it)
+        from scipy.interpolate import PchipInterpolator
+
+        accels, freqs = self.accelerations_mps2, self.frequencies_hz
         # each table interval gets the same number of dense steps, so the knots are dense points
         per = math.ceil((DENSE_POINTS - 1) / (accels.size - 1))
         fractions = np.arange(per) / per
@@ -185,11 +225,11 @@ class FrequencySchedule:
                                                    / (dense_a[1] - dense_a[0])),
                                              float((dense_u[-1] - dense_u[-2])
                                                    / (dense_a[-1] - dense_a[-2]))))
+        object.__setattr__(self, '_ref_hz', ref_hz)
+        # last: its presence says the tables are made
         object.__setattr__(self, '_read', {
             'f1': _ScalarTable(dense_a, dense_f[:, 0]), 'u': _ScalarTable(dense_a, dense_u),
             'a': _ScalarTable(dense_u, dense_a), 'lag': _ScalarTable(dense_a, dense_lag)})
-        object.__setattr__(self, '_range', (float(accels[0]), float(accels[-1])))
-        object.__setattr__(self, '_ref_hz', ref_hz)
 
     @classmethod
     def from_flat(

@@ -23,7 +23,6 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import brentq
 
 FloatArray = npt.NDArray[np.float64]
 ComplexArray = npt.NDArray[np.complex128]
@@ -165,6 +164,9 @@ def insensitivity_range(
     ValueError
         If `amplitudes` and `times_s` differ in shape or are empty.
     """
+    # deferred: scipy.optimize costs ~0.7 s of start-up, and residuals alone do not need it
+    from scipy.optimize import brentq
+
     limit = tolerance * (1.0 + TOUCH_RTOL)
 
     def excess(freq_hz: float) -> float:
