@@ -16,6 +16,7 @@ import argparse
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import yaml
@@ -24,6 +25,7 @@ from cli_common import (  # noqa: F401 (OneLineArgumentParser: re-exported)
     OptionTarget,
     options_named,
 )
+from flexlink_common.param_table import field_defaults
 from flexlink_shaper.config import (
     BOUNDS,
     CUSTOM,
@@ -35,7 +37,9 @@ from flexlink_shaper.config import (
 from flexlink_shaper.errors import ShaperConfigError
 from flexlink_shaper.shapers import Shaper, design_multimode
 
-_DEFAULTS = ShaperConfig()
+# the dataclass's defaults: a ShaperConfig() would design the default EI2 shaper (and import
+# scipy.optimize for it) for every --help
+_DEFAULTS = SimpleNamespace(**field_defaults(ShaperConfig))
 #: core parameter name -> option, to point an error message at what the user typed
 _OPTION_OF = {
     'shaper_type': '--type',

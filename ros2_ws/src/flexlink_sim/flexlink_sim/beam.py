@@ -23,7 +23,6 @@ from dataclasses import dataclass
 import numpy as np
 from flexlink_common.validation import Bounds, checked, finite_float
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import eigh, solve
 
 from flexlink_sim.beam_spec import BeamSpec, height_from_kappa_m
 from flexlink_sim.errors import InvalidInputError, UnstableLinkError
@@ -186,6 +185,9 @@ class BeamModel:
     """
 
     def __init__(self, spec: BeamSpec) -> None:
+        # deferred: scipy.linalg costs ~0.5 s of start-up; a CLI's --help builds no model
+        from scipy.linalg import eigh
+
         self._spec = spec
         self._num_modes = int(spec.num_modes)
         self._matrices = assemble_modal_matrices(spec)
@@ -323,6 +325,8 @@ class BeamModel:
         UnstableLinkError
             If it is at or beyond `critical_accel_mps2`.
         """
+        from scipy.linalg import eigh  # deferred, as in __init__
+
         accel = self._require_stable(accel_mps2)
         omega_sq = np.asarray(
             eigh(self.stiffness_npm(accel), self._matrices.mass_kg, eigvals_only=True),
@@ -372,6 +376,8 @@ class BeamModel:
         UnstableLinkError
             If it is at or beyond `critical_accel_mps2` (no equilibrium exists).
         """
+        from scipy.linalg import solve  # deferred, as in __init__
+
         accel = self._require_stable(accel_mps2)
         return np.asarray(
             solve(self.stiffness_npm(accel), self._matrices.gravity_load_n, assume_a='pos'),

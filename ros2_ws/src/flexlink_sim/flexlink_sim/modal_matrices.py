@@ -53,7 +53,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import eigh
 
 from flexlink_sim.beam_spec import BeamSpec
 from flexlink_sim.modes import cantilever_mode_shapes
@@ -188,6 +187,9 @@ def assemble_modal_matrices(spec: BeamSpec) -> ModalMatrices:
     mass_kg = 0.5 * (mass_kg + mass_kg.T)
     elastic_npm = 0.5 * (elastic_npm + elastic_npm.T)
     geometric_kgpm = 0.5 * (geometric_kgpm + geometric_kgpm.T)
+    # deferred: scipy.linalg costs ~0.5 s of start-up; a CLI's --help builds no model
+    from scipy.linalg import eigh
+
     omega_sq, modes = eigh(elastic_npm, mass_kg)
     base_omega_rad_s = np.sqrt(omega_sq)
     modal_damping = np.diag(2.0 * spec.damping_ratios * base_omega_rad_s)

@@ -28,7 +28,6 @@ import math
 import numpy as np
 from flexlink_common.validation import Bounds, checked, checked_int
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 from flexlink_sim.errors import BeamConfigError
 
@@ -74,6 +73,9 @@ def cantilever_beta_l(num_modes: int) -> NDArray[np.float64]:
     BeamConfigError
         If `num_modes` is not an integer >= 1.
     """
+    # deferred: scipy.optimize costs ~0.7 s of start-up; a CLI's --help finds no roots
+    from scipy.optimize import brentq
+
     count = checked_int('num_modes', num_modes, _MODE_COUNT, BeamConfigError)
     roots = np.empty(count)
     for index in range(count):

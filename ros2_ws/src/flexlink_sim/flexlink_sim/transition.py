@@ -24,7 +24,6 @@ from collections import OrderedDict
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import expm, solve
 
 from flexlink_sim.modal_matrices import ModalMatrices
 
@@ -61,6 +60,9 @@ class Discretiser:
     """
 
     def __init__(self, matrices: ModalMatrices, cache_size: int = DEFAULT_CACHE_SIZE) -> None:
+        # deferred: scipy.linalg costs ~0.5 s of start-up; a CLI's --help builds no model
+        from scipy.linalg import solve
+
         num_modes = matrices.mass_kg.shape[0]
         size = 2 * num_modes
         self._state_size = size
@@ -94,6 +96,8 @@ class Discretiser:
 
     def _exact(self, accels_mps2: FloatArray, dt_s: float) -> FloatArray:
         """Return exp(G(a) dt) [mixed units], shape (n, 2N+1, 2N+1), for each a [m/s²]."""
+        from scipy.linalg import expm  # deferred, as in __init__
+
         generators = self._generator + accels_mps2[:, None, None] * self._generator_per_accel
         return np.asarray(expm(generators * dt_s), dtype=float)
 

@@ -53,8 +53,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.linalg import lstsq, svd
-from scipy.optimize import least_squares
 
 from flexlink_tools.errors import AnalysisError
 from flexlink_tools.metrics import checked_series
@@ -236,6 +234,8 @@ def matrix_pencil_poles(samples: npt.ArrayLike, n_poles: int) -> ComplexArray:
     pencil = y.size // 3
     rows = y.size - pencil
     hankel = y[np.arange(rows)[:, None] + np.arange(pencil + 1)[None, :]]
+    from scipy.linalg import svd  # deferred, as in _seed_modes
+
     _, _, vt = svd(hankel, full_matrices=False)
     basis = vt[:n_poles]
     poles: ComplexArray = np.linalg.eigvals(basis[:, 1:] @ np.linalg.pinv(basis[:, :-1]))
@@ -385,6 +385,9 @@ def _uniform(time_s: FloatArray, values: FloatArray) -> tuple[FloatArray, float]
 
 def _seed_modes(tau_s: FloatArray, y: FloatArray, n_modes: int) -> list[tuple[float, float]]:
     """Return (frequency [Hz], ζ [-]) seeds of the strongest modes from the matrix pencil."""
+    # deferred: scipy.linalg costs ~0.5 s of start-up; a CLI's --help fits nothing
+    from scipy.linalg import lstsq
+
     uniform, period_s = _uniform(tau_s, y)
     block = max(1, uniform.size // PENCIL_MAX_SAMPLES)
     n_blocks = uniform.size // block
@@ -435,6 +438,8 @@ class _Fit:
 
 def _linear_start(tau_s: FloatArray, y: FloatArray, shapes: FloatArray) -> FloatArray:
     """Return full parameters for the modes' (f, ζ, β) with c, a, b by linear least squares."""
+    from scipy.linalg import lstsq  # deferred, as in _seed_modes
+
     columns = [np.ones_like(tau_s)]
     for f_hz, zeta, beta in shapes:
         centre_s = information_centre_s(f_hz, zeta, float(tau_s[-1]))
@@ -453,6 +458,9 @@ def _linear_start(tau_s: FloatArray, y: FloatArray, shapes: FloatArray) -> Float
 def _fit(tau_s: FloatArray, y: FloatArray, start: FloatArray, chirp: Sequence[bool],
          tol: float = _LSQ_TOL) -> _Fit:
     """Return the least-squares fit from `start`, β free only for the modes flagged `chirp`."""
+    # deferred: scipy.optimize costs ~0.7 s of start-up; a CLI's --help fits nothing
+    from scipy.optimize import least_squares
+
     centres_s = _centres(start, float(tau_s[-1]))
     free = np.ones(start.size, dtype=bool)
     for i, drifting in enumerate(chirp):

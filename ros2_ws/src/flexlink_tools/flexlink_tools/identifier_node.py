@@ -43,6 +43,13 @@ class IdentifierNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         """Build the node; ``kwargs`` are rclpy Node's (``namespace``, ``context``, ...)."""
         super().__init__('identifier_node', **kwargs)
+        # What the first window's fit imports (flexlink_tools.identification defers it, for
+        # the CLIs): ~1 s of import in a subscription callback would back up the queues of a
+        # fast stream (link_state at 10x real time fills queue_depth in 0.2 s); at start it
+        # costs nothing that matters.
+        import scipy.linalg
+        import scipy.optimize  # noqa: F401
+
         config = config_from(IdentifierConfig, declare_table(self, PARAMS))  # invalid: no start
         self.executor_name = config.executor  # run_node spins the node with it
         self._windows = MoveWindows(config.window)

@@ -54,7 +54,6 @@ from flexlink_shaper.shapers import (
     design_shaper,
     insensitivity_band_hz,
 )
-from scipy.optimize import minimize_scalar
 
 from flexlink_tools.errors import AnalysisError
 from flexlink_tools.identification import IdentifiedMode
@@ -384,6 +383,9 @@ def _design_frequency_hz(
         low = max(low, high / _SEARCH_SPAN)
     if high <= low:
         return low
+    # deferred: scipy.optimize costs ~0.7 s of start-up; a CLI's --help tunes nothing
+    from scipy.optimize import minimize_scalar
+
     trial = np.geomspace(low, high, _SEARCH_POINTS)
     best = int(np.argmin([worst(float(f)) for f in trial]))
     bracket = (float(trial[max(best - 1, 0)]), float(trial[min(best + 1, trial.size - 1)]))
