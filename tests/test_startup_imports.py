@@ -99,18 +99,14 @@ def test_cli_argument_error_imports_no_heavy_library(cli: str) -> None:
     assert heavy_in(modules) == []
 
 
-def test_fixed_shaper_node_starts_without_scipy(ros_domain: int) -> None:
-    # ZV is a closed form and the schedule table is only validated (schedule false)
-    assert started('flexlink_shaper.shaper_node', 'ShaperNode', ('shaper_type', 'zv')) == set()
-    assert started('flexlink_shaper.trajectory_shaper_node', 'TrajectoryShaperNode',
-                   ('shaper_type', 'zvd')) == set()
-
-
-def test_shaper_node_imports_what_its_start_needs(ros_domain: int) -> None:
-    # the default EI2 is solved at start (fsolve); a schedule is tabulated at start (PCHIP)
-    assert 'scipy.optimize' in started('flexlink_shaper.shaper_node', 'ShaperNode')
-    assert 'scipy.interpolate' in started('flexlink_shaper.shaper_node', 'ShaperNode',
-                                          ('shaper_type', 'zv'), ('schedule', True))
+def test_shaper_nodes_load_every_design_library_at_start(ros_domain: int) -> None:
+    # even with a closed-form shaper and no schedule: a live change to EI or to a schedule
+    # must not pay the import inside the node's executor, with commands waiting behind it
+    design = {'scipy.optimize', 'scipy.interpolate'}
+    assert design <= started('flexlink_shaper.shaper_node', 'ShaperNode', ('shaper_type', 'zv'))
+    assert design <= started('flexlink_shaper.trajectory_shaper_node', 'TrajectoryShaperNode',
+                             ('shaper_type', 'zvd'))
+    assert design <= started('flexlink_shaper.shaper_node', 'ShaperNode')
 
 
 def test_identifier_node_loads_its_fit_at_start(ros_domain: int) -> None:

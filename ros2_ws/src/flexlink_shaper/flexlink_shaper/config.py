@@ -216,6 +216,20 @@ _SEQUENCES = ('frequencies_hz', 'damping_ratios', 'custom_times_s',
               'schedule_accelerations_mps2', 'schedule_frequencies_hz')
 
 
+def import_design_libraries() -> None:
+    """Import what designing any shaper or frequency schedule needs, ahead of the first design.
+
+    The design modules import scipy.optimize (an EI design, `ei`; `sensitivity`) and
+    scipy.interpolate (a schedule's table, `frequency_schedule`) only when a design needs
+    them, so that the tools, and the nodes' own imports, start without them. A shaper node
+    calls this once at start: otherwise the first live change to an EI shaper or a schedule
+    would pay the import, about 0.5 s of CPU, inside the node's executor while the commands
+    wait behind it.
+    """
+    import scipy.interpolate
+    import scipy.optimize  # noqa: F401
+
+
 def check_field(name: str, value: object) -> object:
     """Return one field's value normalised, checked on its own: type, finiteness, bounds.
 

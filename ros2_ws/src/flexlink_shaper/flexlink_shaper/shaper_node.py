@@ -93,6 +93,7 @@ from flexlink_shaper.config import (
     design_damping_ratios,
     design_frequencies_hz,
     design_text,
+    import_design_libraries,
 )
 from flexlink_shaper.errors import FlexlinkError
 from flexlink_shaper.shaping_stream import ShapingStream
@@ -130,6 +131,7 @@ class ShaperNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         """Build the node; ``kwargs`` are rclpy Node's (``namespace``, ``context``, ...)."""
         super().__init__('shaper_node', **kwargs)
+        import_design_libraries()  # not in the first live change's callback
         self._config = config_from_params(declare_table(self, PARAMS))  # invalid: no start
         self._shaping = self._config  # the configuration whose shaper is in force
         self._kind = self._config.command_type

@@ -39,7 +39,12 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from flexlink_shaper.config import design_damping_ratios, design_frequencies_hz, design_text
+from flexlink_shaper.config import (
+    design_damping_ratios,
+    design_frequencies_hz,
+    design_text,
+    import_design_libraries,
+)
 from flexlink_shaper.errors import FlexlinkError, TrajectoryError
 from flexlink_shaper.trajectory_config import (
     PARAMS,
@@ -64,6 +69,7 @@ class TrajectoryShaperNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         """Build the node; ``kwargs`` are rclpy Node's (``namespace``, ``context``, ...)."""
         super().__init__('trajectory_shaper_node', **kwargs)
+        import_design_libraries()  # not in the first live change's callback
         self._config = config_from_params(declare_table(self, PARAMS))  # invalid: no start
         self._shaper = build_shaper_of(self._config)
         self._core = TrajectoryShaper()
