@@ -147,3 +147,24 @@ def test_setup_is_a_no_op_when_nothing_changed(monkeypatch, tmp_path) -> None:
     (tmp_path / 'src').mkdir()
     (tmp_path / 'src' / 'new.py').write_text('changed = True\n')
     assert not flexlink.build_current()
+
+
+@pytest.mark.parametrize(('args', 'added'), [
+    ([], True),
+    (['tests/test_lint.py', '-x', '-q'], True),
+    (['-p', 'cpuprof'], True),  # another plugin: still parallel
+    (['-n', '0'], False),
+    (['-n0'], False),
+    (['--numprocesses=3'], False),
+    (['--dist', 'loadfile'], False),
+    (['-p', 'no:xdist'], False),
+])
+def test_the_suite_runs_in_workers_unless_the_arguments_say_otherwise(monkeypatch, args,
+                                                                       added) -> None:
+    import os
+
+    flexlink = _load_flexlink(monkeypatch, Path(sys.prefix))
+    extra = flexlink.parallel_args(args)
+    assert bool(extra) == added
+    if added:  # one worker more than the CPUs this process may use
+        assert extra == ['-n', str(len(os.sched_getaffinity(0)) + 1), '--dist', 'worksteal']
