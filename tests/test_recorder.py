@@ -407,3 +407,44 @@ def test_analyze_and_bag_recover_agree_on_a_corrupt_metadata_yaml(tmp_path) -> N
     analyzed = run_script('analyze.py', str(bag))  # now a bag error of content, not of files
     assert 'needs a raw command with messages (cmd_accel_raw' in analyzed.stderr, \
         analyzed.stderr
+
+
+def test_closing_writes_what_the_executor_left_in_the_queue(tmp_path, ros_context) -> None:
+    """Messages delivered but not taken yet when the recorder closes go into the bag.
+
+    rclpy's EventsExecutor can leave the last messages of a stream in a subscription's queue;
+    SIGINT can come before any executor takes them. Here no executor spins the recorder
+    after it subscribed: the bag must still hold every message the middleware delivered.
+    """
+    import rclpy
+    from flexlink_common import ros_qos
+    from flexlink_msgs.msg import LinkState
+    from flexlink_tools.recorder_node import Recorder
+    from rclpy.duration import Duration
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    bag = tmp_path / 'queued'
+    recorder = Recorder(context=ros_context, namespace=NS, parameter_overrides=[
+        Parameter('output_dir', value=str(bag)), Parameter('topics', value='link_state')])
+    peer = rclpy.create_node('queued_peer', namespace=NS, context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        pub = peer.create_publisher(LinkState, 'link_state', ros_qos.STATE_QOS)
+        executor.add_node(recorder)
+        deadline = time.monotonic() + TIMEOUT_S
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)  # its discovery timer subscribes
+        assert pub.get_subscription_count() == 1, 'the recorder did not subscribe'
+        executor.remove_node(recorder)  # from here on nothing takes from its queue
+        n = 50
+        for k in range(n):
+            pub.publish(LinkState(tip_deflection=float(k)))
+        assert pub.wait_for_all_acked(Duration(seconds=TIMEOUT_S))  # all in its queue
+        recorder.close()
+    finally:
+        executor.shutdown()
+        peer.destroy_node()
+        recorder.destroy_node()
+    link = link_state_arrays(read_bag(bag)[f'{NS}/link_state'])
+    assert link['tip_deflection_m'].tolist() == [float(k) for k in range(n)]

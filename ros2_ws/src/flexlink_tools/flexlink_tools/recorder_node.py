@@ -34,10 +34,11 @@ Both keep up with the required 2 x 1 kHz; the default executor drops silently fr
 """
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 from flexlink_common.param_table import config_from
-from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_executor import run_node, take_pending
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import declare_table
 from rclpy.clock import Clock, ClockType, JumpThreshold, ROSClock, TimeJump
@@ -45,6 +46,7 @@ from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.logging import get_logger
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from flexlink_tools import bag_types
@@ -60,13 +62,18 @@ from flexlink_tools.ros_bag import message_class, offered_qos, subscription_qos
 # publisher is gone before the bag is closed (its log calls would fail noisily).
 BAG_LOGGER = 'recorder.bag'
 DISCOVERY_POLL_S = 0.1  # how often the graph is checked for publishers of missing topics [s]
+# How often every subscription's queue is emptied by hand (`ros_executor.take_pending`): rclpy
+# 7.1.6's EventsExecutor can leave the last messages of a stream in the queue, with no event
+# to come for them; they are also taken when the bag closes, before they would be lost [s].
+TAKE_PERIOD_S = 0.05
 
 
 class Recorder(Node):
     """Subscribe to the configured topics as they appear and write every message to the bag."""
 
-    def __init__(self) -> None:
-        super().__init__('recorder')
+    def __init__(self, **kwargs: Any) -> None:
+        """Build the node; ``kwargs`` are rclpy Node's (``namespace``, ``context``, ...)."""
+        super().__init__('recorder', **kwargs)
         # an invalid value raises here: the node does not start
         self._config = config_from(RecorderConfig, declare_table(self, PARAMS))
         self._missing = [self.resolve_topic_name(name) for name in self._config.topic_names]
@@ -87,6 +94,8 @@ class Recorder(Node):
         self._warned = False
         self.create_timer(self._config.flush_period_s / 2.0, self._flush, clock=wall)
         self._discovery = self.create_timer(DISCOVERY_POLL_S, self._discover, clock=wall)
+        self._takes: list[tuple[Subscription, Callable[[bytes], None]]] = []
+        self.create_timer(TAKE_PERIOD_S, self._take_pending, clock=wall)
         node_logger(self).info(f'recording {", ".join(self._missing)} to '
                                f'{self._writer.folder} ({self._config.executor} executor)')
         self._discover()
@@ -139,14 +148,15 @@ class Recorder(Node):
             self._lost.update(topic, info.total_count)
 
         try:
-            self.create_subscription(msg_class, topic, on_raw, qos, raw=True,
-                                     event_callbacks=SubscriptionEventCallbacks(
-                                         message_lost=on_lost))
+            subscription = self.create_subscription(
+                msg_class, topic, on_raw, qos, raw=True,
+                event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
             self._lost.add_topic(topic, reported=True)
         except UnsupportedEventTypeError:
-            self.create_subscription(msg_class, topic, on_raw, qos, raw=True)
+            subscription = self.create_subscription(msg_class, topic, on_raw, qos, raw=True)
             self._lost.add_topic(topic, reported=False)
             node_logger(self).warning(f'{topic}: this rmw does not report lost messages')
+        self._takes.append((subscription, on_raw))
         node_logger(self).info(f'{topic}: {msgtype}, {qos.reliability.name.lower()}')
 
     def _elapsed_s(self) -> float:
@@ -189,6 +199,11 @@ class Recorder(Node):
                                        f'first /clock: logged at {log_time_ns} ns')
         self._pending.clear()
 
+    def _take_pending(self) -> None:
+        """Write what the executor left in the subscriptions' queues (see `TAKE_PERIOD_S`)."""
+        for subscription, on_raw in self._takes:
+            take_pending(subscription, on_raw)
+
     def _flush(self) -> None:
         if self._writer is not None:
             try:
@@ -218,7 +233,11 @@ class Recorder(Node):
         """Close the bag (summary, metadata.yaml) and log what it holds."""
         if self._writer is None:
             return
+        self._take_pending()  # what arrived but was not taken yet (it still can be, after
+        # SIGINT has shut the context down)
         writer = self._writer
+        if writer is None:
+            return  # a write of those failed
         writer.custom_data.update(self._lost.custom_data())
         try:
             if self._pending:
