@@ -108,6 +108,14 @@ def _ramp_stream(n: int, start_ns: int) -> tuple[np.ndarray, np.ndarray]:
     return stamps_ns, samples
 
 
+# After max_interp_gap_s of silence the node starts its provisional tail, by design; a stall
+# of this test's process longer than the default gap (seen with two test workers on one core)
+# put tail samples mid-stream. The gap here is far above any stall: the order checked is the
+# steady stream's, and the tail still follows the last input.
+STEADY_STREAM_ARGS = ('-p', 'max_interp_gap_s:=1.0')
+
+
+@pytest.mark.parametrize('link', [STEADY_STREAM_ARGS], indirect=True)
 def test_output_matches_the_batch_shaper_and_the_tail_completes(link) -> None:
     start_ns = link.now_ns()
     stamps_ns, samples = _ramp_stream(80, start_ns)
