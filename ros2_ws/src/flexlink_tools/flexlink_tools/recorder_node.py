@@ -62,9 +62,12 @@ from flexlink_tools.ros_bag import message_class, offered_qos, subscription_qos
 # publisher is gone before the bag is closed (its log calls would fail noisily).
 BAG_LOGGER = 'recorder.bag'
 DISCOVERY_POLL_S = 0.1  # how often the graph is checked for publishers of missing topics [s]
-# How often every subscription's queue is emptied by hand (`ros_executor.take_pending`): rclpy
-# 7.1.6's EventsExecutor can leave the last messages of a stream in the queue, with no event
-# to come for them; they are also taken when the bag closes, before they would be lost [s].
+# A subscription whose callback has not run for this long has its queue emptied by hand
+# (`ros_executor.take_pending`): rclpy 7.1.6's EventsExecutor can leave the last messages of a
+# stream in the queue, with no event to come for them. A flowing topic is left to the executor,
+# which takes its messages in turn with the /clock updates their log times are read from (a
+# take ahead of it logged link_state up to 1.6 s early on simulated time). Every queue is also
+# emptied when the bag closes, before its messages would be lost [s].
 TAKE_PERIOD_S = 0.05
 
 
@@ -94,8 +97,10 @@ class Recorder(Node):
         self._warned = False
         self.create_timer(self._config.flush_period_s / 2.0, self._flush, clock=wall)
         self._discovery = self.create_timer(DISCOVERY_POLL_S, self._discover, clock=wall)
-        self._takes: list[tuple[Subscription, Callable[[bytes], None]]] = []
-        self.create_timer(TAKE_PERIOD_S, self._take_pending, clock=wall)
+        # per topic: its subscription, the write of a message taken by hand, its channel
+        self._takes: list[tuple[Subscription, Callable[[bytes], None], int]] = []
+        self._last_callback_s: dict[int, float] = {}  # per channel, monotonic [s]
+        self.create_timer(TAKE_PERIOD_S, self._take_stranded, clock=wall)
         node_logger(self).info(f'recording {", ".join(self._missing)} to '
                                f'{self._writer.folder} ({self._config.executor} executor)')
         self._discover()
@@ -142,6 +147,10 @@ class Recorder(Node):
             return
 
         def on_raw(data: bytes) -> None:
+            self._last_callback_s[channel] = time.monotonic()
+            self._on_raw(channel, data)
+
+        def take_stranded(data: bytes) -> None:
             self._on_raw(channel, data)
 
         def on_lost(info: Any) -> None:
@@ -156,7 +165,8 @@ class Recorder(Node):
             subscription = self.create_subscription(msg_class, topic, on_raw, qos, raw=True)
             self._lost.add_topic(topic, reported=False)
             node_logger(self).warning(f'{topic}: this rmw does not report lost messages')
-        self._takes.append((subscription, on_raw))
+        self._last_callback_s[channel] = time.monotonic()
+        self._takes.append((subscription, take_stranded, channel))
         node_logger(self).info(f'{topic}: {msgtype}, {qos.reliability.name.lower()}')
 
     def _elapsed_s(self) -> float:
@@ -199,10 +209,17 @@ class Recorder(Node):
                                        f'first /clock: logged at {log_time_ns} ns')
         self._pending.clear()
 
+    def _take_stranded(self) -> None:
+        """Write what the executor left in the queues of quiet topics (see `TAKE_PERIOD_S`)."""
+        quiet_since_s = time.monotonic() - TAKE_PERIOD_S
+        for subscription, take, channel in self._takes:
+            if self._last_callback_s[channel] <= quiet_since_s:
+                take_pending(subscription, take)
+
     def _take_pending(self) -> None:
-        """Write what the executor left in the subscriptions' queues (see `TAKE_PERIOD_S`)."""
-        for subscription, on_raw in self._takes:
-            take_pending(subscription, on_raw)
+        """Write everything waiting in the subscriptions' queues (the bag is closing)."""
+        for subscription, take, _ in self._takes:
+            take_pending(subscription, take)
 
     def _flush(self) -> None:
         if self._writer is not None:
