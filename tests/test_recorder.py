@@ -73,6 +73,13 @@ class Publishers:
             lambda: self.link.get_subscription_count() > 0
             and self.accel.get_subscription_count() > 0, TIMEOUT_S), proc.log()
 
+    def wait_delivered(self, proc) -> None:
+        """Wait until the recorder has acknowledged every message sent (its queues hold them)."""
+        from rclpy.duration import Duration
+
+        for pub in (self.link, self.accel):
+            assert pub.wait_for_all_acked(Duration(seconds=TIMEOUT_S)), proc.log()
+
     def send(self, count: int) -> None:
         """Publish ``count`` pairs at RATE_HZ; message k carries k (tip deflection, accel)."""
         from flexlink_msgs.msg import LinkState
@@ -145,7 +152,9 @@ def test_recorded_bag_reads_back_without_ros(tmp_path, ros_node) -> None:
         pubs.wait_for_recorder(cli)
         n = 400
         pubs.send(n)
-        wait_streamed(ros_node, bag, n, cli)
+        # Every message in the recorder's queues; some may still wait there untaken (rclpy's
+        # EventsExecutor can leave a stream's last ones): the recorder writes them on close.
+        pubs.wait_delivered(cli)
     finally:
         status = cli.interrupt()
     assert status == 0, cli.log()

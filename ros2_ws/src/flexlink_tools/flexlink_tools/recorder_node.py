@@ -62,13 +62,6 @@ from flexlink_tools.ros_bag import message_class, offered_qos, subscription_qos
 # publisher is gone before the bag is closed (its log calls would fail noisily).
 BAG_LOGGER = 'recorder.bag'
 DISCOVERY_POLL_S = 0.1  # how often the graph is checked for publishers of missing topics [s]
-# A subscription whose callback has not run for this long has its queue emptied by hand
-# (`ros_executor.take_pending`): rclpy 7.1.6's EventsExecutor can leave the last messages of a
-# stream in the queue, with no event to come for them. A flowing topic is left to the executor,
-# which takes its messages in turn with the /clock updates their log times are read from (a
-# take ahead of it logged link_state up to 1.6 s early on simulated time). Every queue is also
-# emptied when the bag closes, before its messages would be lost [s].
-TAKE_PERIOD_S = 0.05
 
 
 class Recorder(Node):
@@ -97,10 +90,8 @@ class Recorder(Node):
         self._warned = False
         self.create_timer(self._config.flush_period_s / 2.0, self._flush, clock=wall)
         self._discovery = self.create_timer(DISCOVERY_POLL_S, self._discover, clock=wall)
-        # per topic: its subscription, the write of a message taken by hand, its channel
-        self._takes: list[tuple[Subscription, Callable[[bytes], None], int]] = []
-        self._last_callback_s: dict[int, float] = {}  # per channel, monotonic [s]
-        self.create_timer(TAKE_PERIOD_S, self._take_stranded, clock=wall)
+        # every topic's subscription and its callback, for `_take_pending`
+        self._takes: list[tuple[Subscription, Callable[[bytes], None]]] = []
         node_logger(self).info(f'recording {", ".join(self._missing)} to '
                                f'{self._writer.folder} ({self._config.executor} executor)')
         self._discover()
@@ -147,10 +138,6 @@ class Recorder(Node):
             return
 
         def on_raw(data: bytes) -> None:
-            self._last_callback_s[channel] = time.monotonic()
-            self._on_raw(channel, data)
-
-        def take_stranded(data: bytes) -> None:
             self._on_raw(channel, data)
 
         def on_lost(info: Any) -> None:
@@ -165,8 +152,7 @@ class Recorder(Node):
             subscription = self.create_subscription(msg_class, topic, on_raw, qos, raw=True)
             self._lost.add_topic(topic, reported=False)
             node_logger(self).warning(f'{topic}: this rmw does not report lost messages')
-        self._last_callback_s[channel] = time.monotonic()
-        self._takes.append((subscription, take_stranded, channel))
+        self._takes.append((subscription, on_raw))
         node_logger(self).info(f'{topic}: {msgtype}, {qos.reliability.name.lower()}')
 
     def _elapsed_s(self) -> float:
@@ -209,17 +195,18 @@ class Recorder(Node):
                                        f'first /clock: logged at {log_time_ns} ns')
         self._pending.clear()
 
-    def _take_stranded(self) -> None:
-        """Write what the executor left in the queues of quiet topics (see `TAKE_PERIOD_S`)."""
-        quiet_since_s = time.monotonic() - TAKE_PERIOD_S
-        for subscription, take, channel in self._takes:
-            if self._last_callback_s[channel] <= quiet_since_s:
-                take_pending(subscription, take)
-
     def _take_pending(self) -> None:
-        """Write everything waiting in the subscriptions' queues (the bag is closing)."""
-        for subscription, take, _ in self._takes:
-            take_pending(subscription, take)
+        """Write everything waiting in the subscriptions' queues; the bag is closing.
+
+        rclpy 7.1.6's EventsExecutor can leave the last messages of a stream in a queue with
+        no event to come for them, and SIGINT can come before any executor took them: they
+        would be lost with the process. They are taken here (``ros_executor.take_pending``),
+        which still works after SIGINT shut the context down. Only here: a take ahead of the
+        executor while the recorder runs would log its messages before the /clock updates
+        that came between them (seen: link_state logged 1.6 s early on simulated time).
+        """
+        for subscription, on_raw in self._takes:
+            take_pending(subscription, on_raw)
 
     def _flush(self) -> None:
         if self._writer is not None:
@@ -250,8 +237,7 @@ class Recorder(Node):
         """Close the bag (summary, metadata.yaml) and log what it holds."""
         if self._writer is None:
             return
-        self._take_pending()  # what arrived but was not taken yet (it still can be, after
-        # SIGINT has shut the context down)
+        self._take_pending()  # what arrived but was not taken yet
         writer = self._writer
         if writer is None:
             return  # a write of those failed
