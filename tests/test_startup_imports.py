@@ -76,19 +76,20 @@ def test_node_modules_import_no_heavy_library(module: str, ros_domain: int) -> N
     assert heavy_in(modules) == []
 
 
-@pytest.mark.parametrize('cli', CLIS)
-def test_cli_help_imports_no_heavy_library(cli: str) -> None:
+def _help_imports_no_heavy_library(cli: str) -> None:
     modules, done = imported(f'scripts/{cli}.py', '--help')
     assert done.returncode == 0, done.stderr[-2000:]
     assert 'usage:' in done.stdout
     assert heavy_in(modules) == []
 
 
+@pytest.mark.parametrize('cli', CLIS)
+def test_cli_help_imports_no_heavy_library(cli: str) -> None:
+    _help_imports_no_heavy_library(cli)
+
+
 def test_demo_help_imports_no_heavy_library(ros_domain: int) -> None:
-    modules, done = imported('scripts/demo.py', '--help')
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert 'usage:' in done.stdout
-    assert heavy_in(modules) == []
+    _help_imports_no_heavy_library('demo')  # demo.py imports rclpy: a ROS test
 
 
 @pytest.mark.parametrize('cli', ERROR_CLIS)
