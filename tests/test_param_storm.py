@@ -21,7 +21,8 @@ RATE_HZ = 1000.0  # the command stream [Hz]
 STREAM_S = 6.0  # its length [s]
 CHANGES_HZ = 100.0  # parameter requests per second [Hz]
 STORM_S = 5.0  # the storm's length, inside the stream [s]
-TIMEOUT_S = 60.0  # for discovery and the backlog of a loaded machine [s]
+TIMEOUT_S = 60.0  # for discovery, and at most this long without progress [s]
+MAX_WAIT_S = 600.0  # for the backlog of a loaded machine, in all [s]
 READER_DEPTH = 10000  # the test's readers: only the node under test may lose [messages]
 
 # The storm client: its own process and node. It waits for the node's parameter services,
@@ -128,6 +129,7 @@ class StormLink:
         self.executor.add_node(self.node)
         self.shaped: list[tuple[int, tuple[float, ...]]] = []
         self.status: list = []
+        self.sent: list[int] = []  # the stamps published [ns]
         self.node.create_subscription(AccelStamped, 'cmd_accel', self._on_shaped, READER_DEPTH)
         self.node.create_subscription(ShaperStatus, 'shaper_status', self.status.append, 100)
         self.pub = self.node.create_publisher(AccelStamped, 'cmd_accel_raw', READER_DEPTH)
@@ -144,16 +146,29 @@ class StormLink:
         self.executor.spin_once(timeout_sec=timeout_s)
 
     def wait_for(self, condition, timeout_s: float = TIMEOUT_S) -> None:
-        deadline = time.monotonic() + timeout_s
+        """Spin until `condition()`; fail after `timeout_s` [s] without a new output or status.
+
+        A loaded machine may take the node minutes to work off the backlog; it fails only when
+        it stops making progress, or after MAX_WAIT_S in all.
+        """
+        start = seen_at = time.monotonic()
+        seen = self._progress()
         while not condition():
-            assert time.monotonic() < deadline, self.report()
+            now = time.monotonic()
+            if (progress := self._progress()) != seen:
+                seen, seen_at = progress, now
+            assert now < seen_at + timeout_s and now < start + MAX_WAIT_S, self.report()
             self.spin(0.05)
+
+    def _progress(self) -> tuple[int, int]:
+        """Outputs received, and inputs the node has accepted by its newest status."""
+        return len(self.shaped), self.status[-1].accepted_inputs if self.status else -1
 
     def stream(self, duration_s: float) -> list[int]:
         """Publish a 6-channel sawtooth at RATE_HZ of wall time, stamped now; the stamps [ns]."""
         msg, clock = self.msg, self.node.get_clock()
         lin, ang = msg.accel.linear, msg.accel.angular
-        stamps: list[int] = []
+        stamps = self.sent
         due = time.monotonic()
         for k in range(int(RATE_HZ * duration_s)):
             stamp_ns = max(clock.now().nanoseconds, stamps[-1] + 1 if stamps else 0)
@@ -174,8 +189,12 @@ class StormLink:
                     f'{last.lost_inputs}, refused changes {last.rejected_parameter_changes}, '
                     f'last rejection: {last.last_rejection}'
                     if last else 'no status')
-        return (f'{len(self.shaped)} outputs; node status: {counters}; node running: '
-                f'{self.proc.popen.poll() is None}\n{self.proc.log()[-2000:]}')
+        answered = {s for s, _ in self.shaped}
+        missing = [k for k, stamp in enumerate(self.sent) if stamp not in answered]
+        unanswered = (f'{len(missing)} of {len(self.sent)} inputs unanswered (numbers '
+                      f'{missing[0]} to {missing[-1]})' if missing else 'every input answered')
+        return (f'{len(self.shaped)} outputs, {unanswered}; node status: {counters}; node '
+                f'running: {self.proc.popen.poll() is None}\n{self.proc.log()[-2000:]}')
 
     def close(self) -> None:
         self.executor.shutdown()

@@ -1,5 +1,6 @@
 """The recorder executable: complete bags that other readers open without ROS, SIGKILL recovery."""
 
+import copy
 import json
 import os
 import re
@@ -23,6 +24,7 @@ SCRIPTS = ROOT / 'scripts'
 TIMEOUT_S = 30.0
 NS = '/rec'
 RATE_HZ = 500.0  # per topic
+PUBLISHER_DEPTH = 10000  # the test's writers keep 20 s at RATE_HZ [messages]
 # What a reader without ROS sees: run by the venv's python in isolated mode (-I: no
 # PYTHONPATH, so no workspace), with no AMENT_PREFIX_PATH, and rclpy, the ament index and
 # flexlink_msgs made unimportable. Types come from the bag's embedded definitions only.
@@ -54,7 +56,13 @@ print(json.dumps(out))
 
 
 class Publishers:
-    """LinkState (reliable depth 100, as sim_node) and AccelStamped (a command) in NS."""
+    """LinkState (reliable, as sim_node) and AccelStamped (a command) in NS.
+
+    Both keep PUBLISHER_DEPTH messages for the recorder (sim_node's pipelines set such a depth
+    through its QoS overrides): with the nodes' default of 100, a recorder starved for 0.2 s
+    on a loaded machine would see the writer overwrite what it had not acknowledged, and
+    this file tests the recorder, not that middleware limit.
+    """
 
     def __init__(self, ros_node) -> None:
         from flexlink_common import ros_qos
@@ -63,9 +71,11 @@ class Publishers:
 
         self.ros_node = ros_node
         node = ros_node.node
-        self.link = node.create_publisher(LinkState, f'{NS}/link_state', ros_qos.STATE_QOS)
+        state_qos = copy.copy(ros_qos.STATE_QOS)
+        state_qos.depth = PUBLISHER_DEPTH
+        self.link = node.create_publisher(LinkState, f'{NS}/link_state', state_qos)
         self.accel = node.create_publisher(AccelStamped, f'{NS}/cmd_accel',
-                                           ros_qos.command_qos())
+                                           ros_qos.command_qos(PUBLISHER_DEPTH))
         self.sent = 0
 
     def wait_for_recorder(self, proc) -> None:
@@ -182,9 +192,13 @@ def test_sigkilled_recording_is_recovered(tmp_path, start_executable, ros_node) 
     proc = start_recorder(start_executable, bag, '-p', 'flush_period_s:=0.5')
     pubs = Publishers(ros_node)
     pubs.wait_for_recorder(proc)
-    pubs.send(round(2.0 * RATE_HZ))
-    wait_streamed(ros_node, bag, 1, proc)  # at least one flush happened
+    first = round(2.0 * RATE_HZ)
+    pubs.send(first)
+    # every message of the first 2 s reaches the disk while the recorder runs: the periodic
+    # flush, not the close, puts it there
+    wait_streamed(ros_node, bag, first, proc)
     pubs.send(round(0.6 * RATE_HZ))
+    on_disk = stream_counts(bag)  # what a SIGKILL now may not take away
     proc.signal(signal.SIGKILL)
     proc.popen.wait(TIMEOUT_S)
     sent = pubs.sent
@@ -196,10 +210,9 @@ def test_sigkilled_recording_is_recovered(tmp_path, start_executable, ros_node) 
     recovered = read_bag(tmp_path / 'killed-recovered')
     for topic in (f'{NS}/link_state', f'{NS}/cmd_accel'):
         kept = len(recovered[topic])
-        lost_s = (sent - kept) / RATE_HZ
-        print(f'{topic}: sent {sent}, recovered {kept}, lost {lost_s:.3f} s')
-        assert 0 < kept <= sent
-        assert lost_s <= 1.0, f'{topic}: lost {lost_s:.3f} s of messages'
+        print(f'{topic}: sent {sent}, on disk before the kill {on_disk[topic]}, recovered '
+              f'{kept}, lost {(sent - kept) / RATE_HZ:.3f} s')
+        assert first <= on_disk[topic] <= kept <= sent, topic
     values = link_state_arrays(recovered[f'{NS}/link_state'])['tip_deflection_m']
     assert values.tolist() == [float(k) for k in range(len(values))]  # a prefix, no gaps
 

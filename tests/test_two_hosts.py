@@ -169,8 +169,11 @@ def test_link_outage_falls_back_to_zero_and_resumes(hosts: TwoHosts, tmp_path: P
               if t[i] < up_s and t[j - 1] >= cut_s]
     assert during, f'sim_node did not fall back to 0 during the outage\n{logs}'
     i, j = max(during, key=lambda r: r[1] - r[0])
-    assert t[i] >= cut_s, (t[i], cut_s)
-    assert t[j - 1] - t[i] >= MIN_ZERO_S, (t[i], t[j - 1])
+    # Held through the outage: on a loaded machine a fallback that late commands caused may
+    # begin just before the cut and run into it, so what is asserted is the zero held inside
+    # the outage, and (below) that it began no sooner than the timeout allows.
+    held_s = min(t[j - 1], up_s) - max(t[i], cut_s)
+    assert held_s >= MIN_ZERO_S, (t[i], t[j - 1], cut_s, up_s)
     # ... which began no sooner than the command timeout after the last command that came
     # before it (those sent early in the outage come after it, when the writer resends them).
     last_s = shaped_s[arrived_s < t[i]].max()
