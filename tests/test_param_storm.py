@@ -203,10 +203,15 @@ class StormLink:
 
 @pytest.fixture
 def storm_link(start_executable, ros_context):
-    # the stream is stamped with the wall clock at publication; a loaded machine may take
-    # the node more than the default 1 s behind it while the backlog is worked off
+    # The stream is stamped with the wall clock at publication; a loaded machine may take
+    # the node more than the default 1 s behind it while the backlog is worked off. And the
+    # queue holds the whole stream: on one core shared by two test workers the node took
+    # fewer than 1000 inputs/s, and 994 inputs of the middle of the stream never reached it
+    # while no lost event came (Fast DDS's keep-last queue full at the default 4000): the
+    # queue's limit, not the storm's.
     proc = start_executable('flexlink_shaper', 'shaper_node', '--ros-args',
-                            '-p', 'stamp_tolerance_s:=30.0')
+                            '-p', 'stamp_tolerance_s:=30.0',
+                            '-p', f'qos_depth:={round(RATE_HZ * STREAM_S)}')
     link = StormLink(ros_context, proc)
     try:
         yield link

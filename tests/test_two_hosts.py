@@ -46,6 +46,9 @@ RECORD_S = 16.0  # recorded after the motion starts: the stream has long resumed
 SIM_RATE_HZ = 100.0  # sim_node's step and link_state rate: a fifth of the default's CPU [Hz]
 MIN_ZERO_S = 0.3  # the fallback to zero lasts at least this long of the outage [s]
 LINK_STATE_GAP_S = 0.1  # sim time runs on during the outage: no longer gap in link_state [s]
+# How much later sim_node may read a command than the recorder beside it: on one core shared
+# by two test workers it read one 0.08 s later than the recorder had [s, simulated = wall].
+READER_SKEW_S = 0.25
 OUTAGE_SHAPER = {'shaper_type': 'zv', 'frequencies_hz': [1.46], 'damping_ratios': [0.0]}
 
 
@@ -176,7 +179,9 @@ def test_link_outage_falls_back_to_zero_and_resumes(hosts: TwoHosts, tmp_path: P
     assert held_s >= MIN_ZERO_S, (t[i], t[j - 1], cut_s, up_s)
     # ... which began no sooner than the command timeout after the last command that came
     # before it (those sent early in the outage come after it, when the writer resends them).
-    last_s = shaped_s[arrived_s < t[i]].max()
+    # The arrival is the recorder's, which reads the command beside sim_node, not at the same
+    # instant: only those it read READER_SKEW_S before the fallback surely reached sim_node.
+    last_s = shaped_s[arrived_s < t[i] - READER_SKEW_S].max()
     assert t[i] >= last_s + COMMAND_TIMEOUT_S - 1.0 / SIM_RATE_HZ, (t[i], last_s)
     # Resumed by itself: new shaped commands from the other host, the plateau again, and at
     # the end of the run.
