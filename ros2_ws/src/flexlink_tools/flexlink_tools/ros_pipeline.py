@@ -12,9 +12,10 @@ Every node runs in the run's namespace; sim_node is the time source (/clock, fas
 time) and the others follow it (``use_sim_time``), so a run takes seconds and its result does
 not depend on the machine's speed: sim_node applies each command at its stamp (physics
 ``input_delay_s`` behind the clock it publishes). The start order makes sure nothing is missed:
-recorder, shaper_node and sim_node first; the generator once they are connected, and its motion
-only once its own topic has all its subscribers (``wait_for_subscribers``). /clock is global,
-so runs go one after the other.
+every process starts at once, but the generator's motion waits until its own topic has all
+its subscribers (``wait_for_subscribers``), the last of which is this process's watcher, made
+only once the others are connected and the shaper has the clock. /clock is global, so runs go
+one after the other.
 
 Each process can run elsewhere (:class:`Placement`: a command prefix and environment);
 :func:`run_across_hosts` puts shaper_node on one network namespace and the rest on another,
@@ -47,7 +48,7 @@ from trajectory_msgs.msg import JointTrajectory
 from flexlink_tools.command_interfaces import DEFAULT_INTERFACE, INTERFACES
 from flexlink_tools.errors import FlexlinkError
 from flexlink_tools.netns import TwoHosts
-from flexlink_tools.processes import RosProcess
+from flexlink_tools.processes import RosProcess, stop_together
 
 NS_PER_S = 1_000_000_000
 SIM_START_S = 1.0  # sim_node's first simulated instant [s] (ROS reads 0 as "unset")
@@ -320,7 +321,6 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
         msg = f'{ns}: interface must be one of {sorted(INTERFACES)}, got {spec.interface!r}'
         raise PipelineError(msg)
     graph = _Graph()
-    graph.watch_commands(f'{ns}/{interface.raw_topic}', _MSG_TYPES[interface.msgtype])
     graph.watch_status(f'{ns}/{interface.status_topic}')
     try:
         topics = spec.record_topics or interface.record_topics
@@ -340,6 +340,15 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
                'lockstep_timeout_s': LOCKSTEP_TIMEOUT_S, 'command_type': interface.sim_type,
                f'qos_overrides.{ns}/link_state.publisher.depth': state_depth, **spec.sim}
         start('flexlink_sim', 'sim_node', sim, [])
+        # The generator starts with the others, so that its start-up overlaps theirs; its
+        # subscribers: the shaper, the recorder, any extra one, and this process's watcher,
+        # which comes last (below).
+        raw_readers = 3 + spec.extra_subscribers.get(interface.raw_topic, 0)
+        generator = {'start_delay_s': GENERATOR_START_DELAY_S,
+                     'wait_for_subscribers': raw_readers, 'duration_s': spec.record_s + 1.0,
+                     f'qos_overrides.{ns}/{interface.raw_topic}.publisher.depth': command_depth,
+                     'command_type': interface.generator_type, **spec.generator}
+        start('flexlink_tools', 'command_generator', generator, sim_time)
         count = graph.node.count_subscribers
         shaped = f'{ns}/{interface.shaped_topic}'
         # The shaped command: recorder and sim_node, and the shaper publishing it; the
@@ -361,12 +370,9 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
         if not graph.spin_until(lambda: graph.shaper_has_clock, CONNECT_TIMEOUT_S, check):
             msg = f'{ns}: {interface.shaper_executable} got no /clock from sim_node'
             raise PipelineError(msg)
-        # The raw command: the shaper, the recorder and this process's watcher.
-        generator = {'start_delay_s': GENERATOR_START_DELAY_S, 'wait_for_subscribers': 3,
-                     'duration_s': spec.record_s + 1.0,
-                     f'qos_overrides.{ns}/{interface.raw_topic}.publisher.depth': command_depth,
-                     'command_type': interface.generator_type, **spec.generator}
-        start('flexlink_tools', 'command_generator', generator, sim_time)
+        # The watcher of the raw command completes the generator's subscribers: the motion
+        # starts now, with everything connected and timed.
+        graph.watch_commands(f'{ns}/{interface.raw_topic}', _MSG_TYPES[interface.msgtype])
         ideal_s = (GENERATOR_START_DELAY_S + spec.record_s) / real_time_factor(spec)
 
         def done() -> bool:
@@ -388,10 +394,12 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
             raise PipelineError(msg)
     finally:
         graph.close()
-        # Generator, sim_node (the clock: everything freezes), shaper_node; the recorder last
-        # (it closes the bag).
-        for proc in reversed(procs[1:]):
-            proc.stop()
+        # Generator and sim_node (the clock: everything freezes), then the shaper and any
+        # extra node; the recorder last (it closes the bag). The members of a group stop
+        # together.
+        clocked = {'flexlink_tools/command_generator', 'flexlink_sim/sim_node'}
+        stop_together(p for p in procs[1:] if p.name in clocked)
+        stop_together(p for p in procs[1:] if p.name not in clocked)
         status = procs[0].stop() if procs else 0
     if status != 0:
         msg = f'{ns}: the recorder exited with {status}:\n{procs[0].log()[-2000:]}'
