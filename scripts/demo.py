@@ -1,9 +1,10 @@
 """flexlink demo: the paper's Fig. 7 through real ROS 2 processes, recorded, analysed, compared.
 
 Shin & Rhim (2015), sec. 5: a κ = 0.10 fork (L = 1.8 m) accelerates along its axis with a ramp to
-10.576 m/s² (1.08 g) in 1 s, then holds. Three runs, one after the other, each in its own
-namespace: no shaper, ZV on the first two modes, two-hump EI with V = 0.001 on the first two
-modes (design frequencies: the model's base frequencies ω1,b, ω2,b, as in the paper). Each run
+10.576 m/s² (1.08 g) in 1 s, then holds. Three runs, one after the other (the processes of
+each start while the one before goes), each in its own namespace and on its own clock: no
+shaper, ZV on the first two modes, two-hump EI with V = 0.001 on the first two modes (design
+frequencies: the model's base frequencies ω1,b, ω2,b, as in the paper). Each run
 is command_generator -> shaper_node -> sim_node with the recorder on every topic
 (:mod:`flexlink_tools.ros_pipeline`), on simulated time, in lockstep (sim_node steps no
 further than the newest command), as fast as the nodes keep up with at most
@@ -47,7 +48,7 @@ from flexlink_tools.ros_pipeline import (
     RunSpec,
     real_time_factor,
     run_across_hosts,
-    run_closed_loop,
+    run_in_sequence,
 )
 from flexlink_tools.ros_retune_demo import demo as retune_demo
 from flexlink_tools.simulation import run_pipeline
@@ -285,10 +286,11 @@ def _run_cases(demo: Scenario, interface: str, real_time_factor: float, out: Pat
                                   mp_context=multiprocessing.get_context('spawn'))
     pending: list[tuple[Case, Path, Future[tuple[float, RunMetrics, RunMetrics]],
                         Future[PlotRun], Future[RunMetrics] | None]] = []
+    specs = [run_spec(case, interface, demo.record_s, real_time_factor) for case in runs]
+    # each run's processes start while the one before goes
+    bags = run_in_sequence(specs, out, lambda i: progress_bar(runs[i].label, i + 1, total))
     try:
-        for i, case in enumerate(runs, 1):
-            spec = run_spec(case, interface, demo.record_s, real_time_factor)
-            bag = run_closed_loop(spec, out, progress_bar(case.label, i, total))
+        for i, (case, spec, bag) in enumerate(zip(runs, specs, bags, strict=True), 1):
             _end_bar()
             analysis = workers.submit(analyse, bag, demo.model, demo.profile, case.shaper)
             plotted = workers.submit(load_plot_run, bag, case.label)
@@ -303,6 +305,7 @@ def _run_cases(demo: Scenario, interface: str, real_time_factor: float, out: Pat
                     None if across is None else across.result())
                 for case, bag, analysis, plotted, across in pending]
     finally:
+        bags.close()  # stops a run started but not finished
         workers.shutdown(cancel_futures=True)
         if hosts is not None:
             hosts.close()

@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 AGREEMENT = 0.02  # ROS pipeline vs pure-core simulate on the same scenario [-]
 
@@ -30,3 +32,12 @@ def test_demo_reproduces_the_papers_claims(tmp_path: Path) -> None:
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     for name in ('none', 'zv', 'ei2', 'comparison.png', 'summary.txt'):
         assert name in done.stdout  # the demo names the files it wrote
+
+
+def test_runs_side_by_side_need_names_of_their_own(tmp_path: Path) -> None:
+    """Two runs of one name would share a namespace: refused before a process starts."""
+    from flexlink_tools.ros_pipeline import PipelineError, RunSpec, run_in_sequence
+
+    with pytest.raises(PipelineError, match='distinct names'):
+        next(run_in_sequence([RunSpec('zv'), RunSpec('ei2'), RunSpec('zv')], tmp_path))
+    assert not list(tmp_path.iterdir())

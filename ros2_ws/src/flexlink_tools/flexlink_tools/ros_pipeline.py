@@ -8,14 +8,15 @@ on the run's interface (:mod:`flexlink_tools.command_interfaces`): the drawing i
 trajectory_shaper_node between joint_trajectory_raw and joint_trajectory (the whole motion
 in one JointTrajectory).
 
-Every node runs in the run's namespace; sim_node is the time source (/clock, faster than real
-time) and the others follow it (``use_sim_time``), so a run takes seconds and its result does
-not depend on the machine's speed: sim_node applies each command at its stamp (physics
-``input_delay_s`` behind the clock it publishes). The start order makes sure nothing is missed:
-every process starts at once, but the generator's motion waits until its own topic has all
-its subscribers (``wait_for_subscribers``), the last of which is this process's watcher, made
-only once the others are connected and the shaper has the clock. /clock is global, so runs go
-one after the other.
+Every node runs in the run's namespace; sim_node is the time source (a clock faster than real
+time, on the run's own ``/<name>/clock``: ``/clock`` remapped in every node of the run) and the
+others follow it (``use_sim_time``), so a run takes seconds and its result does not depend on
+the machine's speed: sim_node applies each command at its stamp (physics ``input_delay_s``
+behind the clock it publishes). The start order makes sure nothing is missed: every process
+starts at once, but the generator's motion waits until its own topic has all its subscribers
+(``wait_for_subscribers``), the last of which is this process's watcher, made only once the
+others are connected and the shaper has the clock. Runs of different names can be started
+side by side (:func:`run_in_sequence` starts the next while one goes).
 
 Each process can run elsewhere (:class:`Placement`: a command prefix and environment);
 :func:`run_across_hosts` puts shaper_node on one network namespace and the rest on another,
@@ -30,7 +31,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Generator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -185,7 +186,7 @@ def _param_args(params: Mapping[str, object]) -> list[str]:
 class _Graph:
     """A private node that watches the graph and the clock."""
 
-    def __init__(self) -> None:
+    def __init__(self, clock_topic: str) -> None:
         self.context = Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('flexlink_pipeline', context=self.context)
@@ -194,7 +195,7 @@ class _Graph:
         self.clock_s = 0.0
         self.motion_start_s: float | None = None
         self.shaper_has_clock = False
-        self.node.create_subscription(Clock, '/clock', self._on_clock,
+        self.node.create_subscription(Clock, clock_topic, self._on_clock,
                                       QoSProfile(depth=1,
                                                  reliability=ReliabilityPolicy.BEST_EFFORT))
 
@@ -227,6 +228,9 @@ class _Graph:
         return True
 
     def close(self) -> None:
+        """Shut the node and its context down (idempotent)."""
+        if not self.context.ok():
+            return
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
@@ -263,92 +267,149 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
                     during: Callable[[Node, float, float], None] | None = None) -> Path:
     """Run ``spec`` and return its bag folder ``run_dir / spec.name``.
 
+    ``ClosedLoopRun(spec, run_dir, placement).finish(progress, during)``: see
+    :class:`ClosedLoopRun` for the parameters and errors.
+    """
+    return ClosedLoopRun(spec, run_dir, placement).finish(progress, during)
+
+
+class ClosedLoopRun:
+    """One run's processes, started; :meth:`finish` runs the motion and stops them.
+
+    Every process of the run starts at construction; the motion waits for :meth:`finish`. The
+    run's nodes keep time by its own clock topic, ``/<name>/clock`` (``/clock`` remapped), so
+    a run can start while another one goes: its nodes' start-up and discovery overlap the
+    other's motion (:func:`run_in_sequence`).
+
     Parameters
     ----------
     spec : RunSpec
         The run.
     run_dir : Path
         Folder of the run's bags and process logs (created if missing).
-    progress : callable, optional
-        Called with the fraction done [-] while the run goes.
     placement : mapping, optional
         :class:`Placement` by executable name (``recorder``, ``shaper_node`` or
         ``trajectory_shaper_node``, ``sim_node``, ``command_generator``); default: here,
         with this process's environment. This process must reach all of them over DDS (it
         watches the graph and the clock).
-    during : callable, optional
-        Called while the run goes with this process's node, the physics time and the motion
-        start [s], e.g. to change a parameter of a node mid-run.
 
     Raises
     ------
     PipelineError
-        If a process dies, the graph does not connect, or the run does not finish in time;
-        the message names the process and ends with the tail of its log.
+        If the spec cannot run (a lockstep lead too short for the controller, an unknown
+        interface); :meth:`finish` raises it if a process dies, the graph does not connect,
+        or the run does not finish in time, with a message that names the process and ends
+        with the tail of its log.
     """
-    ns = f'/{spec.name}'
-    bag = run_dir / spec.name
-    logs = run_dir / 'logs'
-    remap = ['-r', f'__ns:={ns}']
-    sim_time = ['-p', 'use_sim_time:=true']
-    procs: list[RosProcess] = []
 
-    def start(package: str, exe: str, params: Mapping[str, object], extra: list[str]) -> None:
-        where = (placement or {}).get(exe, Placement())
-        procs.append(RosProcess(package, exe, [*remap, *extra, *_param_args(params)],
-                                logs / f'{spec.name}-{exe}.log',
-                                env=_process_env(where.env), prefix=where.prefix))
+    def __init__(self, spec: RunSpec, run_dir: Path,
+                 placement: Mapping[str, Placement] | None = None) -> None:
+        self.spec = spec
+        self.ns = ns = f'/{spec.name}'
+        self.bag = run_dir / spec.name
+        self._logs = run_dir / 'logs'
+        self._placement = placement or {}
+        self._procs: list[RosProcess] = []
+        rate_hz = float(spec.generator.get('rate_hz', 100.0))  # type: ignore[arg-type]
+        self._lead_s = float(spec.sim.get('input_delay_s',  # type: ignore[arg-type]
+                                          SIM_INPUT_DELAY_S))
+        if 1.0 / rate_hz + 1.0 / SIM_CLOCK_RATE_HZ >= self._lead_s:
+            # In lockstep the clock leads the newest command by lead_s: the controller's next
+            # sample must fall inside that lead (within a clock tick), or time never moves.
+            msg = (f'{ns}: a {rate_hz} Hz controller needs input_delay_s > '
+                   f'{1.0 / rate_hz + 1.0 / SIM_CLOCK_RATE_HZ:.3g} s in lockstep, got '
+                   f'{self._lead_s} s')
+            raise PipelineError(msg)
+        interface = INTERFACES.get(spec.interface)
+        if interface is None:
+            msg = f'{ns}: interface must be one of {sorted(INTERFACES)}, got {spec.interface!r}'
+            raise PipelineError(msg)
+        self._interface = interface
+        self._graph = _Graph(f'{ns}/clock')
+        self._graph.watch_status(f'{ns}/{interface.status_topic}')
+        try:
+            self._start_processes(rate_hz)
+        except BaseException:
+            self._stop()
+            raise
 
-    def check() -> None:
-        for proc in procs:
-            if proc.name == 'flexlink_tools/command_generator' and proc.popen.poll() == 0:
-                continue  # its profile is done
-            if not proc.running():
-                tail = '\n'.join(proc.log().splitlines()[-15:])
-                msg = f'{proc.name} in {ns} exited with {proc.popen.returncode}:\n{tail}'
-                raise PipelineError(msg)
+    def _start(self, package: str, exe: str, params: Mapping[str, object],
+               extra: list[str]) -> None:
+        where = self._placement.get(exe, Placement())
+        remap = ['-r', f'__ns:={self.ns}', '-r', f'/clock:={self.ns}/clock']
+        self._procs.append(RosProcess(package, exe, [*remap, *extra, *_param_args(params)],
+                                      self._logs / f'{self.spec.name}-{exe}.log',
+                                      env=_process_env(where.env), prefix=where.prefix))
 
-    rate_hz = float(spec.generator.get('rate_hz', 100.0))  # type: ignore[arg-type]
-    lead_s = float(spec.sim.get('input_delay_s', SIM_INPUT_DELAY_S))  # type: ignore[arg-type]
-    if 1.0 / rate_hz + 1.0 / SIM_CLOCK_RATE_HZ >= lead_s:
-        # In lockstep the clock leads the newest command by lead_s: the controller's next
-        # sample must fall inside that lead (within a clock tick), or time never moves.
-        msg = (f'{ns}: a {rate_hz} Hz controller needs input_delay_s > '
-               f'{1.0 / rate_hz + 1.0 / SIM_CLOCK_RATE_HZ:.3g} s in lockstep, got {lead_s} s')
-        raise PipelineError(msg)
-    interface = INTERFACES.get(spec.interface)
-    if interface is None:
-        msg = f'{ns}: interface must be one of {sorted(INTERFACES)}, got {spec.interface!r}'
-        raise PipelineError(msg)
-    graph = _Graph()
-    graph.watch_status(f'{ns}/{interface.status_topic}')
-    try:
+    def _start_processes(self, rate_hz: float) -> None:
+        spec, ns, interface = self.spec, self.ns, self._interface
+        sim_time = ['-p', 'use_sim_time:=true']
         topics = spec.record_topics or interface.record_topics
         state_depth = queue_depth(spec, float(spec.sim.get(  # type: ignore[arg-type]
             'publish_rate_hz', SimConfig().publish_rate_hz)))
         command_depth = queue_depth(spec, rate_hz)
-        start('flexlink_tools', 'recorder',
-              {'output_dir': str(bag), 'topics': topics,
-               'queue_depth': max(state_depth, command_depth)}, sim_time)
-        start('flexlink_shaper', interface.shaper_executable,
-              {**interface.shaper_params, **spec.shaper}, sim_time)
+        self._start('flexlink_tools', 'recorder',
+                    {'output_dir': str(self.bag), 'topics': topics,
+                     'queue_depth': max(state_depth, command_depth)}, sim_time)
+        self._start('flexlink_shaper', interface.shaper_executable,
+                    {**interface.shaper_params, **spec.shaper}, sim_time)
         for package, exe, params in spec.extra_nodes:
-            start(package, exe, params, sim_time)
+            self._start(package, exe, params, sim_time)
         sim = {'publish_clock': True, 'real_time_factor': real_time_factor(spec),
                'input_delay_s': SIM_INPUT_DELAY_S, 'command_timeout_s': COMMAND_TIMEOUT_S,
                'clock_rate_hz': SIM_CLOCK_RATE_HZ, 'lockstep': True,
                'lockstep_timeout_s': LOCKSTEP_TIMEOUT_S, 'command_type': interface.sim_type,
                f'qos_overrides.{ns}/link_state.publisher.depth': state_depth, **spec.sim}
-        start('flexlink_sim', 'sim_node', sim, [])
+        self._start('flexlink_sim', 'sim_node', sim, [])
         # The generator starts with the others, so that its start-up overlaps theirs; its
         # subscribers: the shaper, the recorder, any extra one, and this process's watcher,
-        # which comes last (below).
+        # which comes last (finish).
         raw_readers = 3 + spec.extra_subscribers.get(interface.raw_topic, 0)
         generator = {'start_delay_s': GENERATOR_START_DELAY_S,
                      'wait_for_subscribers': raw_readers, 'duration_s': spec.record_s + 1.0,
                      f'qos_overrides.{ns}/{interface.raw_topic}.publisher.depth': command_depth,
                      'command_type': interface.generator_type, **spec.generator}
-        start('flexlink_tools', 'command_generator', generator, sim_time)
+        self._start('flexlink_tools', 'command_generator', generator, sim_time)
+
+    def _check(self) -> None:
+        for proc in self._procs:
+            if proc.name == 'flexlink_tools/command_generator' and proc.popen.poll() == 0:
+                continue  # its profile is done
+            if not proc.running():
+                tail = '\n'.join(proc.log().splitlines()[-15:])
+                msg = f'{proc.name} in {self.ns} exited with {proc.popen.returncode}:\n{tail}'
+                raise PipelineError(msg)
+
+    def finish(self, progress: Callable[[float], None] | None = None,
+               during: Callable[[Node, float, float], None] | None = None) -> Path:
+        """Run the motion, stop the processes, return the bag folder.
+
+        Parameters
+        ----------
+        progress : callable, optional
+            Called with the fraction done [-] while the run goes.
+        during : callable, optional
+            Called while the run goes with this process's node, the physics time and the
+            motion start [s], e.g. to change a parameter of a node mid-run.
+
+        Raises
+        ------
+        PipelineError
+            If a process dies, the graph does not connect, or the run does not finish in
+            time, or the recorder fails to close its bag.
+        """
+        try:
+            self._go(progress, during)
+        finally:
+            status = self._stop()
+        if status != 0:
+            msg = f'{self.ns}: the recorder exited with {status}:\n{self._procs[0].log()[-2000:]}'
+            raise PipelineError(msg)
+        return self.bag
+
+    def _go(self, progress: Callable[[float], None] | None,
+            during: Callable[[Node, float, float], None] | None) -> None:
+        spec, ns, interface, graph = self.spec, self.ns, self._interface, self._graph
         count = graph.node.count_subscribers
         shaped = f'{ns}/{interface.shaped_topic}'
         # The shaped command: recorder and sim_node, and the shaper publishing it; the
@@ -359,21 +420,23 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
             and graph.node.count_publishers(shaped) >= 1
             and all(count(f'{ns}/{topic}') >= needed.get(topic, 0) + n
                     for topic, n in spec.extra_subscribers.items()),
-            CONNECT_TIMEOUT_S, check)
+            CONNECT_TIMEOUT_S, self._check)
         if not connected:
             msg = (f'{ns}: recorder, {interface.shaper_executable} and sim_node did not '
                    'connect')
             raise PipelineError(msg)
-        # In lockstep a first command the shaper drops (no /clock yet: sim_node's comes best
+        # In lockstep a first command the shaper drops (no clock yet: sim_node's comes best
         # effort, later over a slow link) stops the run: sim_node waits for it, the generator
         # for the clock.
-        if not graph.spin_until(lambda: graph.shaper_has_clock, CONNECT_TIMEOUT_S, check):
-            msg = f'{ns}: {interface.shaper_executable} got no /clock from sim_node'
+        if not graph.spin_until(lambda: graph.shaper_has_clock, CONNECT_TIMEOUT_S,
+                                self._check):
+            msg = f'{ns}: {interface.shaper_executable} got no clock from sim_node'
             raise PipelineError(msg)
         # The watcher of the raw command completes the generator's subscribers: the motion
         # starts now, with everything connected and timed.
         graph.watch_commands(f'{ns}/{interface.raw_topic}', _MSG_TYPES[interface.msgtype])
         ideal_s = (GENERATOR_START_DELAY_S + spec.record_s) / real_time_factor(spec)
+        lead_s = self._lead_s
 
         def done() -> bool:
             # The motion starts when the generator first reads the clock (discovery decides
@@ -388,23 +451,53 @@ def run_closed_loop(spec: RunSpec, run_dir: Path,
                 progress(min(1.0, max(0.0, (physics_s - start_s) / spec.record_s)))
             return physics_s >= start_s + spec.record_s
 
-        if not graph.spin_until(done, max(30.0, RUN_TIMEOUT_FACTOR * ideal_s), check):
+        if not graph.spin_until(done, max(30.0, RUN_TIMEOUT_FACTOR * ideal_s), self._check):
             msg = (f'{ns}: the run did not finish in time (simulated time {graph.clock_s:.3f} s, '
                    f'motion start {graph.motion_start_s} s)')
             raise PipelineError(msg)
-    finally:
-        graph.close()
+
+    def _stop(self) -> int:
+        """Stop every process (idempotent); return the recorder's exit status (0 if none)."""
+        self._graph.close()
         # Generator and sim_node (the clock: everything freezes), then the shaper and any
         # extra node; the recorder last (it closes the bag). The members of a group stop
         # together.
+        procs = self._procs
         clocked = {'flexlink_tools/command_generator', 'flexlink_sim/sim_node'}
         stop_together(p for p in procs[1:] if p.name in clocked)
         stop_together(p for p in procs[1:] if p.name not in clocked)
-        status = procs[0].stop() if procs else 0
-    if status != 0:
-        msg = f'{ns}: the recorder exited with {status}:\n{procs[0].log()[-2000:]}'
+        return procs[0].stop() if procs else 0
+
+    def abort(self) -> None:
+        """Stop the processes of a run that will not be finished."""
+        self._stop()
+
+
+def run_in_sequence(specs: Sequence[RunSpec], run_dir: Path,
+                    progress: Callable[[int], Callable[[float], None] | None] | None = None,
+                    ) -> Generator[Path, None, None]:
+    """Run ``specs`` one after the other, each started while the one before goes.
+
+    Yields each run's bag folder as soon as it is finished, so that the caller can work on it
+    while the next one goes; ``progress(i)`` gives run i's progress callback. A run that
+    fails raises :class:`PipelineError` and stops the run started behind it; so does closing
+    the generator early. Two runs side by side need names of their own (their namespaces).
+    """
+    names = [spec.name for spec in specs]
+    if len(set(names)) != len(names):
+        msg = f'runs in sequence need distinct names, got {names}'
         raise PipelineError(msg)
-    return bag
+    started: ClosedLoopRun | None = None
+    try:
+        for i, spec in enumerate(specs):
+            current = started or ClosedLoopRun(spec, run_dir)
+            started = None
+            if i + 1 < len(specs):
+                started = ClosedLoopRun(specs[i + 1], run_dir)
+            yield current.finish(None if progress is None else progress(i))
+    finally:
+        if started is not None:
+            started.abort()
 
 
 #: Executables of a run on the second host in :func:`run_across_hosts`; the rest on the first.
