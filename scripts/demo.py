@@ -34,7 +34,12 @@ from pathlib import Path
 
 from analyze import load_run
 from cli_common import OneLineArgumentParser, save_figure
-from flexlink_shaper.config import ShaperConfig, build_shaper, config_from_params
+from flexlink_shaper.config import (
+    ShaperConfig,
+    build_shaper,
+    config_from_params,
+    import_design_libraries,
+)
 from flexlink_sim.beam import BeamModel
 from flexlink_sim.config import SimConfig, beam_model_from_config
 from flexlink_tools.analysis import RunMetrics, analyze_run
@@ -76,6 +81,7 @@ ANALYSIS_WORKERS = 2
 LOCKSTEP_SIM = {'input_delay_s': 0.2}  # [s]
 LOCKSTEP_SHAPER = {'max_interp_gap_s': 5.0}  # [s]
 TWO_HOSTS_DIR = 'two-hosts'  # run folder's subfolder of the bags recorded across two hosts
+COMPARISON_PNG = 'comparison.png'  # the figure of the runs overlaid, in the run folder
 
 
 @dataclass(frozen=True)
@@ -282,8 +288,10 @@ def _run_cases(demo: Scenario, interface: str, real_time_factor: float, out: Pat
     """
     runs = demo.cases
     total = len(runs) * (1 if hosts is None else 2)
-    workers = ProcessPoolExecutor(ANALYSIS_WORKERS,
+    workers = ProcessPoolExecutor(ANALYSIS_WORKERS, initializer=_load_libraries,
                                   mp_context=multiprocessing.get_context('spawn'))
+    for _ in range(ANALYSIS_WORKERS):  # the workers start, and load, while the first run goes
+        workers.submit(int)
     pending: list[tuple[Case, Path, Future[tuple[float, RunMetrics, RunMetrics]],
                         Future[PlotRun], Future[RunMetrics] | None]] = []
     specs = [run_spec(case, interface, demo.record_s, real_time_factor) for case in runs]
@@ -301,14 +309,34 @@ def _run_cases(demo: Scenario, interface: str, real_time_factor: float, out: Pat
                     spec, out / TWO_HOSTS_DIR, hosts, _domain_id(), bar))
                 _end_bar()
             pending.append((case, bag, analysis, plotted, across))
-        return [Row(case, bag, *analysis.result(), plotted.result(),
+        rows = [Row(case, bag, *analysis.result(), plotted.result(),
                     None if across is None else across.result())
                 for case, bag, analysis, plotted, across in pending]
+        workers.submit(save_comparison, [row.plotted for row in rows],
+                       out / COMPARISON_PNG).result()
+        return rows
     finally:
         bags.close()  # stops a run started but not finished
         workers.shutdown(cancel_futures=True)
         if hosts is not None:
             hosts.close()
+
+
+def _load_libraries() -> None:
+    """Import what the workers' jobs need (scipy's, matplotlib's start-up), once per worker."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot
+    import scipy.linalg  # noqa: F401  (the twin's beam model)
+
+    import_design_libraries()  # the twin's shaper
+
+
+def save_comparison(plotted: list[PlotRun], png: Path) -> Path:
+    """Draw the runs overlaid and write the figure to `png`. Runs in a worker process."""
+    return save_figure(draw_runs(plotted, 'Shin & Rhim (2015) Fig. 7 through ROS 2: kappa = '
+                                          '0.10, ramp to 1.08 g'), png, dpi=DPI)
 
 
 def measure(bag: Path) -> RunMetrics:
@@ -400,10 +428,7 @@ def report(out: Path, rows: list[Row]) -> int:
     table = '\n'.join(lines)
     print()
     print(table)
-    png = out / 'comparison.png'
-    save_figure(draw_runs([row.plotted for row in rows],
-                          'Shin & Rhim (2015) Fig. 7 through ROS 2: kappa = 0.10, ramp to 1.08 g'),
-                png, dpi=DPI)
+    png = out / COMPARISON_PNG  # drawn by _run_cases
     (out / 'summary.txt').write_text(table + '\n')
     (out / 'summary.json').write_text(json.dumps(
         {'runs': summary, 'claims': [{'claim': t, 'held': h} for t, h in claims]}, indent=2))

@@ -55,6 +55,10 @@ NS_PER_S = 1_000_000_000
 SIM_START_S = 1.0  # sim_node's first simulated instant [s] (ROS reads 0 as "unset")
 CONNECT_TIMEOUT_S = 30.0  # wall time allowed for discovery [s]
 RUN_TIMEOUT_FACTOR = 20.0  # a run may take this many times its ideal wall time [-]
+RUN_TIMEOUT_MIN_S = 300.0  # ... and at least this long on a loaded machine [s, wall]
+# A run whose clock stands still this long is stuck (lockstep waits LOCKSTEP_TIMEOUT_S for a
+# late command, then runs on) [s, wall]
+STALL_TIMEOUT_S = 30.0
 GENERATOR_START_DELAY_S = 0.0  # lockstep holds time until the first command: start at once
 LOCKSTEP_TIMEOUT_S = 10.0  # wall time sim_node waits for a late command mid-stream [s]
 # sim_node runs in lockstep with the command stream (it never simulates past the newest command
@@ -222,6 +226,25 @@ class _Graph:
         deadline = time.monotonic() + timeout_s
         while not condition():
             if time.monotonic() > deadline:
+                return False
+            check()
+            self.executor.spin_once(timeout_sec=0.05)
+        return True
+
+    def spin_while_moving(self, condition: Callable[[], bool], stall_s: float, cap_s: float,
+                          check: Callable[[], None]) -> bool:
+        """Spin until ``condition()``; False if the clock stands still or the run takes long.
+
+        False once the clock stood still ``stall_s`` [s] of wall time, or after ``cap_s`` [s]
+        in all: a loaded machine slows a run down, a stuck one stops it.
+        """
+        start = moved_at = time.monotonic()
+        seen = self.clock_s
+        while not condition():
+            now = time.monotonic()
+            if self.clock_s != seen:
+                seen, moved_at = self.clock_s, now
+            if now > moved_at + stall_s or now > start + cap_s:
                 return False
             check()
             self.executor.spin_once(timeout_sec=0.05)
@@ -451,7 +474,9 @@ class ClosedLoopRun:
                 progress(min(1.0, max(0.0, (physics_s - start_s) / spec.record_s)))
             return physics_s >= start_s + spec.record_s
 
-        if not graph.spin_until(done, max(30.0, RUN_TIMEOUT_FACTOR * ideal_s), self._check):
+        if not graph.spin_while_moving(done, STALL_TIMEOUT_S,
+                                       max(RUN_TIMEOUT_MIN_S, RUN_TIMEOUT_FACTOR * ideal_s),
+                                       self._check):
             msg = (f'{ns}: the run did not finish in time (simulated time {graph.clock_s:.3f} s, '
                    f'motion start {graph.motion_start_s} s)')
             raise PipelineError(msg)
