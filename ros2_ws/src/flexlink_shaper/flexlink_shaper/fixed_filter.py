@@ -90,6 +90,8 @@ from flexlink_shaper.validation import finite_float
 _ZERO_AMPLITUDE = 1e-15
 #: Initial knot capacity of a stream; it doubles as needed.
 _INITIAL_CAPACITY = 256
+#: Knots `FixedFilter._prune` steps over one by one before it searches for the first [-].
+_PRUNE_STEPS = 4
 
 
 @dataclass
@@ -379,7 +381,7 @@ class FixedFilter(RawCommandState):
         `first_rows`: only the rows before the split (shape (split,)), the same numbers as the
         full evaluation's (those rows are summed apart in either case).
         """
-        taus = np.minimum(np.maximum(t - self._all_times_s, self._all_lo_s), self._all_hi_s)
+        taus = self._taus(t - self._all_times_s)
         split = self._split
         rows = split if first_rows and split is not None else self._n_channels
         if self._k1 > self._k0:
@@ -420,12 +422,14 @@ class FixedFilter(RawCommandState):
         time where `one_by_one` says so (a handover in play for it; `evaluate_many` asks
         whenever any is), all times at once otherwise.
         """
-        rows = ([self._evaluate_valid(float(x)) for x in t] if any(one_by_one) else [])
+        any_slow = True in one_by_one
+        rows = [self._evaluate_valid(float(x)) for x in t] if any_slow else []
         k0, k1 = self._k0, self._k1
-        # the query times of every impulse, shared by the channels evaluated all at once
-        taus = (np.minimum(np.maximum(t[:, None] - self._all_times_s, self._all_lo_s),
-                           self._all_hi_s) if k1 > k0 and not all(one_by_one) else t[:, None])
-        flat = taus.ravel()
+        # the query times of every impulse (one row per time), shared by the channels
+        # evaluated all at once; np.interp keeps their shape
+        taus = (self._taus(t[:, None] - self._all_times_s)
+                if k1 > k0 and (not any_slow or False in one_by_one) else t[:, None])
+        knot_t = self._knot_t[k0:k1]
         results = []
         for channel, slow in zip(channels, one_by_one, strict=True):
             if slow:  # rare (a shaper change in play)
@@ -435,8 +439,7 @@ class FixedFilter(RawCommandState):
                               * float(np.sum(self._all_amplitudes)))
                 results.append(np.full(t.size, level))
             else:
-                raw = interp_row(flat, self._knot_t[k0:k1],
-                                  self._knot_x[channel, k0:k1]).reshape(taus.shape)
+                raw = interp_row(taus, knot_t, self._knot_x[channel, k0:k1])
                 results.append(self._offset[channel] + raw @ self._all_amplitudes)
         return results
 
@@ -526,16 +529,41 @@ class FixedFilter(RawCommandState):
                 self._handovers = alive
         # earliest query time any live impulse can still make at t >= now_s
         oldest_s = math.inf
-        for epoch in self._epochs:
-            oldest_s = min(oldest_s, max(epoch.t_lo_s, now_s - epoch.shaper.duration_s))
-        first = int(self._knot_t[self._k0:self._k1].searchsorted(oldest_s, side='right')) - 1
-        self._k0 += min(max(first, 0), self._k1 - self._k0 - 1)
+        for t_lo_s, duration_s in self._spans:
+            oldest_s = min(oldest_s, max(t_lo_s, now_s - duration_s))
+        # the newest knot at or before it becomes the first (one knot or two per sample
+        # usually: stepped over, else searched); never past the newest knot
+        knot_t, k0, last = self._knot_t, self._k0, self._k1 - 1
+        for _ in range(_PRUNE_STEPS):
+            if k0 < last and knot_t[k0 + 1] <= oldest_s:
+                k0 += 1
+            else:
+                break
+        else:
+            first = int(knot_t[k0:last + 1].searchsorted(oldest_s, side='right')) - 1
+            k0 += min(max(first, 0), last - k0)
+        self._k0 = k0
         if changed:
             self._refresh()
+
+    def _taus(self, lags_s: FloatArray) -> FloatArray:
+        """Return each impulse's query time: `lags_s` (t - T_i) clipped to its epoch's span.
+
+        A bound of -inf or inf clips nothing (max(x, -inf) and min(x, inf) are x, NaN
+        included), so the usual single epoch from the start skips both.
+        """
+        if self._clip_lo:
+            lags_s = np.maximum(lags_s, self._all_lo_s)
+        if self._clip_hi:
+            lags_s = np.minimum(lags_s, self._all_hi_s)
+        return lags_s
 
     def _refresh(self) -> None:
         """Rebuild the concatenated impulse arrays of all live epochs (after epoch changes)."""
         self._tail_end_s = None
+        self._spans = [(e.t_lo_s, e.shaper.duration_s) for e in self._epochs]
+        self._clip_lo = any(e.t_lo_s > -math.inf for e in self._epochs)
+        self._clip_hi = any(e.t_hi_s < math.inf for e in self._epochs)
         self._all_amplitudes = np.concatenate([e.shaper.amplitudes for e in self._epochs])
         self._all_times_s = np.concatenate([e.shaper.times_s for e in self._epochs])
         self._all_lo_s = np.concatenate([np.full(e.shaper.amplitudes.size, e.t_lo_s)

@@ -159,6 +159,7 @@ class FrequencySchedule:
     # (class attributes, not annotated: descriptors, not dataclass fields)
     _dense_a = _Tabulated[FloatArray]()
     _dense_f = _Tabulated[FloatArray]()
+    _dense_f1 = _Tabulated[FloatArray]()  # mode 1's column, contiguous (no copy per reading)
     _dense_u = _Tabulated[FloatArray]()
     _dense_lag = _Tabulated[FloatArray]()
     _slopes = _Tabulated[tuple[float, float]]()
@@ -218,6 +219,7 @@ class FrequencySchedule:
         cumulative = np.concatenate([[0.0], np.cumsum(steps)])
         dense_lag = cumulative - float(np.interp(0.0, dense_a, cumulative))
         for name, value in (('_dense_a', dense_a), ('_dense_f', dense_f), ('_dense_u', dense_u),
+                            ('_dense_f1', np.ascontiguousarray(dense_f[:, 0])),
                             ('_dense_lag', dense_lag)):
             object.__setattr__(self, name, _frozen(value))
         # end slopes of the excitation, for its linear continuation outside the table
@@ -346,7 +348,8 @@ class FrequencySchedule:
         """Return `accel_from_excitation` of each of `excitations` [-] at once [m/s²]."""
         low, high = self._dense_u[0], self._dense_u[-1]
         inside = np.interp(excitations, self._dense_u, self._dense_a)
-        if not excitations.size or (low <= excitations.min() and excitations.max() <= high):
+        values = excitations.tolist()  # a few: Python's min and max cost less than numpy's
+        if not values or (low <= min(values) and max(values) <= high):
             return inside  # the common case: no continuation outside the table
         result: FloatArray = np.where(
             excitations < low, self._dense_a[0] + (excitations - low) / self._slopes[0],
@@ -356,7 +359,7 @@ class FrequencySchedule:
 
     def first_frequencies_hz(self, accels_mps2: FloatArray) -> FloatArray:
         """Return `first_frequency_hz` of each of `accels_mps2` [m/s²] at once [Hz]."""
-        result: FloatArray = np.interp(accels_mps2, self._dense_a, self._dense_f[:, 0])
+        result: FloatArray = np.interp(accels_mps2, self._dense_a, self._dense_f1)
         return result
 
     def __eq__(self, other: object) -> bool:

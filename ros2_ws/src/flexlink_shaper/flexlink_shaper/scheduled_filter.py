@@ -195,6 +195,9 @@ def _settle_integrals(tick: _Tick) -> None:
         current._parent, current.depth = None, 0
 
 
+#: `FixedFilter._evaluate_many_valid`'s one-by-one flags of the two row groups, no handover.
+_NO_HANDOVERS = (False, False)
+
 #: What the newest evaluation found: its time [s] and `_shaped`'s triple.
 _Memo = tuple[float, tuple[FloatArray, float, float]]
 
@@ -271,7 +274,9 @@ class ScheduledFilter(RawCommandState):
         # clock time from which the move's own output is constant if no sample changes again
         # (a raw command streamed at a constant value keeps pushing samples)
         self._quiet_clock_s = -math.inf
-        self._hold_steps = (math.nan, np.zeros(0))  # `surplus_to_come`'s clock steps, by length
+        # `surplus_to_come`'s clock steps: (shaper, its span [s], step [s], steps [s])
+        self._hold_steps: tuple[Shaper | None, float, float, FloatArray] = (
+            None, 0.0, 0.0, np.zeros(0))
 
     # ------------------------------------------------------------------ properties
     @property
@@ -585,27 +590,35 @@ class ScheduledFilter(RawCommandState):
         filters hold their newest sample), each clock step taken at the rate of the command
         there, by the trapezoid rule from the `surplus` now.
         """
-        span_s = self._inner.shaper.duration_s
+        inner = self._inner
+        shaper = inner.shaper
+        steps = self._hold_steps
+        if steps[0] is not shaper:  # the clock steps of this shaper's span, made once
+            span_s = shaper.duration_s
+            step_s = span_s / HOLD_POINTS
+            steps = self._hold_steps = (shaper, span_s, step_s, np.asarray(
+                step_s * np.arange(1, HOLD_POINTS + 1), dtype=np.float64))
+        _, span_s, step_s, offsets_s = steps
         if span_s <= 0.0:
             return 0.0, math.inf
-        step_s = span_s / HOLD_POINTS
-        if self._hold_steps[0] != step_s:
-            steps = np.asarray(step_s * np.arange(1, HOLD_POINTS + 1), dtype=np.float64)
-            self._hold_steps = (step_s, steps)
         # later than the newest sample (commit evaluated the filters at clock_s already)
-        ahead_s = clock_s + self._hold_steps[1]
+        ahead_s = clock_s + offsets_s
         # each row group one time at a time while a handover of its own is in play, as two
         # filters would do it (the linear one has none while the command is zero)
-        handovers = self._inner._handovers
-        excitations, linear = self._inner._evaluate_many_valid(
+        handovers = inner._handovers
+        excitations, linear = inner._evaluate_many_valid(
             ahead_s, (AXIAL_CHANNEL, self._n_channels),
-            (bool(handovers), any(h.level[self._n_channels] != 0.0 for h in handovers)))
-        accels = self._schedule.accels_from_excitations(excitations)
+            (bool(handovers), any(h.level[self._n_channels] != 0.0 for h in handovers))
+            if handovers else _NO_HANDOVERS)
+        schedule = self._schedule
+        accels = schedule.accels_from_excitations(excitations)
         # the surplus per real second: clock steps last 1 / rate of the command there
-        ref_hz = self._clock.ref_hz
-        ahead = (accels - linear) * ref_hz / self._schedule.first_frequencies_hz(accels)
-        total = 0.5 * surplus / self.rate + float(ahead[:-1].sum()) + 0.5 * float(ahead[-1])
-        return total * step_s, span_s / self.rate
+        ahead = (accels - linear) * self._clock.ref_hz / schedule.first_frequencies_hz(accels)
+        rate = self._clock.rate
+        # np.add.reduce is what ndarray.sum calls
+        total = (0.5 * surplus / rate + float(np.add.reduce(ahead[:-1]))
+                 + 0.5 * float(ahead[-1]))
+        return total * step_s, span_s / rate
 
     def _to_inner(self, x: FloatArray, axial: float) -> FloatArray:
         """Return the inner filter's sample: `x` with its axial channel as excitation, and it.
