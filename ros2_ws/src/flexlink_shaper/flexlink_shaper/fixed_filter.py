@@ -230,6 +230,9 @@ class FixedFilter(RawCommandState):
         # caller that shapes two signals on the same knots sets it (`ScheduledFilter`).
         self._split: int | None = None
         self._tail_end_s: float | None = None  # `tail_end_s`, once asked for
+        # stamp of the newest sample pushed as changed (`_constant_at`); every sample is,
+        # unless the caller says otherwise (`_push_valid`)
+        self._run_start_s = math.inf
         self._refresh()
 
     # ------------------------------------------------------------------ properties
@@ -336,14 +339,18 @@ class FixedFilter(RawCommandState):
         stamp = checked_stamp(stamp_s, self._last_stamp_s)
         self._push_valid(stamp, self._checked_sample(sample, 'sample'))
 
-    def _push_valid(self, stamp: float, x: FloatArray, max_gap_s: float | None = None) -> None:
+    def _push_valid(self, stamp: float, x: FloatArray, max_gap_s: float | None = None,
+                    changed: bool = True) -> None:
         """`push` a sample already validated: `stamp` > `last_stamp_s`, `x` finite (n_channels,).
 
         For callers in this package that checked both themselves (`ScheduledFilter`);
-        `max_gap_s`, if given, is a valid `max_interp_gap_s` put in force first.
+        `max_gap_s`, if given, is a valid `max_interp_gap_s` put in force first. `changed`
+        False: `x` equals the level (``==`` on every channel), which `_constant_at` uses.
         """
         if max_gap_s is not None:
             self._max_gap_s = max_gap_s
+        if changed:
+            self._run_start_s = stamp
         self._tail_end_s = None
         if stamp - self._last_stamp_s > self._max_gap_s:
             hold_s = step_knot_time(stamp)
@@ -546,6 +553,19 @@ class FixedFilter(RawCommandState):
         if changed:
             self._refresh()
 
+    def _constant_at(self, t: float) -> bool:
+        """Return True if `_evaluate_valid` gives at `t` what it gives at any later time.
+
+        Bit for bit, until the next sample pushed as changed or the next shaper change:
+        with one epoch and no handover every impulse's query time t - T_i >= t - max T_i
+        (rounding is monotone) lies at or after the newest changed sample, where the model
+        is that sample (np.interp returns a knot's value there, or slope 0 times a distance
+        plus it). Zeros of either sign there give the same output, since the offset, never
+        -0.0, is added to every row.
+        """
+        return (t - self._t_max_s >= self._run_start_s and len(self._epochs) == 1
+                and not self._handovers and self._k1 > self._k0)
+
     def _taus(self, lags_s: FloatArray) -> FloatArray:
         """Return each impulse's query time: `lags_s` (t - T_i) clipped to its epoch's span.
 
@@ -566,6 +586,7 @@ class FixedFilter(RawCommandState):
         self._clip_hi = any(e.t_hi_s < math.inf for e in self._epochs)
         self._all_amplitudes = np.concatenate([e.shaper.amplitudes for e in self._epochs])
         self._all_times_s = np.concatenate([e.shaper.times_s for e in self._epochs])
+        self._t_max_s = float(self._all_times_s.max())  # the latest impulse (`_constant_at`)
         self._all_lo_s = np.concatenate([np.full(e.shaper.amplitudes.size, e.t_lo_s)
                                          for e in self._epochs])
         self._all_hi_s = np.concatenate([np.full(e.shaper.amplitudes.size, e.t_hi_s)

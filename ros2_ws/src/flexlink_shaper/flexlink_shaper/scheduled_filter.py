@@ -263,6 +263,9 @@ class ScheduledFilter(RawCommandState):
         # what the newest evaluation found, for the commit that follows it; every change of
         # the state drops it (`_changed`)
         self._memo: _Memo | None = None
+        # `_shaped`'s triple at rest (`_at_rest`), until a new level, a push or rewind of the
+        # correction, a shaper change or the correction switched
+        self._rest: tuple[FloatArray, float, float] | None = None
         self._level = start
         self._level_values = start.tolist()  # the same as Python floats (never mutated)
         self._last_stamp_s = -math.inf
@@ -292,6 +295,7 @@ class ScheduledFilter(RawCommandState):
     @split_correction.setter
     def split_correction(self, value: bool) -> None:
         self._split_on = bool(value)
+        self._rest = None
         self._changed()
 
     @property
@@ -397,10 +401,13 @@ class ScheduledFilter(RawCommandState):
         inner = self._to_inner(x, axial)
         if not clock_s > inner_filter._last_stamp_s:  # the clock stood still: refused
             inner_filter.push(clock_s, inner)
-        # x is valid and the clock later than the filter's newest sample: no checks again
-        inner_filter._push_valid(clock_s, inner, gap_s)
         changed = values != self._level_values
-        self._split.note_sample(stamp, changed)
+        # x is valid and the clock later than the filter's newest sample: no checks again
+        inner_filter._push_valid(clock_s, inner, gap_s, changed)
+        split = self._split
+        if changed or split._log:  # a new level, or a rewind of the correction
+            self._rest = None
+        split.note_sample(stamp, changed)
         if changed:
             self._quiet_clock_s = max(self._quiet_clock_s,
                                       clock_s + inner_filter.shaper.duration_s)
@@ -462,6 +469,7 @@ class ScheduledFilter(RawCommandState):
         output = SplitOutput(t, clock_s, self._period_s, surplus, main, t > self._last_stamp_s)
         if self._split.commit(output, self, enabled=self._split_on):
             self._quiet_clock_s = max(self._quiet_clock_s, clock_s + self._inner.shaper.duration_s)
+            self._rest = None
         rate = clock.rate_at(value)
         if ticks and not t > ticks[-1].time_s:  # supersede ticks at or after t
             # usually only the newest (the sample's own tick): bisect_left's answer at once
@@ -545,6 +553,7 @@ class ScheduledFilter(RawCommandState):
         self._inner.change_shaper(shaper, at_s)
         self._split.change_shaper(shaper, at_s)
         self._quiet_clock_s = max(self._quiet_clock_s, self._inner.tail_end_s)
+        self._rest = None
         self._changed()
 
     # ------------------------------------------------------------------ internals
@@ -563,6 +572,11 @@ class ScheduledFilter(RawCommandState):
         clock_s = self._clock.clock_at(t_s)
         if not (math.isfinite(clock_s) and clock_s >= self._inner._last_stamp_s):
             self._inner.evaluate(clock_s)  # raises the SampleError that names it
+        rest = self._rest
+        if rest is not None and self._at_rest(clock_s):
+            triple = (rest[0].copy(), rest[1], rest[2])
+            self._memo = (t_s, triple)
+            return triple
         # the linear axial row only for the trim's surplus
         both = self._inner._evaluate_valid(clock_s, first_rows=not self._split_on)
         y = both[:self._n_channels]
@@ -579,7 +593,22 @@ class ScheduledFilter(RawCommandState):
         y[AXIAL_CHANNEL] = (self._schedule.accel_from_excitation(excitation + correction)
                             if correction else main)
         self._memo = (t_s, (y, surplus, main))
+        if rest is None and self._at_rest(clock_s):
+            self._rest = (y.copy(), surplus, main)
         return y, surplus, main
+
+    def _at_rest(self, clock_s: float) -> bool:
+        """Return True if `_shaped` gives at `clock_s` what it gives later, bit for bit.
+
+        Until the next sample that changes the level, push or rewind of the correction,
+        shaper change or switch of the correction (each drops `_rest`): the inner filter's
+        output is constant (`FixedFilter._constant_at`) and so is the correction (its newest
+        value, `SplitCorrection.value`, from its tail's end on); the rest of `_shaped` is a
+        function of the two.
+        """
+        inner = self._inner
+        return (clock_s - inner._t_max_s >= inner._run_start_s  # fails at once while moving
+                and inner._constant_at(clock_s) and clock_s >= self._split.tail_end_s)
 
     def surplus_to_come(self, clock_s: float, surplus: float) -> tuple[float, float]:
         """Return the surplus still to come if no sample changed [m/s], and its span [s].
