@@ -466,10 +466,15 @@ class ScheduledFilter(RawCommandState):
             self._period_s = t - self._last_commit_s if self._last_commit_s > -math.inf else 0.0
         self._last_commit_s = t
         _, surplus, main = self._shaped(t)
-        output = SplitOutput(t, clock_s, self._period_s, surplus, main, t > self._last_stamp_s)
-        if self._split.commit(output, self, enabled=self._split_on):
-            self._quiet_clock_s = max(self._quiet_clock_s, clock_s + self._inner.shaper.duration_s)
-            self._rest = None
+        split = self._split
+        provisional = t > self._last_stamp_s
+        # an idle correction takes a sample's own output without a surplus as it is
+        if provisional or (surplus and self._split_on) or not split.idle:
+            output = SplitOutput(t, clock_s, self._period_s, surplus, main, provisional)
+            if split.commit(output, self, enabled=self._split_on):
+                self._quiet_clock_s = max(self._quiet_clock_s,
+                                          clock_s + self._inner.shaper.duration_s)
+                self._rest = None
         rate = clock.rate_at(value)
         if ticks and not t > ticks[-1].time_s:  # supersede ticks at or after t
             # usually only the newest (the sample's own tick): bisect_left's answer at once

@@ -134,6 +134,15 @@ class SplitCorrection:
         """Stored records: the filter's and the log's."""
         return self._filter.n_pending + len(self._log)
 
+    @property
+    def idle(self) -> bool:
+        """True if nothing is owed or under way and the correction is zero.
+
+        A `commit` then changes nothing unless its output is provisional or has a surplus
+        with the correction enabled: the books stay fresh and nothing is pushed.
+        """
+        return self._books is _FRESH and self._filter._level[0] == 0.0
+
     def value(self, clock_s: float) -> float:
         """Return the correction at `clock_s` [-] (excitation domain)."""
         if clock_s >= self._filter.tail_end_s:  # at rest: skip the sum
