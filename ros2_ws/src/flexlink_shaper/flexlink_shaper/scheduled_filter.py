@@ -202,6 +202,17 @@ _NO_HANDOVERS = (False, False)
 _Memo = tuple[float, tuple[FloatArray, float, float]]
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _flat(values: npt.ArrayLike) -> FloatArray:
+    """Return `values` as a 1-D float64 array: itself if it is one (a node's output is)."""
+    if type(values) is np.ndarray and values.dtype is _FLOAT64 and values.ndim == 1:
+        return values
+    result: FloatArray = np.asarray(values, dtype=np.float64).reshape(-1)
+    return result
+
+
 def _time_of(tick: _Tick) -> float:
     return tick.time_s
 
@@ -410,7 +421,7 @@ class ScheduledFilter(RawCommandState):
         split.note_sample(stamp, changed)
         if changed:
             self._quiet_clock_s = max(self._quiet_clock_s,
-                                      clock_s + inner_filter.shaper.duration_s)
+                                      clock_s + inner_filter._spans[-1][1])  # its duration
         self.n_clamped += not self._schedule.contains(axial)
         # outputs at or after the stamp are superseded; the integrals start at the first sample
         ticks = self._clock.ticks
@@ -452,8 +463,8 @@ class ScheduledFilter(RawCommandState):
             which then counts the clamped outputs itself, once).
         """
         t = float(t_s)
-        value = np.asarray(applied, dtype=np.float64).reshape(-1)
-        mine = value if own is None else np.asarray(own, dtype=np.float64).reshape(-1)
+        value = _flat(applied)
+        mine = value if own is None else _flat(own)
         clock = self._clock
         ticks = clock.ticks
         tick: _Tick | None
@@ -473,7 +484,7 @@ class ScheduledFilter(RawCommandState):
             output = SplitOutput(t, clock_s, self._period_s, surplus, main, provisional)
             if split.commit(output, self, enabled=self._split_on):
                 self._quiet_clock_s = max(self._quiet_clock_s,
-                                          clock_s + self._inner.shaper.duration_s)
+                                          clock_s + self._inner._spans[-1][1])
                 self._rest = None
         rate = clock.rate_at(value)
         if ticks and not t > ticks[-1].time_s:  # supersede ticks at or after t

@@ -210,6 +210,11 @@ class SplitCorrection:
         t_s, clock_s, period_s = output.t_s, output.clock_s, output.period_s
         surplus, accel, provisional = output.surplus, output.accel, output.provisional
         books = self._books
+        if (not provisional and (not enabled or (books is _FRESH and not surplus))
+                and self._filter._level[0] == 0.0):
+            # what the rest does then: fresh books, nothing pushed (0 is the level), no log
+            self._books = _FRESH
+            return False
         if provisional and self._base is None:
             self._base = (self._filter.copy(), books)
         rate = 0.0
