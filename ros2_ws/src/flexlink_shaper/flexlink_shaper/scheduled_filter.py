@@ -89,7 +89,9 @@ What holds
 - Cost: one `FixedFilter` of n + 1 channels (the n channels and the linear axial one, which
   share knots), the split correction's 1-channel one and a few table look-ups per sample,
   plus, for each sample that changes, the look-ahead (`HOLD_POINTS` times at once,
-  `FixedFilter.evaluate_many`); the settle trim's stage adds a few Python calls.
+  `FixedFilter.evaluate_many`); the settle trim's stage adds a few Python calls. Once the
+  command has rested longer than the shaper's span (and the correction is done), the output
+  is kept until something changes it (`ScheduledFilter._at_rest`).
   ``scripts/bench_shaper_batch.py`` measures it against the fixed stream;
   docs/design/shaper_performance.md has the figures.
 
