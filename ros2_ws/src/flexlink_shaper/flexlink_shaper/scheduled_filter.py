@@ -89,7 +89,9 @@ What holds
 - Cost: one `FixedFilter` of n + 1 channels (the n channels and the linear axial one, which
   share knots), the split correction's 1-channel one and a few table look-ups per sample,
   plus, for each sample that changes, the look-ahead (`HOLD_POINTS` times at once,
-  `FixedFilter.evaluate_many`); the settle trim's stage adds a few Python calls.
+  `FixedFilter.evaluate_many`); the settle trim's stage adds a few Python calls. Once the
+  command has rested longer than the shaper's span (and the correction is done), the output
+  is kept until something changes it (`ScheduledFilter._at_rest`).
   ``scripts/bench_shaper_batch.py`` measures it against the fixed stream;
   docs/design/shaper_performance.md has the figures.
 
@@ -195,8 +197,22 @@ def _settle_integrals(tick: _Tick) -> None:
         current._parent, current.depth = None, 0
 
 
+#: `FixedFilter._evaluate_many_valid`'s one-by-one flags of the two row groups, no handover.
+_NO_HANDOVERS = (False, False)
+
 #: What the newest evaluation found: its time [s] and `_shaped`'s triple.
 _Memo = tuple[float, tuple[FloatArray, float, float]]
+
+
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _flat(values: npt.ArrayLike) -> FloatArray:
+    """Return `values` as a 1-D float64 array: itself if it is one (a node's output is)."""
+    if type(values) is np.ndarray and values.dtype is _FLOAT64 and values.ndim == 1:
+        return values
+    result: FloatArray = np.asarray(values, dtype=np.float64).reshape(-1)
+    return result
 
 
 def _time_of(tick: _Tick) -> float:
@@ -260,6 +276,9 @@ class ScheduledFilter(RawCommandState):
         # what the newest evaluation found, for the commit that follows it; every change of
         # the state drops it (`_changed`)
         self._memo: _Memo | None = None
+        # `_shaped`'s triple at rest (`_at_rest`), until a new level, a push or rewind of the
+        # correction, a shaper change or the correction switched
+        self._rest: tuple[FloatArray, float, float] | None = None
         self._level = start
         self._level_values = start.tolist()  # the same as Python floats (never mutated)
         self._last_stamp_s = -math.inf
@@ -271,7 +290,9 @@ class ScheduledFilter(RawCommandState):
         # clock time from which the move's own output is constant if no sample changes again
         # (a raw command streamed at a constant value keeps pushing samples)
         self._quiet_clock_s = -math.inf
-        self._hold_steps = (math.nan, np.zeros(0))  # `surplus_to_come`'s clock steps, by length
+        # `surplus_to_come`'s clock steps: (shaper, its span [s], step [s], steps [s])
+        self._hold_steps: tuple[Shaper | None, float, float, FloatArray] = (
+            None, 0.0, 0.0, np.zeros(0))
 
     # ------------------------------------------------------------------ properties
     @property
@@ -287,6 +308,7 @@ class ScheduledFilter(RawCommandState):
     @split_correction.setter
     def split_correction(self, value: bool) -> None:
         self._split_on = bool(value)
+        self._rest = None
         self._changed()
 
     @property
@@ -392,13 +414,16 @@ class ScheduledFilter(RawCommandState):
         inner = self._to_inner(x, axial)
         if not clock_s > inner_filter._last_stamp_s:  # the clock stood still: refused
             inner_filter.push(clock_s, inner)
-        # x is valid and the clock later than the filter's newest sample: no checks again
-        inner_filter._push_valid(clock_s, inner, gap_s)
         changed = values != self._level_values
-        self._split.note_sample(stamp, changed)
+        # x is valid and the clock later than the filter's newest sample: no checks again
+        inner_filter._push_valid(clock_s, inner, gap_s, changed)
+        split = self._split
+        if changed or split._log:  # a new level, or a rewind of the correction
+            self._rest = None
+        split.note_sample(stamp, changed)
         if changed:
             self._quiet_clock_s = max(self._quiet_clock_s,
-                                      clock_s + inner_filter.shaper.duration_s)
+                                      clock_s + inner_filter._spans[-1][1])  # its duration
         self.n_clamped += not self._schedule.contains(axial)
         # outputs at or after the stamp are superseded; the integrals start at the first sample
         ticks = self._clock.ticks
@@ -440,8 +465,8 @@ class ScheduledFilter(RawCommandState):
             which then counts the clamped outputs itself, once).
         """
         t = float(t_s)
-        value = np.asarray(applied, dtype=np.float64).reshape(-1)
-        mine = value if own is None else np.asarray(own, dtype=np.float64).reshape(-1)
+        value = _flat(applied)
+        mine = value if own is None else _flat(own)
         clock = self._clock
         ticks = clock.ticks
         tick: _Tick | None
@@ -454,9 +479,15 @@ class ScheduledFilter(RawCommandState):
             self._period_s = t - self._last_commit_s if self._last_commit_s > -math.inf else 0.0
         self._last_commit_s = t
         _, surplus, main = self._shaped(t)
-        output = SplitOutput(t, clock_s, self._period_s, surplus, main, t > self._last_stamp_s)
-        if self._split.commit(output, self, enabled=self._split_on):
-            self._quiet_clock_s = max(self._quiet_clock_s, clock_s + self._inner.shaper.duration_s)
+        split = self._split
+        provisional = t > self._last_stamp_s
+        # an idle correction takes a sample's own output without a surplus as it is
+        if provisional or (surplus and self._split_on) or not split.idle:
+            output = SplitOutput(t, clock_s, self._period_s, surplus, main, provisional)
+            if split.commit(output, self, enabled=self._split_on):
+                self._quiet_clock_s = max(self._quiet_clock_s,
+                                          clock_s + self._inner._spans[-1][1])
+                self._rest = None
         rate = clock.rate_at(value)
         if ticks and not t > ticks[-1].time_s:  # supersede ticks at or after t
             # usually only the newest (the sample's own tick): bisect_left's answer at once
@@ -540,6 +571,7 @@ class ScheduledFilter(RawCommandState):
         self._inner.change_shaper(shaper, at_s)
         self._split.change_shaper(shaper, at_s)
         self._quiet_clock_s = max(self._quiet_clock_s, self._inner.tail_end_s)
+        self._rest = None
         self._changed()
 
     # ------------------------------------------------------------------ internals
@@ -558,6 +590,11 @@ class ScheduledFilter(RawCommandState):
         clock_s = self._clock.clock_at(t_s)
         if not (math.isfinite(clock_s) and clock_s >= self._inner._last_stamp_s):
             self._inner.evaluate(clock_s)  # raises the SampleError that names it
+        rest = self._rest
+        if rest is not None and self._at_rest(clock_s):
+            triple = (rest[0].copy(), rest[1], rest[2])
+            self._memo = (t_s, triple)
+            return triple
         # the linear axial row only for the trim's surplus
         both = self._inner._evaluate_valid(clock_s, first_rows=not self._split_on)
         y = both[:self._n_channels]
@@ -574,7 +611,22 @@ class ScheduledFilter(RawCommandState):
         y[AXIAL_CHANNEL] = (self._schedule.accel_from_excitation(excitation + correction)
                             if correction else main)
         self._memo = (t_s, (y, surplus, main))
+        if rest is None and self._at_rest(clock_s):
+            self._rest = (y.copy(), surplus, main)
         return y, surplus, main
+
+    def _at_rest(self, clock_s: float) -> bool:
+        """Return True if `_shaped` gives at `clock_s` what it gives later, bit for bit.
+
+        Until the next sample that changes the level, push or rewind of the correction,
+        shaper change or switch of the correction (each drops `_rest`): the inner filter's
+        output is constant (`FixedFilter._constant_at`) and so is the correction (its newest
+        value, `SplitCorrection.value`, from its tail's end on); the rest of `_shaped` is a
+        function of the two.
+        """
+        inner = self._inner
+        return (clock_s - inner._t_max_s >= inner._run_start_s  # fails at once while moving
+                and inner._constant_at(clock_s) and clock_s >= self._split.tail_end_s)
 
     def surplus_to_come(self, clock_s: float, surplus: float) -> tuple[float, float]:
         """Return the surplus still to come if no sample changed [m/s], and its span [s].
@@ -585,27 +637,35 @@ class ScheduledFilter(RawCommandState):
         filters hold their newest sample), each clock step taken at the rate of the command
         there, by the trapezoid rule from the `surplus` now.
         """
-        span_s = self._inner.shaper.duration_s
+        inner = self._inner
+        shaper = inner.shaper
+        steps = self._hold_steps
+        if steps[0] is not shaper:  # the clock steps of this shaper's span, made once
+            span_s = shaper.duration_s
+            step_s = span_s / HOLD_POINTS
+            steps = self._hold_steps = (shaper, span_s, step_s, np.asarray(
+                step_s * np.arange(1, HOLD_POINTS + 1), dtype=np.float64))
+        _, span_s, step_s, offsets_s = steps
         if span_s <= 0.0:
             return 0.0, math.inf
-        step_s = span_s / HOLD_POINTS
-        if self._hold_steps[0] != step_s:
-            steps = np.asarray(step_s * np.arange(1, HOLD_POINTS + 1), dtype=np.float64)
-            self._hold_steps = (step_s, steps)
         # later than the newest sample (commit evaluated the filters at clock_s already)
-        ahead_s = clock_s + self._hold_steps[1]
+        ahead_s = clock_s + offsets_s
         # each row group one time at a time while a handover of its own is in play, as two
         # filters would do it (the linear one has none while the command is zero)
-        handovers = self._inner._handovers
-        excitations, linear = self._inner._evaluate_many_valid(
+        handovers = inner._handovers
+        excitations, linear = inner._evaluate_many_valid(
             ahead_s, (AXIAL_CHANNEL, self._n_channels),
-            (bool(handovers), any(h.level[self._n_channels] != 0.0 for h in handovers)))
-        accels = self._schedule.accels_from_excitations(excitations)
+            (bool(handovers), any(h.level[self._n_channels] != 0.0 for h in handovers))
+            if handovers else _NO_HANDOVERS)
+        schedule = self._schedule
+        accels = schedule.accels_from_excitations(excitations)
         # the surplus per real second: clock steps last 1 / rate of the command there
-        ref_hz = self._clock.ref_hz
-        ahead = (accels - linear) * ref_hz / self._schedule.first_frequencies_hz(accels)
-        total = 0.5 * surplus / self.rate + float(ahead[:-1].sum()) + 0.5 * float(ahead[-1])
-        return total * step_s, span_s / self.rate
+        ahead = (accels - linear) * self._clock.ref_hz / schedule.first_frequencies_hz(accels)
+        rate = self._clock.rate
+        # np.add.reduce is what ndarray.sum calls
+        total = (0.5 * surplus / rate + float(np.add.reduce(ahead[:-1]))
+                 + 0.5 * float(ahead[-1]))
+        return total * step_s, span_s / rate
 
     def _to_inner(self, x: FloatArray, axial: float) -> FloatArray:
         """Return the inner filter's sample: `x` with its axial channel as excitation, and it.
