@@ -11,9 +11,9 @@ Examples
      the same way and rests; the acceleration changes every sample on the ramps;
    - ``constant``: a constant acceleration.
 
-   For each it times the per-step path (`BeamModel.step` in a Python loop, what sim_node does
-   for a few steps per tick; a fresh model, so every distinct acceleration pays its matrix
-   exponential) and the batch path (`BeamModel.simulate`, what sim_node does for a longer
+   For each it times the per-step path (`BeamModel.step` and `BeamModel.outputs` in a Python
+   loop, what sim_node does for a few steps per tick; on a fresh model built before the clock
+   starts, so every distinct acceleration pays its first transition) and the batch path (`BeamModel.simulate`, what sim_node does for a longer
    batch), and integrates the same equations (`BeamModel.state_derivative`) with
    `scipy.integrate.solve_ivp` (RK45, rtol = 1e-6, one call over the whole profile with the
    piecewise-constant acceleration looked up per sample). It prints each path's rate as a
@@ -40,6 +40,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from cli_common import OneLineArgumentParser
@@ -93,25 +94,34 @@ def ramp_hold_profile_mps2(dt_s: float) -> NDArray[np.float64]:
     return np.concatenate(pieces)
 
 
-def best_time_s(run: Callable[[], object], repeats: int = REPEATS) -> float:
-    """Return the shortest wall time [s] of `repeats` calls of `run`."""
+def best_time_s(run: Callable[[Any], object], repeats: int = REPEATS,
+                prepare: Callable[[], object] = lambda: None) -> float:
+    """Return the shortest wall time [s] of `repeats` calls ``run(prepare())``.
+
+    `prepare` runs before the clock starts (a fresh model, say).
+    """
     best = float('inf')
     for _ in range(repeats):
+        argument = prepare()
         start = time.perf_counter()
-        run()
+        run(argument)
         best = min(best, time.perf_counter() - start)
     return best
 
 
 def step_loop_tip_m(model: BeamModel, accels: NDArray[np.float64],
                     dt_s: float) -> NDArray[np.float64]:
-    """Run the per-step path over `accels`; return the tip deflection [m] after each step."""
+    """Run the per-step path over `accels`; return the tip deflection [m] after each step.
+
+    Per step what sim_node reads of a state: `BeamModel.outputs` (q, q̇, the tip values).
+    """
     state: ModalState = model.static_state()
     tips = np.empty(accels.size)
     for index, accel in enumerate(accels.tolist()):
         state = model.step(state, accel, dt_s)
-        tips[index] = model.tip_deflection_m(state.q_m)
+        tips[index] = model.outputs(state)[2]
     return tips
+
 
 
 def solve_ivp_tip_m(model: BeamModel, accels: NDArray[np.float64],
@@ -154,12 +164,14 @@ def bench_profile(model: BeamModel, name: str, accels: NDArray[np.float64], dt_s
     """Time step(), simulate() and solve_ivp on one profile; return the rows."""
     steps = accels.size
     result = model.simulate(accels, dt_s)
-    batch_s = best_time_s(lambda: model.simulate(accels, dt_s), repeats)
-    # Fresh model per repeat for step(): a warm transition cache would hide the expm cost.
+    batch_s = best_time_s(lambda _: model.simulate(accels, dt_s), repeats)
+    # Fresh model per repeat for step(): a warm transition cache would hide the cost of the
+    # first sight of each acceleration; built before the clock starts.
     spec = model.spec
-    step_s = best_time_s(lambda: step_loop_tip_m(BeamModel(spec), accels, dt_s), repeats)
+    step_s = best_time_s(lambda fresh: step_loop_tip_m(fresh, accels, dt_s), repeats,
+                         prepare=lambda: BeamModel(spec))
     step_tip_m = step_loop_tip_m(model, accels, dt_s)
-    ivp_s = best_time_s(lambda: solve_ivp_tip_m(model, accels, dt_s), repeats=1)
+    ivp_s = best_time_s(lambda _: solve_ivp_tip_m(model, accels, dt_s), repeats=1)
     ivp_tip_m = solve_ivp_tip_m(model, accels, dt_s)
     batch_error_m = float(np.abs(result.tip_deflection_m - ivp_tip_m).max())
     step_error_m = float(np.abs(step_tip_m - ivp_tip_m[1:]).max())

@@ -10,8 +10,10 @@ modules load without rclpy):
 - ``modes``: `cantilever_beta_l` and `cantilever_mode_shapes`, the clamped-free mode shapes.
 - ``modal_matrices``: `ModalMatrices` and `assemble_modal_matrices`, the Rayleigh-Ritz
   matrices of the axially accelerated cantilever.
-- ``transition``: `Discretiser` and `propagate`, the exact discretisation for an acceleration
-  held over a step.
+- ``transition``: `Discretiser`, `Transition` and `propagate`, the exact discretisation for an
+  acceleration held over a step.
+- ``float_kernels``: `affine_kernel` and `readout_kernel`, the per-step arithmetic in plain
+  floats for small states.
 - ``command_queue``: `CommandQueue`, the stamped `BaseCommand` queue applied at the stamps
   (zero-order hold, timeout, late and superseded counts).
 - ``sim_clock``: `SimClock`, when the simulator steps (real time, lockstep, catch-up).

@@ -17,8 +17,10 @@ derivation and the deviations from the paper). A change of a therefore moves the
 ``K(a)⁻¹ F_g`` and the fork oscillates about the new one (paper Fig. 6).
 """
 
+import functools
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from flexlink_common.validation import Bounds, checked, finite_float
@@ -27,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from flexlink_sim.beam_spec import BeamSpec, height_from_kappa_m
 from flexlink_sim.errors import InvalidInputError, UnstableLinkError
 from flexlink_sim.modal_matrices import ModalMatrices, assemble_modal_matrices
+from flexlink_sim.float_kernels import affine_kernel, readout_kernel
 from flexlink_sim.modes import cantilever_mode_shapes
 from flexlink_sim.transition import Discretiser, propagate
 
@@ -41,6 +44,11 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 #: A time step must be finite and > 0 [s].
 _TIME_STEP_S = Bounds.of('s', above=0.0)
+#: Largest state size 2N that `step` advances in plain floats rather than numpy (measured in
+#: docs/design/simulation.md).
+_FLOAT_PATH_MAX_STATE_SIZE = 8
+_new_state = object.__new__
+_INF = math.inf
 
 
 def _frozen_vector(name: str, values: ArrayLike, size: int, unit: str) -> FloatArray:
@@ -100,7 +108,8 @@ class ModalState:
     @property
     def num_modes(self) -> int:
         """Number of modal coordinates N [-]."""
-        return int(self.q_m.size)
+        floats = self.__dict__.get('_floats')
+        return int(self.q_m.size) if floats is None else len(floats) // 2
 
     def _vector(self) -> FloatArray:
         """Return z = [q, q̇] [m, m/s], shape (2N,): kept by states the model computed."""
@@ -131,6 +140,35 @@ class ModalState:
                               base_position_m=base_position_m,
                               base_velocity_mps=base_velocity_mps)
         return state
+
+    if TYPE_CHECKING:
+        #: z = [q, q̇] [m, m/s] as 2N floats; all a state `BeamModel.step` computed holds at
+        #: first, and made from q_m and qd_mps on first read for any other.
+        _floats: tuple[float, ...]
+    else:  # to mypy, q_m, qd_mps and _floats stay plain attributes
+
+        def __getattr__(self, name: str) -> object:
+            """Make the attribute missing from this state's __dict__, on its first read.
+
+            A validated state lacks `_floats`; a state `step` computed on its float path
+            lacks q_m and qd_mps (a loop of steps that reads only floats, `BeamModel.outputs`,
+            never builds them).
+            """
+            values = self.__dict__
+            if name == '_floats' and 'q_m' in values:
+                floats = tuple(values['q_m'].tolist() + values['qd_mps'].tolist())
+                values['_floats'] = floats
+                return floats
+            if name not in ('q_m', 'qd_mps') or '_floats' not in values:
+                msg = f'{type(self).__name__!r} object has no attribute {name!r}'
+                raise AttributeError(msg)
+            floats = values['_floats']
+            size = len(floats) // 2
+            for field, part in (('q_m', floats[:size]), ('qd_mps', floats[size:])):
+                vector = np.array(part, dtype=float)
+                vector.flags.writeable = False
+                values[field] = vector
+            return values[name]
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,6 +230,12 @@ class BeamModel:
         self._num_modes = int(spec.num_modes)
         self._matrices = assemble_modal_matrices(spec)
         self._discretiser = Discretiser(self._matrices)
+        self._state_size = 2 * self._num_modes
+        self._tip_shape = tuple(self._matrices.tip_shape.tolist())
+        # Small states step in plain floats (`affine_kernel`), larger ones through numpy.
+        self._kernel = (affine_kernel(self._state_size)
+                        if self._state_size <= _FLOAT_PATH_MAX_STATE_SIZE else None)
+        self._readout = functools.partial(readout_kernel(self._num_modes), self._tip_shape)
         # Buckling: K_E v = a K_G v with K_G positive definite; the smallest a is critical.
         self._critical_accel_mps2 = float(
             eigh(
@@ -483,25 +527,48 @@ class BeamModel:
         """
         # Fast path for the node's loop: plain finite floats, stable, a state of N modes.
         # Anything else takes the checked path below, which raises with the reason.
+        kernel = self._kernel
         if not (
             isinstance(accel_mps2, float)
             and isinstance(dt_s, float)
-            and -math.inf < accel_mps2 < self._critical_accel_mps2
-            and 0.0 < dt_s < math.inf
-            and state.q_m.shape[0] == self._num_modes
+            and -_INF < accel_mps2 < self._critical_accel_mps2
+            and 0.0 < dt_s < _INF
+            and (len(state._floats) == self._state_size if kernel is not None
+                 else state.q_m.shape[0] == self._num_modes)
         ):
             accel_mps2 = self._require_stable(accel_mps2)
             dt_s = checked('dt_s', dt_s, _TIME_STEP_S, InvalidInputError)
             self._check_state(state)
-        phi, gamma = self._discretiser.transition(accel_mps2, dt_s)
-        modal = phi @ state._vector()
-        modal += gamma
+        transition = self._discretiser.transition(accel_mps2, dt_s)
         velocity_mps = state.base_velocity_mps
-        return ModalState._computed(
-            modal,
-            state.base_position_m + velocity_mps * dt_s + 0.5 * accel_mps2 * dt_s * dt_s,
-            velocity_mps + accel_mps2 * dt_s,
-        )
+        position_m = state.base_position_m + velocity_mps * dt_s + 0.5 * accel_mps2 * dt_s * dt_s
+        velocity_mps += accel_mps2 * dt_s
+        if kernel is not None:
+            # a computed state (`ModalState._computed` without re-validation): floats only
+            after = _new_state(ModalState)
+            after.__dict__.update(_floats=kernel(transition.rows, state._floats),
+                                  base_position_m=position_m, base_velocity_mps=velocity_mps)
+            return after
+        modal = transition.phi @ state._vector()
+        modal += transition.gamma
+        return ModalState._computed(modal, position_m, velocity_mps)
+
+    def outputs(self, state: ModalState) -> tuple[list[float], list[float], float, float]:
+        """Return q [m], q̇ [m/s], the tip deflection [m] and its rate [m/s] as plain floats.
+
+        What a node publishes per step: for a state `step` computed on its float path no
+        array is built. The tip values are φ(L)·q and φ(L)·q̇ (as `tip_deflection_m` and
+        `tip_velocity_mps`, summed left to right here: the two differ by rounding only).
+
+        Raises
+        ------
+        InvalidInputError
+            If the state has the wrong number of modes.
+        """
+        values = state._floats
+        if len(values) != self._state_size:
+            self._check_state(state)
+        return self._readout(values)
 
     def state_derivative(self, state_vector: ArrayLike, accel_mps2: float) -> FloatArray:
         """Return the time derivative of z = [q, q̇] at constant acceleration, for ODE solvers.

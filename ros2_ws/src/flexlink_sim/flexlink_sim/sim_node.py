@@ -329,9 +329,9 @@ class SimNode(Node):
             rows = []
             for accel_mps2, _ in held:
                 state = self._state = model.step(self._state, accel_mps2, dt_s)
-                rows.append((state.q_m.tolist(), state.qd_mps.tolist(), state.base_position_m,
-                             state.base_velocity_mps, model.tip_deflection_m(state.q_m),
-                             model.tip_velocity_mps(state.qd_mps)))
+                q_m, qd_mps, tip_m, tip_mps = model.outputs(state)  # floats, no arrays
+                rows.append((q_m, qd_mps, state.base_position_m, state.base_velocity_mps, tip_m,
+                             tip_mps))
         publish_clock, wall_ns = self._config.publish_clock, self._wall.now().nanoseconds
         for k, ((accel_mps2, force_n), row) in enumerate(zip(held, rows, strict=True)):
             self._link_pub.publish(self._link_state(start_ns + (k + 1) * dt_ns, accel_mps2,

@@ -11,6 +11,14 @@ exact solution (Van Loan's augmented matrix exponential) is
 which is exact for any a, including a beyond the critical value (where Φ grows); the model
 refuses such accelerations before getting here. G is affine in a: G(a) = G₀ + a G₁.
 
+Single steps: `Discretiser.transition` serves each (a, dt) from an interpolant in a of
+exp(G(a) dt) on a fixed grid of acceleration intervals (`_PIECE_WIDTH_MPS2` wide), built once per
+interval from a few exact exponentials and accepted only if it matches exact exponentials at
+every row to `_PIECE_RTOL` of that row's scale; an interval that fails takes exact exponentials.
+A ramp, whose acceleration is new at every step, so costs a polynomial evaluation per step
+instead of an exponential. The grid is fixed, so the map of an (a, dt) does not depend on
+which values came before.
+
 Batches: a profile whose acceleration changes every sample needs one exponential per distinct
 value. `Discretiser.transitions` computes them directly (batched scipy expm) for a few values
 and, for many, evaluates a Chebyshev interpolant in a of exp(G(a) dt), which is an entire
@@ -21,6 +29,7 @@ otherwise more nodes are tried and, at last, every value is computed directly.
 
 import math
 from collections import OrderedDict
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,8 +37,8 @@ from numpy.typing import NDArray
 from flexlink_sim.modal_matrices import ModalMatrices
 
 #: Distinct (a, dt) pairs whose transition `Discretiser.transition` keeps; a node with a
-#: jittery timer sees new dt values, so the cache is bounded (least recently used evicted).
-DEFAULT_CACHE_SIZE = 512
+#: jittery timer sees new dt values, so the cache is bounded (emptied when full).
+DEFAULT_CACHE_SIZE = 4096
 # Above this many distinct accelerations a Chebyshev interpolant (a few dozen exact
 # exponentials) is cheaper than one exponential each.
 _CHEBYSHEV_MIN_VALUES = 64
@@ -37,6 +46,16 @@ _CHEBYSHEV_NODE_COUNTS = (12, 24, 48)
 # Accepted interpolation error, relative to the largest entry of Φ and of γ separately [-]:
 # a few hundred ulps, i.e. as exact as scipy's expm itself.
 _CHEBYSHEV_RTOL = 1e-12
+# Width of the acceleration intervals of `transition`'s interpolants [m/s^2]: over 16 m/s^2
+# exp(G(a) dt) of the default fork moves by < 1e-3 relative at dt <= 10 ms, so 5 or 6 nodes
+# reach rounding error (docs/design/simulation.md).
+_PIECE_WIDTH_MPS2 = 16.0
+_PIECE_NODE_COUNTS = (5, 6, 8)
+# Accepted error of an interval's interpolant, per row of [Φ γ], relative to that row's largest
+# entry of Φ, and of γ, over the check points [-]: a few ulps, the rounding of expm itself.
+_PIECE_RTOL = 1e-14
+# Interpolants `transition` keeps (LRU): a jittery dt needs one set per distinct value.
+_PIECE_CACHE_SIZE = 64
 # Steps per chunk of the batched propagation: bounds memory (chunk × (2N)² doubles).
 _CHUNK_STEPS = 8192
 # Largest state size 2N for which the blocked scan beats a plain loop: numpy's stacked matmul
@@ -56,7 +75,7 @@ class Discretiser:
     matrices : ModalMatrices
         M [kg], C [N·s/m], K_E [N/m], K_G [kg/m], F_g [N] of the fork.
     cache_size : int, optional
-        Number of (a, dt) transitions kept by `transition` (LRU); default 512.
+        Number of (a, dt) transitions kept by `transition` (emptied when full); default 4096.
     """
 
     def __init__(self, matrices: ModalMatrices, cache_size: int = DEFAULT_CACHE_SIZE) -> None:
@@ -81,12 +100,16 @@ class Discretiser:
         self._generator_per_accel[velocity_rows, :num_modes] = solve(
             mass, matrices.geometric_stiffness_kgpm, assume_a='pos'
         )
-        self._cache: OrderedDict[tuple[float, float], tuple[FloatArray, FloatArray]] = (
-            OrderedDict()
-        )
+        self._cache: dict[tuple[float, float], Transition] = {}
         self._cache_size = max(1, int(cache_size))
-        self._last_key: tuple[float, float] | None = None  # the newest transition used
-        self._last: tuple[FloatArray, FloatArray] = (np.empty((0, 0)), np.empty(0))
+        # (interval index, dt) -> Chebyshev coefficients of the top 2N rows of exp(G dt),
+        # shape (m, 2N (2N + 1)), or None where the interpolant missed `_PIECE_RTOL`
+        self._pieces: OrderedDict[tuple[int, float], FloatArray | None] = OrderedDict()
+        self._last_piece_key: tuple[int, float] | None = None
+        self._last_piece: FloatArray | None = None
+        self._last_accel = math.nan  # the newest transition used: its (a, dt) and the map
+        self._last_dt = math.nan
+        self._last: Transition | None = None
 
     def derivative(self, state: FloatArray, accel_mps2: float) -> FloatArray:
         """Return ż = A(a) z + b [m/s, m/s²] for the state z = [q [m], q̇ [m/s]], (2N,)."""
@@ -101,8 +124,8 @@ class Discretiser:
         generators = self._generator + accels_mps2[:, None, None] * self._generator_per_accel
         return np.asarray(expm(generators * dt_s), dtype=float)
 
-    def transition(self, accel_mps2: float, dt_s: float) -> tuple[FloatArray, FloatArray]:
-        """Return Φ [mixed units], shape (2N, 2N), and γ [m, m/s], shape (2N,), for one step.
+    def transition(self, accel_mps2: float, dt_s: float) -> 'Transition':
+        """Return the map of one step with `accel_mps2` [m/s²] held over `dt_s` [s].
 
         Parameters
         ----------
@@ -113,27 +136,70 @@ class Discretiser:
 
         Returns
         -------
-        tuple of numpy.ndarray
-            (Φ, γ), read-only, cached per (accel_mps2, dt_s).
+        Transition
+            Φ, γ (read-only arrays) and the rows [Φᵢ γᵢ] as floats, cached per
+            (accel_mps2, dt_s); from the interval's interpolant (see the module docstring) or,
+            where it missed `_PIECE_RTOL`, from an exact exponential.
         """
+        if accel_mps2 == self._last_accel and dt_s == self._last_dt:  # a held command
+            return self._last  # type: ignore[return-value]  # set with _last_accel
         key = (float(accel_mps2), float(dt_s))
-        if key == self._last_key:  # a held command: the same map step after step
-            return self._last
         cached = self._cache.get(key)
-        if cached is not None:
-            self._cache.move_to_end(key)
-            self._last_key, self._last = key, cached
-            return cached
-        exponential = self._exact(np.array([key[0]]), key[1])[0]
-        phi = exponential[: self._state_size, : self._state_size].copy()
-        gamma = exponential[: self._state_size, self._state_size].copy()
-        phi.flags.writeable = False
-        gamma.flags.writeable = False
-        self._cache[key] = (phi, gamma)
-        self._last_key, self._last = key, (phi, gamma)
-        if len(self._cache) > self._cache_size:
-            self._cache.popitem(last=False)
-        return phi, gamma
+        if cached is None:
+            cached = self._new_transition(*key)
+            if len(self._cache) >= self._cache_size:
+                self._cache.clear()  # cheaper per step than LRU order, for a ramp's new values
+            self._cache[key] = cached
+        self._last_accel, self._last_dt, self._last = key[0], key[1], cached
+        return cached
+
+    def _new_transition(self, accel_mps2: float, dt_s: float) -> 'Transition':
+        """Return the map of (a [m/s²], dt [s]) from its interval's interpolant, or exactly."""
+        size = self._state_size
+        index = math.floor(accel_mps2 / _PIECE_WIDTH_MPS2)
+        coeffs = self._piece(index, dt_s)
+        if coeffs is None:
+            matrix = self._exact(np.array([accel_mps2]), dt_s)[0, :size]
+        else:
+            # t in [-1, 1) across the interval [index W, (index + 1) W)
+            t = 2.0 * (accel_mps2 / _PIECE_WIDTH_MPS2 - index) - 1.0
+            basis = [1.0, t]
+            for _ in range(2, coeffs.shape[0]):
+                basis.append(2.0 * t * basis[-1] - basis[-2])
+            matrix = (np.array(basis) @ coeffs).reshape(size, size + 1)
+        matrix.flags.writeable = False  # so are its views phi and gamma
+        return Transition(matrix[:, :size], matrix[:, size], tuple(matrix.ravel().tolist()))
+
+    def _piece(self, index: int, dt_s: float) -> FloatArray | None:
+        """Return the interpolant of interval `index` at `dt_s` [s] (built on first use)."""
+        key = (index, dt_s)
+        if key == self._last_piece_key:  # a ramp stays in one interval for many steps
+            return self._last_piece
+        if key in self._pieces:
+            self._pieces.move_to_end(key)
+            self._last_piece_key, self._last_piece = key, self._pieces[key]
+            return self._last_piece
+        size = self._state_size
+        lower = index * _PIECE_WIDTH_MPS2
+        found = None
+        for count in _PIECE_NODE_COUNTS:
+            coeffs = self._chebyshev_fit(lower, lower + _PIECE_WIDTH_MPS2, dt_s, count)
+            # checked at the extrema of T_count, the ends included, where the error peaks
+            check_t = np.cos(math.pi * np.arange(count + 1) / count)
+            exact = self._exact(lower + 0.5 * _PIECE_WIDTH_MPS2 * (check_t + 1.0), dt_s)[:, :size]
+            error = np.abs(_chebyshev_eval(coeffs[:, :size], check_t) - exact).max(axis=0)
+            scale = np.abs(exact).max(axis=0)
+            phi_scale = scale[:, :size].max(axis=1, keepdims=True)
+            if np.all(error[:, :size] <= _PIECE_RTOL * phi_scale) and np.all(
+                error[:, size] <= _PIECE_RTOL * scale[:, size]
+            ):
+                found = np.ascontiguousarray(coeffs[:, :size].reshape(count, -1))
+                break
+        self._pieces[key] = found
+        self._last_piece_key, self._last_piece = key, found
+        if len(self._pieces) > _PIECE_CACHE_SIZE:
+            self._pieces.popitem(last=False)
+        return found
 
     def transitions(self, accels_mps2: FloatArray, dt_s: float) -> tuple[FloatArray, FloatArray]:
         """Return Φ, shape (n, 2N, 2N), and γ, shape (n, 2N), for many accelerations.
@@ -154,8 +220,8 @@ class Discretiser:
         if values.size < _CHEBYSHEV_MIN_VALUES:
             # Few values (a node's batch of steps): the cached exact maps of `transition`,
             # equal to a batched expm (scipy's expm treats each matrix of a stack alike).
-            pairs = [self.transition(value, dt_s) for value in values.tolist()]
-            return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+            maps = [self.transition(value, dt_s) for value in values.tolist()]
+            return np.array([m.phi for m in maps]), np.array([m.gamma for m in maps])
         exponentials = None
         if np.ptp(values) > 0.0:
             exponentials = self._chebyshev(values, dt_s)
@@ -163,6 +229,20 @@ class Discretiser:
             exponentials = self._exact(values, dt_s)
         size = self._state_size
         return exponentials[:, :size, :size], exponentials[:, :size, size]
+
+    def _chebyshev_fit(self, lower: float, upper: float, dt_s: float, count: int) -> FloatArray:
+        """Return the Chebyshev coefficients of exp(G(a) dt) over a in [lower, upper] [m/s²].
+
+        Interpolation at the `count` nodes t_j = cos(π (j + 1/2) / count) of [-1, 1] (Trefethen,
+        *Approximation Theory and Approximation Practice*, ch. 3-4); shape (count, 2N+1, 2N+1).
+        """
+        angles = math.pi * (np.arange(count) + 0.5) / count
+        centre, half_range = 0.5 * (upper + lower), 0.5 * (upper - lower)
+        at_nodes = self._exact(centre + half_range * np.cos(angles), dt_s)
+        basis = np.cos(np.outer(np.arange(count), angles))
+        coeffs = (2.0 / count) * np.tensordot(basis, at_nodes, axes=(1, 0))
+        coeffs[0] *= 0.5
+        return np.asarray(coeffs, dtype=float)
 
     def _chebyshev(self, accels_mps2: FloatArray, dt_s: float) -> FloatArray | None:
         """Interpolate exp(G(a) dt) in a over the range of `accels_mps2`, or None if too rough.
@@ -175,11 +255,7 @@ class Discretiser:
         centre, half_range = 0.5 * (upper + lower), 0.5 * (upper - lower)
         size = self._state_size
         for count in _CHEBYSHEV_NODE_COUNTS:
-            angles = math.pi * (np.arange(count) + 0.5) / count
-            at_nodes = self._exact(centre + half_range * np.cos(angles), dt_s)
-            basis = np.cos(np.outer(np.arange(count), angles))
-            coeffs = (2.0 / count) * np.tensordot(basis, at_nodes, axes=(1, 0))
-            coeffs[0] *= 0.5
+            coeffs = self._chebyshev_fit(lower, upper, dt_s, count)
             check_t = np.cos(math.pi * np.arange(1, count) / count)
             exact = self._exact(centre + half_range * check_t, dt_s)
             error = np.abs(_chebyshev_eval(coeffs, check_t) - exact)
@@ -191,6 +267,25 @@ class Discretiser:
             ):
                 return _chebyshev_eval(coeffs, (accels_mps2 - centre) / half_range)
         return None
+
+
+class Transition(NamedTuple):
+    """The map ``z ↦ Φ z + γ`` of one step, as arrays and as rows of floats.
+
+    Attributes
+    ----------
+    phi : numpy.ndarray
+        Φ [mixed units], shape (2N, 2N), read-only.
+    gamma : numpy.ndarray
+        γ [m, m/s], shape (2N,), read-only.
+    rows : tuple of float
+        The rows [Φᵢ γᵢ] one after the other, 2N (2N + 1) plain floats, for
+        `flexlink_sim.float_kernels.affine_kernel`.
+    """
+
+    phi: FloatArray
+    gamma: FloatArray
+    rows: tuple[float, ...]
 
 
 def _chebyshev_eval(coeffs: FloatArray, t: FloatArray) -> FloatArray:
@@ -343,3 +438,4 @@ def _scan(state0: FloatArray, phis: FloatArray, offsets: FloatArray) -> FloatArr
         starts[index + 1] = running_phi[index, -1] @ starts[index] + running_offset[index, -1]
     result = (running_phi @ starts[:, None, :, None])[..., 0] + running_offset
     return result.reshape(blocks * block, size)[:steps]
+
