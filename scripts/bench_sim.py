@@ -13,10 +13,11 @@ Examples
 
    For each it times the per-step path (`BeamModel.step` and `BeamModel.outputs` in a Python
    loop, what sim_node does for a few steps per tick; on a fresh model built before the clock
-   starts, so every distinct acceleration pays its first transition) and the batch path (`BeamModel.simulate`, what sim_node does for a longer
-   batch), and integrates the same equations (`BeamModel.state_derivative`) with
-   `scipy.integrate.solve_ivp` (RK45, rtol = 1e-6, one call over the whole profile with the
-   piecewise-constant acceleration looked up per sample). It prints each path's rate as a
+   starts, so every distinct acceleration pays its first transition) and the batch path
+   (`BeamModel.simulate`, what sim_node does for a longer batch), and integrates the same
+   equations (`BeamModel.state_derivative`) with `scipy.integrate.solve_ivp` (RK45,
+   rtol = 1e-6, one call over the whole profile with the piecewise-constant acceleration looked
+   up per sample). It prints each path's rate as a
    ratio to real time (simulated seconds per wall second), its speed against that solve_ivp
    run and the largest tip-deflection difference, and states whether the goals hold: batch
    >= 20x faster than solve_ivp, >= 500x real time at N = 2. Timings are the best of a few

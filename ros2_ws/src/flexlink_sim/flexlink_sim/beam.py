@@ -28,8 +28,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from flexlink_sim.beam_spec import BeamSpec, height_from_kappa_m
 from flexlink_sim.errors import InvalidInputError, UnstableLinkError
-from flexlink_sim.modal_matrices import ModalMatrices, assemble_modal_matrices
 from flexlink_sim.float_kernels import affine_kernel, readout_kernel
+from flexlink_sim.modal_matrices import ModalMatrices, assemble_modal_matrices
 from flexlink_sim.modes import cantilever_mode_shapes
 from flexlink_sim.transition import Discretiser, propagate
 
@@ -46,7 +46,7 @@ FloatArray = NDArray[np.float64]
 _TIME_STEP_S = Bounds.of('s', above=0.0)
 #: Largest state size 2N that `step` advances in plain floats rather than numpy (measured in
 #: docs/design/simulation.md).
-_FLOAT_PATH_MAX_STATE_SIZE = 8
+_FLOAT_PATH_MAX_STATE_SIZE = 12
 _new_state = object.__new__
 _INF = math.inf
 
@@ -142,9 +142,11 @@ class ModalState:
         return state
 
     if TYPE_CHECKING:
-        #: z = [q, q̇] [m, m/s] as 2N floats; all a state `BeamModel.step` computed holds at
-        #: first, and made from q_m and qd_mps on first read for any other.
-        _floats: tuple[float, ...]
+
+        @property
+        def _floats(self) -> tuple[float, ...]:
+            """The state z = [q, q̇] [m, m/s] as 2N floats (made by `__getattr__` if absent)."""
+
     else:  # to mypy, q_m, qd_mps and _floats stay plain attributes
 
         def __getattr__(self, name: str) -> object:
@@ -233,7 +235,7 @@ class BeamModel:
         self._state_size = 2 * self._num_modes
         self._tip_shape = tuple(self._matrices.tip_shape.tolist())
         # Small states step in plain floats (`affine_kernel`), larger ones through numpy.
-        self._kernel = (affine_kernel(self._state_size)
+        self._kernel = (affine_kernel(self._state_size, self._state_size)
                         if self._state_size <= _FLOAT_PATH_MAX_STATE_SIZE else None)
         self._readout = functools.partial(readout_kernel(self._num_modes), self._tip_shape)
         # Buckling: K_E v = a K_G v with K_G positive definite; the smallest a is critical.
@@ -499,9 +501,12 @@ class BeamModel:
     def step(self, state: ModalState, accel_mps2: float, dt_s: float) -> ModalState:
         """Advance `state` by `dt_s` with the base acceleration held at `accel_mps2`.
 
-        Exact for a piecewise-constant acceleration (matrix exponential of the augmented
-        LTI system, cached per (a, dt)); the base integrates exactly,
-        x += v dt + a dt²/2 and v += a dt (the paper's eq. (11) drops the 1/2).
+        Exact for a piecewise-constant acceleration (the matrix exponential of the augmented
+        LTI system, cached per (a, dt), from an interpolant verified to the rounding of the
+        exponential itself, see `flexlink_sim.transition`); the base integrates exactly,
+        x += v dt + a dt²/2 and v += a dt (the paper's eq. (11) drops the 1/2). States of up
+        to 6 modes step in plain floats (`flexlink_sim.float_kernels`); read them with
+        `outputs` to build no arrays.
 
         Parameters
         ----------
@@ -549,8 +554,9 @@ class BeamModel:
             after.__dict__.update(_floats=kernel(transition.rows, state._floats),
                                   base_position_m=position_m, base_velocity_mps=velocity_mps)
             return after
-        modal = transition.phi @ state._vector()
-        modal += transition.gamma
+        phi, gamma = transition.arrays()
+        modal = phi @ state._vector()
+        modal += gamma
         return ModalState._computed(modal, position_m, velocity_mps)
 
     def outputs(self, state: ModalState) -> tuple[list[float], list[float], float, float]:

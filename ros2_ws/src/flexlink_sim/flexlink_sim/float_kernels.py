@@ -11,7 +11,7 @@ rounding only.
 import functools
 from collections.abc import Callable, Sequence
 
-#: f(rows, z) -> Φ z + γ, for the rows [Φᵢ γᵢ] one after the other (`transition.Transition`).
+#: f(rows, z) -> W z + c, for the rows [Wᵢ cᵢ] one after the other (`transition.Transition`).
 AffineKernel = Callable[[Sequence[float], Sequence[float]], tuple[float, ...]]
 #: f(shape, z) -> (q, q̇, shape·q, shape·q̇) for z = [q, q̇].
 ReadoutKernel = Callable[
@@ -22,7 +22,7 @@ ReadoutKernel = Callable[
 def _compile(lines: list[str]) -> object:
     """Return the function `kernel` that `lines` define (generated from sizes only)."""
     namespace: dict[str, object] = {}
-    exec('\n'.join(lines) + '\n', namespace)  # noqa: S102  # no outside input in the source
+    exec('\n'.join(lines) + '\n', namespace)  # the source holds no outside input
     return namespace['kernel']
 
 
@@ -31,21 +31,22 @@ def _names(prefix: str, count: int) -> str:
 
 
 @functools.cache
-def affine_kernel(size: int) -> AffineKernel:
-    """Return ``f(rows, z) = Φ z + γ`` for a state z of `size` floats.
+def affine_kernel(outputs: int, inputs: int) -> AffineKernel:
+    """Return ``f(rows, z) = W z + c`` for z of `inputs` floats and `outputs` results.
 
-    Output i is ((Φᵢ₀ z₀ + Φᵢ₁ z₁) + ...) + γᵢ.
+    `rows` holds each output's (Wᵢ₀, ..., Wᵢ,ₙ₋₁, cᵢ) one after the other; output i is
+    ((Wᵢ₀ z₀ + Wᵢ₁ z₁) + ...) + cᵢ. A step's map Φ z + γ is the square case.
     """
-    rows = ', '.join(_names(f'p{row}_', size + 1) for row in range(size))
-    outputs = [
-        ' + '.join([*(f'p{row}_{col} * z{col}' for col in range(size)), f'p{row}_{size}'])
-        for row in range(size)
+    weights = ', '.join(_names(f'w{row}_', inputs + 1) for row in range(outputs))
+    sums = [
+        ' + '.join([*(f'w{row}_{col} * z{col}' for col in range(inputs)), f'w{row}_{inputs}'])
+        for row in range(outputs)
     ]
     lines = [
         'def kernel(rows, z):',
-        f'    {rows}, = rows',
-        f'    {_names("z", size)}, = z',
-        f'    return ({", ".join(outputs)},)',
+        f'    {weights}, = rows',
+        f'    {_names("z", inputs)}, = z',
+        f'    return ({", ".join(sums)},)',
     ]
     return _compile(lines)  # type: ignore[return-value]  # defined just above
 

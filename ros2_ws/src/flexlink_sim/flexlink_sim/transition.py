@@ -29,11 +29,11 @@ otherwise more nodes are tried and, at last, every value is computed directly.
 
 import math
 from collections import OrderedDict
-from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
+from flexlink_sim.float_kernels import affine_kernel
 from flexlink_sim.modal_matrices import ModalMatrices
 
 #: Distinct (a, dt) pairs whose transition `Discretiser.transition` keeps; a node with a
@@ -46,14 +46,18 @@ _CHEBYSHEV_NODE_COUNTS = (12, 24, 48)
 # Accepted interpolation error, relative to the largest entry of Φ and of γ separately [-]:
 # a few hundred ulps, i.e. as exact as scipy's expm itself.
 _CHEBYSHEV_RTOL = 1e-12
-# Width of the acceleration intervals of `transition`'s interpolants [m/s^2]: over 16 m/s^2
-# exp(G(a) dt) of the default fork moves by < 1e-3 relative at dt <= 10 ms, so 5 or 6 nodes
-# reach rounding error (docs/design/simulation.md).
+# Width of the acceleration intervals of `transition`'s interpolants [m/s^2]. exp(G(a) dt)
+# varies with a the less, the narrower the interval: over 16 m/s^2 (a sixth of the default
+# fork's critical acceleration) 5 nodes reach the rounding of expm itself at dt <= 2 ms
+# (docs/design/simulation.md); wider intervals need more nodes, narrower ones more builds.
 _PIECE_WIDTH_MPS2 = 16.0
 _PIECE_NODE_COUNTS = (5, 6, 8)
-# Accepted error of an interval's interpolant, per row of [Φ γ], relative to that row's largest
-# entry of Φ, and of γ, over the check points [-]: a few ulps, the rounding of expm itself.
+# Accepted error of an interval's interpolant at the check points, row i of Φ relative to that
+# row's largest |Φᵢⱼ| and γᵢ relative to |γᵢ| [-]: a few ulps, the rounding of expm itself.
 _PIECE_RTOL = 1e-14
+# Largest number of entries 2N (2N + 1) whose interpolant is evaluated in plain floats: above
+# it (N > 3) a numpy product is cheaper (docs/design/simulation.md).
+_KERNEL_MAX_OUTPUTS = 42
 # Interpolants `transition` keeps (LRU): a jittery dt needs one set per distinct value.
 _PIECE_CACHE_SIZE = 64
 # Steps per chunk of the batched propagation: bounds memory (chunk × (2N)² doubles).
@@ -102,11 +106,11 @@ class Discretiser:
         )
         self._cache: dict[tuple[float, float], Transition] = {}
         self._cache_size = max(1, int(cache_size))
-        # (interval index, dt) -> Chebyshev coefficients of the top 2N rows of exp(G dt),
-        # shape (m, 2N (2N + 1)), or None where the interpolant missed `_PIECE_RTOL`
-        self._pieces: OrderedDict[tuple[int, float], FloatArray | None] = OrderedDict()
+        # (interval index, dt) -> interpolant of the top 2N rows of exp(G dt), or None where
+        # it missed `_PIECE_RTOL`
+        self._pieces: OrderedDict[tuple[int, float], _Interpolant | None] = OrderedDict()
         self._last_piece_key: tuple[int, float] | None = None
-        self._last_piece: FloatArray | None = None
+        self._last_piece: _Interpolant | None = None
         self._last_accel = math.nan  # the newest transition used: its (a, dt) and the map
         self._last_dt = math.nan
         self._last: Transition | None = None
@@ -137,7 +141,7 @@ class Discretiser:
         Returns
         -------
         Transition
-            Φ, γ (read-only arrays) and the rows [Φᵢ γᵢ] as floats, cached per
+            The rows [Φᵢ γᵢ] as floats and Φ, γ as read-only arrays, cached per
             (accel_mps2, dt_s); from the interval's interpolant (see the module docstring) or,
             where it missed `_PIECE_RTOL`, from an exact exponential.
         """
@@ -157,20 +161,15 @@ class Discretiser:
         """Return the map of (a [m/s²], dt [s]) from its interval's interpolant, or exactly."""
         size = self._state_size
         index = math.floor(accel_mps2 / _PIECE_WIDTH_MPS2)
-        coeffs = self._piece(index, dt_s)
-        if coeffs is None:
-            matrix = self._exact(np.array([accel_mps2]), dt_s)[0, :size]
-        else:
-            # t in [-1, 1) across the interval [index W, (index + 1) W)
-            t = 2.0 * (accel_mps2 / _PIECE_WIDTH_MPS2 - index) - 1.0
-            basis = [1.0, t]
-            for _ in range(2, coeffs.shape[0]):
-                basis.append(2.0 * t * basis[-1] - basis[-2])
-            matrix = (np.array(basis) @ coeffs).reshape(size, size + 1)
-        matrix.flags.writeable = False  # so are its views phi and gamma
-        return Transition(matrix[:, :size], matrix[:, size], tuple(matrix.ravel().tolist()))
+        piece = self._piece(index, dt_s)
+        if piece is None:
+            exact = self._exact(np.array([accel_mps2]), dt_s)[0, :size]
+            return Transition(tuple(exact.ravel().tolist()), size, exact)
+        # t in [-1, 1) across the interval [index W, (index + 1) W)
+        rows, matrix = piece(2.0 * (accel_mps2 / _PIECE_WIDTH_MPS2 - index) - 1.0)
+        return Transition(rows, size, matrix)
 
-    def _piece(self, index: int, dt_s: float) -> FloatArray | None:
+    def _piece(self, index: int, dt_s: float) -> '_Interpolant | None':
         """Return the interpolant of interval `index` at `dt_s` [s] (built on first use)."""
         key = (index, dt_s)
         if key == self._last_piece_key:  # a ramp stays in one interval for many steps
@@ -183,17 +182,21 @@ class Discretiser:
         lower = index * _PIECE_WIDTH_MPS2
         found = None
         for count in _PIECE_NODE_COUNTS:
-            coeffs = self._chebyshev_fit(lower, lower + _PIECE_WIDTH_MPS2, dt_s, count)
-            # checked at the extrema of T_count, the ends included, where the error peaks
+            candidate = _Interpolant(
+                self._chebyshev_fit(lower, lower + _PIECE_WIDTH_MPS2, dt_s, count)[:, :size]
+            )
+            # checked, as it will be evaluated, at the extrema of T_count, the ends included
             check_t = np.cos(math.pi * np.arange(count + 1) / count)
             exact = self._exact(lower + 0.5 * _PIECE_WIDTH_MPS2 * (check_t + 1.0), dt_s)[:, :size]
-            error = np.abs(_chebyshev_eval(coeffs[:, :size], check_t) - exact).max(axis=0)
+            interpolated = np.array([candidate(t)[0] for t in check_t.tolist()])
+            interpolated = interpolated.reshape(exact.shape)
+            error = np.abs(interpolated - exact).max(axis=0)
             scale = np.abs(exact).max(axis=0)
             phi_scale = scale[:, :size].max(axis=1, keepdims=True)
             if np.all(error[:, :size] <= _PIECE_RTOL * phi_scale) and np.all(
                 error[:, size] <= _PIECE_RTOL * scale[:, size]
             ):
-                found = np.ascontiguousarray(coeffs[:, :size].reshape(count, -1))
+                found = candidate
                 break
         self._pieces[key] = found
         self._last_piece_key, self._last_piece = key, found
@@ -218,10 +221,10 @@ class Discretiser:
         """
         values = np.asarray(accels_mps2, dtype=float)
         if values.size < _CHEBYSHEV_MIN_VALUES:
-            # Few values (a node's batch of steps): the cached exact maps of `transition`,
-            # equal to a batched expm (scipy's expm treats each matrix of a stack alike).
-            maps = [self.transition(value, dt_s) for value in values.tolist()]
-            return np.array([m.phi for m in maps]), np.array([m.gamma for m in maps])
+            # Few values (a node's batch of steps): the cached maps of `transition`, the
+            # same as `step` takes.
+            maps = [self.transition(value, dt_s).arrays() for value in values.tolist()]
+            return np.array([m[0] for m in maps]), np.array([m[1] for m in maps])
         exponentials = None
         if np.ptp(values) > 0.0:
             exponentials = self._chebyshev(values, dt_s)
@@ -269,23 +272,80 @@ class Discretiser:
         return None
 
 
-class Transition(NamedTuple):
-    """The map ``z ↦ Φ z + γ`` of one step, as arrays and as rows of floats.
+class Transition:
+    """The map ``z ↦ Φ z + γ`` of one step, as rows of floats and as arrays.
 
-    Attributes
+    Parameters
     ----------
-    phi : numpy.ndarray
-        Φ [mixed units], shape (2N, 2N), read-only.
-    gamma : numpy.ndarray
-        γ [m, m/s], shape (2N,), read-only.
     rows : tuple of float
-        The rows [Φᵢ γᵢ] one after the other, 2N (2N + 1) plain floats, for
-        `flexlink_sim.float_kernels.affine_kernel`.
+        The rows [Φᵢ γᵢ] one after the other, 2N (2N + 1) plain floats (the input of
+        `flexlink_sim.float_kernels.affine_kernel`).
+    size : int
+        State size 2N [-].
+    matrix : numpy.ndarray, optional
+        The same rows as an array, shape (2N, 2N + 1), if at hand; else built when first
+        asked for by `arrays`.
     """
 
-    phi: FloatArray
-    gamma: FloatArray
-    rows: tuple[float, ...]
+    __slots__ = ('_arrays', '_size', 'rows')
+
+    def __init__(
+        self, rows: tuple[float, ...], size: int, matrix: FloatArray | None = None
+    ) -> None:
+        self.rows = rows
+        self._size = size
+        self._arrays: tuple[FloatArray, FloatArray] | None = None
+        if matrix is not None:
+            self._arrays = self._split(matrix)
+
+    def _split(self, matrix: FloatArray) -> tuple[FloatArray, FloatArray]:
+        phi, gamma = matrix[:, : self._size].copy(), matrix[:, self._size].copy()
+        phi.flags.writeable = False
+        gamma.flags.writeable = False
+        return phi, gamma
+
+    def arrays(self) -> tuple[FloatArray, FloatArray]:
+        """Return Φ [mixed units], shape (2N, 2N), and γ [m, m/s], shape (2N,), read-only."""
+        if self._arrays is None:
+            self._arrays = self._split(np.array(self.rows).reshape(self._size, self._size + 1))
+        return self._arrays
+
+
+class _Interpolant:
+    """``t ↦ Σ_k c_k T_k(t)`` for t in [-1, 1], as the rows of `Transition`.
+
+    Parameters
+    ----------
+    coeffs : numpy.ndarray
+        Chebyshev coefficients c_k of the top 2N rows of exp(G dt), shape (m, 2N, 2N+1).
+
+    Notes
+    -----
+    The sum is affine in (T_1(t), ..., T_{m-1}(t)) with offset c_0. For a small state it is
+    evaluated in plain floats by the unrolled `affine_kernel` of the per-step path; for a
+    larger one (more than `_KERNEL_MAX_OUTPUTS` entries) by one numpy product, then cheaper.
+    """
+
+    def __init__(self, coeffs: FloatArray) -> None:
+        self._shape = coeffs.shape[1:]
+        flat = coeffs.reshape(coeffs.shape[0], -1)
+        self._order = flat.shape[0]
+        self._kernel = None
+        if flat.shape[1] <= _KERNEL_MAX_OUTPUTS:
+            # output e: (c_1[e], ..., c_{m-1}[e], c_0[e])
+            self._rows = tuple(np.vstack([flat[1:], flat[:1]]).T.ravel().tolist())
+            self._kernel = affine_kernel(flat.shape[1], self._order - 1)
+        self._flat = np.ascontiguousarray(flat)
+
+    def __call__(self, t: float) -> tuple[tuple[float, ...], FloatArray | None]:
+        """Return the rows at t as floats, and as an array (shape (2N, 2N+1)) if built."""
+        basis = [1.0, t]
+        for _ in range(2, self._order):
+            basis.append(2.0 * t * basis[-1] - basis[-2])
+        if self._kernel is not None:
+            return self._kernel(self._rows, basis[1:]), None
+        matrix = (np.array(basis) @ self._flat).reshape(self._shape)
+        return tuple(matrix.ravel().tolist()), matrix
 
 
 def _chebyshev_eval(coeffs: FloatArray, t: FloatArray) -> FloatArray:

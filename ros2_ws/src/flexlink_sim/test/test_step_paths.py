@@ -21,7 +21,7 @@ def model(num_modes: int) -> BeamModel:
 
 
 def ramp_hold_mps2(dt_s: float) -> np.ndarray:
-    """Rest, ramp up, hold, ramp down, rest, the same negative, rest: 7 s, new a every ramp step."""
+    """Rest, ramp up, hold, ramp down, rest, the same negative, rest (7 s); a ramp: new a."""
     peak = PEAK_ACCEL_MPS2
     pieces = [(0.0, 0.0, 0.5), (0.0, peak, 0.5), (peak, peak, 1.0), (peak, 0.0, 0.5),
               (0.0, 0.0, 1.0), (0.0, -peak, 0.5), (-peak, -peak, 1.0), (-peak, 0.0, 0.5),
@@ -126,11 +126,13 @@ def test_transition_matches_scipy_expm_to_rounding(num_modes, dt_s):
         transition = discretiser.transition(accel_mps2, dt_s)
         exact = discretiser._exact(np.array([accel_mps2]), dt_s)[0, :size]
         rows = np.array(transition.rows).reshape(size, size + 1)
-        assert_array_equal(rows[:, :size], transition.phi)
-        assert_array_equal(rows[:, size], transition.gamma)
+        phi, gamma = transition.arrays()
+        assert_array_equal(rows[:, :size], phi)
+        assert_array_equal(rows[:, size], gamma)
+        assert not phi.flags.writeable and not gamma.flags.writeable
         phi_scale = np.abs(exact[:, :size]).max(axis=1, keepdims=True)
-        assert np.all(np.abs(transition.phi - exact[:, :size]) <= 1e-13 * phi_scale)
-        gamma_error = np.abs(transition.gamma - exact[:, size])
+        assert np.all(np.abs(phi - exact[:, :size]) <= 1e-13 * phi_scale)
+        gamma_error = np.abs(gamma - exact[:, size])
         assert np.all(gamma_error <= 1e-13 * np.abs(exact[:, size]))
 
 
@@ -140,7 +142,7 @@ def test_affine_kernel_matches_numpy(size):
     matrix = rng.normal(size=(size, size + 1))
     z = rng.normal(size=size)
     expected = matrix[:, :size] @ z + matrix[:, size]
-    actual = affine_kernel(size)(tuple(matrix.ravel().tolist()), tuple(z.tolist()))
+    actual = affine_kernel(size, size)(tuple(matrix.ravel().tolist()), tuple(z.tolist()))
     assert isinstance(actual, tuple) and len(actual) == size
     assert_allclose(actual, expected, rtol=1e-13, atol=1e-15 * np.abs(matrix).max())
     shape = rng.normal(size=size)
