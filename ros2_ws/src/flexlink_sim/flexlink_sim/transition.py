@@ -56,8 +56,8 @@ _PIECE_NODE_COUNTS = (5, 6, 8)
 # row's largest |Φᵢⱼ| and γᵢ relative to |γᵢ| [-]: a few ulps, the rounding of expm itself.
 _PIECE_RTOL = 1e-14
 # Largest number of entries 2N (2N + 1) whose interpolant is evaluated in plain floats: above
-# it (N > 3) a numpy product is cheaper (docs/design/simulation.md).
-_KERNEL_MAX_OUTPUTS = 42
+# it (N > 2) a numpy product is cheaper (docs/design/simulation.md).
+_KERNEL_MAX_OUTPUTS = 20
 # Interpolants `transition` keeps (LRU): a jittery dt needs one set per distinct value.
 _PIECE_CACHE_SIZE = 64
 # Steps per chunk of the batched propagation: bounds memory (chunk × (2N)² doubles).
