@@ -1,0 +1,70 @@
+"""Plain-float kernels of the per-step path, unrolled for one state size.
+
+For a state of a few floats, float arithmetic with every index written out beats numpy, whose
+fixed cost per call is that of dozens of float operations (measured in
+docs/design/simulation.md). Each kernel is generated once per size, as `dataclasses` generates
+its methods, and cached. Sums run left to right in IEEE double, so the results do not depend on
+the BLAS build; a numpy product may fuse or reorder the same sums, so the two differ by
+rounding only.
+"""
+
+import functools
+from collections.abc import Callable, Sequence
+
+#: f(rows, z) -> W z + c, for the rows [Wᵢ cᵢ] one after the other (`transition.Transition`).
+AffineKernel = Callable[[Sequence[float], Sequence[float]], tuple[float, ...]]
+#: f(shape, z) -> (q, q̇, shape·q, shape·q̇) for z = [q, q̇].
+ReadoutKernel = Callable[
+    [Sequence[float], Sequence[float]], tuple[list[float], list[float], float, float]
+]
+
+
+def _compile(lines: list[str]) -> object:
+    """Return the function `kernel` that `lines` define (generated from sizes only)."""
+    namespace: dict[str, object] = {}
+    exec('\n'.join(lines) + '\n', namespace)  # the source holds no outside input
+    return namespace['kernel']
+
+
+def _names(prefix: str, count: int) -> str:
+    return ', '.join(f'{prefix}{index}' for index in range(count))
+
+
+@functools.cache
+def affine_kernel(outputs: int, inputs: int) -> AffineKernel:
+    """Return ``f(rows, z) = W z + c`` for z of `inputs` floats and `outputs` results.
+
+    `rows` holds each output's (Wᵢ₀, ..., Wᵢ,ₙ₋₁, cᵢ) one after the other; output i is
+    ((Wᵢ₀ z₀ + Wᵢ₁ z₁) + ...) + cᵢ. A step's map Φ z + γ is the square case.
+    """
+    weights = ', '.join(_names(f'w{row}_', inputs + 1) for row in range(outputs))
+    sums = [
+        ' + '.join([*(f'w{row}_{col} * z{col}' for col in range(inputs)), f'w{row}_{inputs}'])
+        for row in range(outputs)
+    ]
+    lines = [
+        'def kernel(rows, z):',
+        f'    {weights}, = rows',
+        f'    {_names("z", inputs)}, = z',
+        f'    return ({", ".join(sums)},)',
+    ]
+    return _compile(lines)  # type: ignore[return-value]  # defined just above
+
+
+@functools.cache
+def readout_kernel(num_modes: int) -> ReadoutKernel:
+    """Return ``f(shape, z) = ([q], [q̇], shape·q, shape·q̇)`` for z = [q, q̇] of 2N floats.
+
+    Each dot product is (shape₀ q₀ + shape₁ q₁) + ..., left to right.
+    """
+    q = [f'z{index}' for index in range(num_modes)]
+    qd = [f'z{index}' for index in range(num_modes, 2 * num_modes)]
+    lines = [
+        'def kernel(shape, z):',
+        f'    {_names("s", num_modes)}, = shape',
+        f'    {_names("z", 2 * num_modes)}, = z',
+        f'    return ([{", ".join(q)}], [{", ".join(qd)}], '
+        f'{" + ".join(f"s{i} * {v}" for i, v in enumerate(q))}, '
+        f'{" + ".join(f"s{i} * {v}" for i, v in enumerate(qd))})',
+    ]
+    return _compile(lines)  # type: ignore[return-value]  # defined just above
