@@ -19,11 +19,32 @@ ReadoutKernel = Callable[
 ]
 
 
-def _compile(lines: list[str]) -> object:
-    """Return the function `kernel` that `lines` define (generated from sizes only)."""
+def _compile(lines: list[str], name: str) -> object:
+    """Return the function `kernel` that `lines` define (generated from sizes only).
+
+    It is named ``flexlink_sim.float_kernels.<name>``, which the module's ``__getattr__``
+    resolves to the same function, so that pickle can send a model that holds one to another
+    process (by reference, as it does any module-level function).
+    """
     namespace: dict[str, object] = {}
     exec('\n'.join(lines) + '\n', namespace)  # the source holds no outside input
-    return namespace['kernel']
+    kernel = namespace['kernel']
+    kernel.__name__ = kernel.__qualname__ = name  # type: ignore[attr-defined]
+    kernel.__module__ = __name__  # type: ignore[attr-defined]
+    return kernel
+
+
+def __getattr__(name: str) -> object:
+    """Resolve the names of generated kernels: ``affine_<outputs>_<inputs>``, ``readout_<N>``."""
+    kind, _, sizes = name.partition('_')
+    numbers = sizes.split('_')
+    if all(n.isdigit() for n in numbers):
+        if kind == 'affine' and len(numbers) == 2:
+            return affine_kernel(int(numbers[0]), int(numbers[1]))
+        if kind == 'readout' and len(numbers) == 1:
+            return readout_kernel(int(numbers[0]))
+    msg = f'module {__name__!r} has no attribute {name!r}'
+    raise AttributeError(msg)
 
 
 def _names(prefix: str, count: int) -> str:
@@ -48,7 +69,7 @@ def affine_kernel(outputs: int, inputs: int) -> AffineKernel:
         f'    {_names("z", inputs)}, = z',
         f'    return ({", ".join(sums)},)',
     ]
-    return _compile(lines)  # type: ignore[return-value]  # defined just above
+    return _compile(lines, f'affine_{outputs}_{inputs}')  # type: ignore[return-value]
 
 
 @functools.cache
@@ -67,4 +88,4 @@ def readout_kernel(num_modes: int) -> ReadoutKernel:
         f'{" + ".join(f"s{i} * {v}" for i, v in enumerate(q))}, '
         f'{" + ".join(f"s{i} * {v}" for i, v in enumerate(qd))})',
     ]
-    return _compile(lines)  # type: ignore[return-value]  # defined just above
+    return _compile(lines, f'readout_{num_modes}')  # type: ignore[return-value]

@@ -150,3 +150,14 @@ def test_affine_kernel_matches_numpy(size):
                                                 tuple(np.concatenate([z, 2 * z]).tolist()))
     assert (q, qd) == (z.tolist(), (2 * z).tolist())
     assert_allclose((dot_q, dot_qd), (shape @ z, shape @ (2 * z)), rtol=1e-13)
+
+
+def test_a_model_travels_to_another_process_and_steps_the_same() -> None:
+    """Pickled (as a worker pool sends it), the model and its generated kernels come back."""
+    import pickle
+
+    beam = model(2)
+    state = beam.step(beam.static_state(), 1.5, 1e-3)  # a kernel and a transition cached
+    copy = pickle.loads(pickle.dumps(beam))
+    a, b = beam.step(state, 2.5, 1e-3), copy.step(state, 2.5, 1e-3)
+    assert a.q_m.tolist() == b.q_m.tolist() and a.qd_mps.tolist() == b.qd_mps.tolist()
