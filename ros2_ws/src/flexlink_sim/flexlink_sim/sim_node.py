@@ -45,6 +45,7 @@ base acceleration is zero instead.
 
 import dataclasses
 import math
+import time
 from collections import deque
 from collections.abc import Iterable, Mapping
 from typing import Any
@@ -52,7 +53,7 @@ from typing import Any
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from flexlink_common import ros_qos as qos
-from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_executor import run_node, take_pending
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import LiveParameters, declare_table
 from flexlink_msgs.msg import LinkState
@@ -85,16 +86,28 @@ BATCH_MIN_STEPS = 32
 FREQUENCY_CACHE_SIZE = 4096  # accelerations whose natural frequencies are kept [-]
 #: Velocities kept for a late one to supersede from: 4 s of a 1 kHz stream [-].
 VELOCITY_HISTORY = 4096
+#: Wall period of the look for commands the executor left in the queue [s]: in lockstep a
+#: stranded last command holds the physics until it is taken (0.05 s, as shaper_node's).
+DRAIN_PERIOD_S = 0.05
 
 
 class SimNode(Node):
-    """Integrate the beam core at ``publish_rate_hz`` and publish every state."""
+    """Integrate the beam core at ``publish_rate_hz`` and publish every state.
+
+    main() spins it with rclpy's EventsExecutor (`flexlink_common.ros_executor`): its wall
+    tick and every command wake it up, and the default executor rebuilds its wait set in
+    Python at each wakeup. That executor can leave a command in a reliable queue with no
+    event to come; a look every `DRAIN_PERIOD_S` of wall time takes it.
+    """
+
+    executor_name = 'events'
 
     def __init__(self, **kwargs: Any) -> None:
         """Build the node; ``kwargs`` are rclpy Node's (``namespace``, ``context``, ...)."""
         super().__init__('sim_node', **kwargs)
         self._config = config_from_params(declare_table(self, PARAMS))  # invalid: no start
         self._model = beam_model_from_config(self._config)
+        self._mass_kg = self._model.total_moving_mass_kg  # of self._model, looked up per command
         self._built: tuple[SimConfig, BeamModel] | None = None  # the newest validated change
         self._state = self._model.static_state(0.0)
         self._queue = CommandQueue(self._config.command_timeout_s)
@@ -118,20 +131,23 @@ class SimNode(Node):
         # the newest one before it (module docstring)
         self._velocities: deque[tuple[int, float]] = deque(maxlen=VELOCITY_HISTORY)
         self._lost = {topic: 0, 'base_force': 0}  # reported by the middleware
-        self.create_subscription(msg_type, topic, callback, depth,
-                                 qos_overriding_options=qos.overridable(),
-                                 event_callbacks=qos.lost_counter(
-                                     lambda n: self._on_lost(topic, n)))
-        self.create_subscription(WrenchStamped, 'base_force', self._on_force, depth,
-                                 qos_overriding_options=qos.overridable(),
-                                 event_callbacks=qos.lost_counter(
-                                     lambda n: self._on_lost('base_force', n)))
+        self._subs = [
+            (self.create_subscription(msg_type, topic, callback, depth,
+                                      qos_overriding_options=qos.overridable(),
+                                      event_callbacks=qos.lost_counter(
+                                          lambda n: self._on_lost(topic, n))), callback),
+            (self.create_subscription(WrenchStamped, 'base_force', self._on_force, depth,
+                                      qos_overriding_options=qos.overridable(),
+                                      event_callbacks=qos.lost_counter(
+                                          lambda n: self._on_lost('base_force', n))),
+             self._on_force)]
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(DRAIN_PERIOD_S, self._take_stranded, clock=self._wall)
         config = self._config
         self._sim_clock = SimClock(
             self._dt_ns, round(NS_PER_S / config.clock_rate_hz), self._delay_ns(config),
             SIM_START_TIME_NS if config.publish_clock else self.get_clock().now().nanoseconds,
-            self._wall.now().nanoseconds, time_source=config.publish_clock,
+            _steady_ns(), time_source=config.publish_clock,
             lockstep=config.lockstep, lockstep_timeout_ns=self._timeout_ns(config),
             real_time_factor=config.real_time_factor)
         if config.publish_clock:
@@ -153,7 +169,7 @@ class SimNode(Node):
     # ------------------------------------------------------------------ commands
     def _on_accel(self, msg: AccelStamped) -> None:
         accel = msg.accel.linear.x
-        self._push(msg.header.stamp, accel, accel * self._model.total_moving_mass_kg)
+        self._push(msg.header.stamp, accel, accel * self._mass_kg)
 
     def _on_velocity(self, msg: TwistStamped) -> None:
         """Differentiate linear.x against the previous velocity (module docstring)."""
@@ -223,16 +239,16 @@ class SimNode(Node):
             if reason:
                 self._drop(reason if len(commands) < 3 else f'points[{i}]: {reason}')
                 return False
-        mass = self._model.total_moving_mass_kg
+        mass = self._mass_kg
         now_s = self._sim_clock.physics_ns / NS_PER_S
         for at_ns, accel in commands:
             self._queue.push(BaseCommand(at_ns / NS_PER_S, accel, accel * mass), now_s=now_s)
-        self._sim_clock.note_command(self._wall.now().nanoseconds)
+        self._sim_clock.note_command(_steady_ns())
         return True
 
     def _on_force(self, msg: WrenchStamped) -> None:
         force = msg.wrench.force.x
-        self._push(msg.header.stamp, force / self._model.total_moving_mass_kg, force)
+        self._push(msg.header.stamp, force / self._mass_kg, force)
 
     def _push(self, stamp: TimeMsg, accel_mps2: float, force_n: float) -> None:
         stamp_ns = stamp.sec * NS_PER_S + stamp.nanosec
@@ -243,7 +259,7 @@ class SimNode(Node):
             try:
                 self._queue.push(BaseCommand(stamp_ns / NS_PER_S, accel_mps2, force_n),
                                     now_s=self._sim_clock.physics_ns / NS_PER_S)
-                self._sim_clock.note_command(self._wall.now().nanoseconds)
+                self._sim_clock.note_command(_steady_ns())
                 return
             except FlexlinkError as err:
                 reason = str(err)
@@ -273,6 +289,11 @@ class SimNode(Node):
                                   'them (reported by the middleware)',
                                   throttle_duration_sec=WARN_THROTTLE_S)
 
+    def _take_stranded(self) -> None:
+        """Take the commands the executor left in the queues (`ros_executor.take_pending`)."""
+        for subscription, callback in self._subs:
+            take_pending(subscription, callback)
+
     def _drop(self, reason: str) -> None:
         self._dropped += 1
         node_logger(self).warning(f'dropped command ({self._dropped} so far): {reason}',
@@ -280,12 +301,12 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ stepping
     def _tick(self) -> None:
-        clock, wall = self._sim_clock, self._wall
+        clock = self._sim_clock
         node_ns = None if self._config.publish_clock else self.get_clock().now().nanoseconds
-        clock.begin_tick(wall.now().nanoseconds, node_ns)
-        while steps := clock.next_steps(self._newest_stamp_ns(), wall.now().nanoseconds):
+        clock.begin_tick(_steady_ns(), node_ns)
+        while steps := clock.next_steps(self._newest_stamp_ns(), _steady_ns()):
             self._run(steps)
-        held_ns = clock.held_clock(wall.now().nanoseconds)
+        held_ns = clock.held_clock(_steady_ns())
         if held_ns is not None:
             self._publish_clock(held_ns)
         if self._queue.late_count > self._late_seen:
@@ -332,7 +353,7 @@ class SimNode(Node):
                 rows.append((state.q_m.tolist(), state.qd_mps.tolist(), state.base_position_m,
                              state.base_velocity_mps, model.tip_deflection_m(state.q_m),
                              model.tip_velocity_mps(state.qd_mps)))
-        publish_clock, wall_ns = self._config.publish_clock, self._wall.now().nanoseconds
+        publish_clock, wall_ns = self._config.publish_clock, _steady_ns()
         for k, ((accel_mps2, force_n), row) in enumerate(zip(held, rows, strict=True)):
             self._link_pub.publish(self._link_state(start_ns + (k + 1) * dt_ns, accel_mps2,
                                                     force_n, *row))
@@ -413,11 +434,17 @@ class SimNode(Node):
         self._config = new
         self._model = built[1] if built is not None and built[0] == new \
             else beam_model_from_config(new)
+        self._mass_kg = self._model.total_moving_mass_kg
         self._frequencies_hz = {}
         self._queue.timeout_s = new.command_timeout_s
         self._sim_clock.delay_ns = self._delay_ns(new)
         self._sim_clock.lockstep_timeout_ns = self._timeout_ns(new)
         self._sim_clock.real_time_factor = new.real_time_factor
+
+
+#: The wall clock the stepping reads [ns]: the steady clock of the node's wall timers (rcl's
+#: steady time is CLOCK_MONOTONIC), read without building an rclpy Time each time.
+_steady_ns = time.monotonic_ns
 
 
 def _time_msg(stamp_ns: int) -> TimeMsg:
