@@ -21,13 +21,12 @@ import numpy as np
 import rclpy
 from flexlink_common import ros_qos as qos
 from flexlink_common.param_table import config_from
-from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_executor import make_executor, run_node
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import declare_table
 from geometry_msgs.msg import AccelStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.time import Time
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -37,6 +36,9 @@ from flexlink_tools.generator_config import PARAMS, GeneratorConfig
 NS_PER_S = 1_000_000_000
 ACK_TIMEOUT_S = 5.0  # longest wait for the readers to acknowledge the last sample [s]
 SPIN_POLL_S = 0.1  # wake-up period of the spin loop, to notice the end [s]
+#: Samples of the profile evaluated in one numpy call [-]: numpy's cost per call exceeds its
+#: cost per element, and elementwise the values are the same as one sample at a time.
+SAMPLE_BLOCK = 1024
 
 
 class CommandGenerator(Node):
@@ -60,6 +62,11 @@ class CommandGenerator(Node):
             self._n_samples = 1  # one message: the whole motion
         self._start_ns: int | None = None
         self._k = 0
+        self._block: tuple[int, list[float]] = (-1, [])  # (index, samples) of `_sample`
+        # One message of each stamped type, refilled: publish() serialises it at once.
+        self._accel_msg = AccelStamped()
+        self._twist_msg = TwistStamped()
+        self._accel_msg.header.frame_id = self._twist_msg.header.frame_id = 'fork_base'
         # Polled on the wall clock, not on the node's (maybe simulated) clock: a simulator in
         # lockstep holds its time until the first command comes, and a timer on that time
         # would never fire to send it.
@@ -90,8 +97,12 @@ class CommandGenerator(Node):
         return self._k >= self._n_samples
 
     def run(self) -> None:
-        """Spin until the profile is done and acknowledged, or the context shuts down."""
-        executor = SingleThreadedExecutor(context=self.context)
+        """Spin until the profile is done and acknowledged, or the context shuts down.
+
+        With rclpy's EventsExecutor: the timer and every /clock message wake the node up, and
+        the default executor rebuilds its wait set in Python at each wakeup.
+        """
+        executor = make_executor('events', self.context)
         executor.add_node(self)
         try:
             while rclpy.ok(context=self.context) and not self.done:
@@ -106,28 +117,34 @@ class CommandGenerator(Node):
         assert start_ns is not None, 'no sample is stamped before _tick fixes the start'
         return start_ns + k * self._period_ns
 
+    def _sample(self, k: int) -> float:
+        """Return sample ``k``: the acceleration [m/s^2], or the velocity [m/s] of a twist."""
+        index, i = divmod(k, SAMPLE_BLOCK)
+        if self._block[0] != index:
+            t_s = (index * SAMPLE_BLOCK + np.arange(SAMPLE_BLOCK)) * self._period_ns / NS_PER_S
+            values = (self._profile.accel_at(t_s) if self._config.command_type == 'accel_stamped'
+                      else self._profile.motion_at(t_s)[0])
+            self._block = (index, values.tolist())
+        return self._block[1][i]
+
     def _publish(self, k: int) -> None:
         kind = self._config.command_type
-        t_s = k * self._period_ns / NS_PER_S
         if kind == 'joint_trajectory':
             self._pub.publish(self._trajectory())
             return
-        if kind != 'accel_stamped':
-            velocity = float(self._profile.motion_at(t_s)[0])
-            msg = Twist() if kind == 'twist' else TwistStamped()
-            if kind == 'twist':
-                msg.linear.x = velocity
-            else:
-                msg.header.stamp = Time(nanoseconds=self._stamp_ns(k)).to_msg()
-                msg.header.frame_id = 'fork_base'
-                msg.twist.linear.x = velocity
+        if kind == 'twist':
+            msg = Twist()
+            msg.linear.x = self._sample(k)
             self._pub.publish(msg)
             return
-        msg = AccelStamped()
-        msg.header.stamp = Time(nanoseconds=self._stamp_ns(k)).to_msg()
-        msg.header.frame_id = 'fork_base'
-        msg.accel.linear.x = float(self._profile.accel_at(k * self._period_ns / NS_PER_S))
-        self._pub.publish(msg)
+        stamped = self._accel_msg if kind == 'accel_stamped' else self._twist_msg
+        stamped.header.stamp.sec, stamped.header.stamp.nanosec = divmod(self._stamp_ns(k),
+                                                                        NS_PER_S)
+        if kind == 'accel_stamped':
+            self._accel_msg.accel.linear.x = self._sample(k)
+        else:
+            self._twist_msg.twist.linear.x = self._sample(k)
+        self._pub.publish(stamped)
 
     def _trajectory(self) -> JointTrajectory:
         """Build the whole motion: a point per period from the start to duration_s."""
