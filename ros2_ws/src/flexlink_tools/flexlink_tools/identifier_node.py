@@ -17,6 +17,7 @@ from flexlink_common.ros_executor import run_node
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import LiveParameters, declare_table
 from flexlink_msgs.msg import LinkState, ModalEstimate, ShaperStatus
+from flexlink_shaper import cdr_accel
 from geometry_msgs.msg import AccelStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -33,8 +34,8 @@ NS_PER_S = 1_000_000_000
 WARN_THROTTLE_S = 2.0
 
 
-def _stamp_s(stamp: Any) -> float:
-    return float(stamp.sec + stamp.nanosec / NS_PER_S)
+def _stamp_s(sec: int, nanosec: int) -> float:
+    return float(sec + nanosec / NS_PER_S)
 
 
 class IdentifierNode(Node):
@@ -68,10 +69,11 @@ class IdentifierNode(Node):
         else:
             self._signal = 'tip_deflection'
             self.create_subscription(LinkState, 'link_state', self._on_link_state, depth,
-                                     event_callbacks=lost)
+                                     event_callbacks=lost, raw=True)
+        # Both taken serialized (`_on_command`): what the windows need is at fixed offsets.
         self.create_subscription(AccelStamped, 'cmd_accel', self._on_command, depth,
                                  event_callbacks=qos.lost_counter(
-                                     lambda n: self._on_lost('cmd_accel', n)))
+                                     lambda n: self._on_lost('cmd_accel', n)), raw=True)
         self.create_subscription(ShaperStatus, 'shaper_status', self._on_status, 10)
         self._client = AsyncParameterClient(self, config.shaper_node)
         self._params = LiveParameters(self, PARAMS, config, changed, check_field,
@@ -83,15 +85,34 @@ class IdentifierNode(Node):
         return self._params.config
 
     # ------------------------------------------------------------------ inputs
-    def _on_command(self, msg: AccelStamped) -> None:
-        self._handle(self._windows.add_command(_stamp_s(msg.header.stamp), msg.accel.linear.x))
+    def _on_command(self, data: bytes) -> None:
+        """Take a serialized AccelStamped: its stamp and ``accel.linear.x``.
 
-    def _on_link_state(self, msg: LinkState) -> None:
-        self._handle(self._windows.add_sample(_stamp_s(msg.header.stamp), msg.tip_deflection))
+        Read with `flexlink_shaper.cdr_accel`, not through an rclpy message object, whose
+        construction (every field through a property setter) costs more than the window
+        bookkeeping. LinkState starts with the same layout: a header, then six float64,
+        ``tip_deflection`` the fifth.
+        """
+        command = cdr_accel.parse(data)
+        if command is None:
+            self._windows.bad_inputs += 1
+            return
+        sec, nanosec, _, values = command
+        self._handle(self._windows.add_command(_stamp_s(sec, nanosec), values[0]))
+
+    def _on_link_state(self, data: bytes) -> None:
+        """Take a serialized LinkState: its stamp and ``tip_deflection`` (`_on_command`)."""
+        state = cdr_accel.parse(data)
+        if state is None:
+            self._windows.bad_inputs += 1
+            return
+        sec, nanosec, _, values = state
+        self._handle(self._windows.add_sample(_stamp_s(sec, nanosec), values[4]))
 
     def _on_imu(self, msg: Imu) -> None:
         value = getattr(msg.linear_acceleration, self.config.imu_axis)
-        self._handle(self._windows.add_sample(_stamp_s(msg.header.stamp), value))
+        stamp = msg.header.stamp
+        self._handle(self._windows.add_sample(_stamp_s(stamp.sec, stamp.nanosec), value))
 
     def _on_lost(self, topic: str, total: int) -> None:
         new = total - self._lost_by_topic[topic]
