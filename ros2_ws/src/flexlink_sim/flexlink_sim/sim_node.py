@@ -89,6 +89,9 @@ VELOCITY_HISTORY = 4096
 #: Wall period of the look for commands the executor left in the queue [s]: in lockstep a
 #: stranded last command holds the physics until it is taken (0.05 s, as shaper_node's).
 DRAIN_PERIOD_S = 0.05
+#: The wall clock the stepping reads [ns]: the steady clock of the node's wall timers (rcl's
+#: steady time is CLOCK_MONOTONIC), read without building an rclpy Time each time.
+_steady_ns = time.monotonic_ns
 
 
 class SimNode(Node):
@@ -152,6 +155,7 @@ class SimNode(Node):
             real_time_factor=config.real_time_factor)
         if config.publish_clock:
             self._clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK_QOS)
+            self._clock_msg = ClockMsg(check_fields=False, clock=TimeMsg(check_fields=False))
             self.create_timer(WALL_TICK_S, self._tick, clock=self._wall)
         else:
             self.create_timer(self._dt_ns / NS_PER_S, self._tick)
@@ -329,7 +333,10 @@ class SimNode(Node):
         return round(newest_s * NS_PER_S) - provisional_ns
 
     def _publish_clock(self, clock_ns: int) -> None:
-        self._clock_pub.publish(ClockMsg(clock=_time_msg(clock_ns)))
+        """Publish /clock at ``clock_ns``: one message refilled, as `_link_state` does."""
+        msg = self._clock_msg
+        msg.clock.sec, msg.clock.nanosec = divmod(clock_ns, NS_PER_S)
+        self._clock_pub.publish(msg)
 
     def _run(self, steps: int) -> None:
         """Take ``steps`` steps from the physics time on; publish each state, and the clock."""
@@ -440,16 +447,6 @@ class SimNode(Node):
         self._sim_clock.delay_ns = self._delay_ns(new)
         self._sim_clock.lockstep_timeout_ns = self._timeout_ns(new)
         self._sim_clock.real_time_factor = new.real_time_factor
-
-
-#: The wall clock the stepping reads [ns]: the steady clock of the node's wall timers (rcl's
-#: steady time is CLOCK_MONOTONIC), read without building an rclpy Time each time.
-_steady_ns = time.monotonic_ns
-
-
-def _time_msg(stamp_ns: int) -> TimeMsg:
-    sec, nanosec = divmod(stamp_ns, NS_PER_S)
-    return TimeMsg(sec=sec, nanosec=nanosec)
 
 
 def main(args: list[str] | None = None) -> None:
