@@ -80,3 +80,29 @@ def test_joint_trajectory_is_the_whole_motion(start_executable, ros_node) -> Non
     trapezoid = (v[1:] + v[:-1]) / 2 * 0.01
     np.testing.assert_allclose(dx, trapezoid, atol=2.0 * 0.01**3)  # the rule's error: a' h^3/12
     assert v[-1] == pytest.approx(1.0, rel=1e-12)
+
+
+def test_every_sample_is_the_profile_at_its_time(start_executable, ros_node) -> None:
+    """Past a block of samples evaluated at once too: each one equals the profile's own value."""
+    from flexlink_tools.command_generator_node import SAMPLE_BLOCK
+    from flexlink_tools.profiles import Profile, ProfileKind
+    from geometry_msgs.msg import AccelStamped
+
+    rate_hz, duration_s = 1000.0, 1.5
+    n = round(rate_hz * duration_s) + 1
+    assert n > SAMPLE_BLOCK  # the samples span two blocks
+    got: list = []
+    ros_node.node.create_subscription(AccelStamped, 'cmd_accel_raw', got.append, 2 * n)
+    proc = start_executable('flexlink_tools', 'command_generator', '-p',
+                            f'duration_s:={duration_s}', '-p', f'rate_hz:={rate_hz}', '-p',
+                            'start_delay_s:=0.2', '-p', 'profile:=trapezoid', '-p',
+                            'ramp_s:=0.5', '-p', 'hold_s:=0.3', '-p', 'accel_mps2:=2.0',
+                            '-p', 'wait_for_subscribers:=1')
+    assert ros_node.spin_until(lambda: proc.popen.poll() is not None, TIMEOUT_S), proc.log()
+    assert proc.popen.returncode == 0, proc.log()
+    ros_node.spin_until(lambda: len(got) >= n, 2.0)
+    assert len(got) == n
+    profile = Profile(ProfileKind.TRAPEZOID, 2.0, 0.5, 0.3)
+    period_ns = NS_PER_S // 1000
+    expected = [float(profile.accel_at(k * period_ns / NS_PER_S)) for k in range(n)]
+    assert [m.accel.linear.x for m in got] == expected

@@ -4,8 +4,10 @@
 ``SingleThreadedExecutor``: it waits in C++ and, when a subscription's new-message event fires,
 takes every message the event counts in one wakeup (in rclpy 7.1.6), where the default
 rebuilds a wait set in Python for each one. On a 2-core machine it kept up with about 7 k msg/s
-where the default dropped above about 3 k; shaper_node and the recorder spin with it by
-default, and scripts/bench_shaper.py measures shaper_node against an events relay.
+where the default dropped above about 3 k. shaper_node, the recorder and identifier_node
+spin with it by default, sim_node and command_generator always (docs/design/test_suite.md
+has their CPU per run with either), and scripts/bench_shaper.py measures shaper_node against
+an events relay.
 """
 
 from collections.abc import Callable
