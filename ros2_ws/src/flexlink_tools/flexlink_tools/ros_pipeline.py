@@ -41,6 +41,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
@@ -193,6 +194,7 @@ class _Graph:
         self.clock_s = 0.0
         self.motion_start_s: float | None = None
         self.shaper_has_clock = False
+        self._commands: Subscription | None = None  # of `watch_commands`, until the first
         self.node.create_subscription(Clock, '/clock', self._on_clock,
                                       QoSProfile(depth=1,
                                                  reliability=ReliabilityPolicy.BEST_EFFORT))
@@ -205,8 +207,12 @@ class _Graph:
         self.shaper_has_clock = not msg.clock_waiting
 
     def watch_commands(self, topic: str, msg_type: type) -> None:
-        """Note the stamp of the first command on ``topic``: the start of the motion."""
-        self.node.create_subscription(msg_type, topic, self._on_command, 10)
+        """Note the stamp of the first command on ``topic``: the start of the motion.
+
+        The subscription goes once that stamp is known (`spin_until`): every later command
+        would wake this process's executor for nothing, 12,000 times in the auto-retune run.
+        """
+        self._commands = self.node.create_subscription(msg_type, topic, self._on_command, 10)
 
     def _on_clock(self, msg: Clock) -> None:
         self.clock_s = msg.clock.sec + msg.clock.nanosec / NS_PER_S
@@ -223,6 +229,9 @@ class _Graph:
                 return False
             check()
             self.executor.spin_once(timeout_sec=0.05)
+            if self._commands is not None and self.motion_start_s is not None:
+                self.node.destroy_subscription(self._commands)
+                self._commands = None
         return True
 
     def close(self) -> None:
