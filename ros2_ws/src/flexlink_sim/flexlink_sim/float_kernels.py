@@ -30,7 +30,7 @@ def _compile(lines: list[str], name: str) -> object:
     exec('\n'.join(lines) + '\n', namespace)  # the source holds no outside input
     kernel = namespace['kernel']
     kernel.__name__ = kernel.__qualname__ = name  # type: ignore[attr-defined]
-    kernel.__module__ = __name__  # type: ignore[attr-defined]
+    kernel.__module__ = __name__
     return kernel
 
 
