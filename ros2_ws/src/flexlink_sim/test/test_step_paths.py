@@ -11,9 +11,11 @@ from scipy.linalg import expm, solve
 PEAK_ACCEL_MPS2 = 10.576  # the paper's ramp amplitude, ≈ 1.08 g [m/s^2]
 # Measured differences from the reference (docs/design/simulation.md): q and the tip 1e-13,
 # q̇ 2e-12 of their largest values; reordering the sums of the same exact maps alone gives
-# 1e-12 on q̇, whose scale is the small oscillation velocity.
+# 1e-12 on q̇, whose scale is the small oscillation velocity. Another numpy and BLAS build
+# (Python 3.12's newest wheels) gave 1.04e-11 on q̇ at N = 8, dt = 2 ms: the bound has room
+# for builds.
 POSITION_RTOL = 1e-12
-VELOCITY_RTOL = 1e-11
+VELOCITY_RTOL = 5e-11
 
 
 def model(num_modes: int) -> BeamModel:
