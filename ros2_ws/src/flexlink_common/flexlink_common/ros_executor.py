@@ -93,7 +93,8 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
     (default single-threaded), or hand it to ``run``; end quietly on SIGINT; on a
     FlexlinkError at start-up (an invalid parameter override) log it fatally and exit 1;
     always destroy the node (a node that must flush something does it in destroy_node) and
-    ``rclpy.try_shutdown``.
+    ``rclpy.try_shutdown``. An error raised once the context is shut down (SIGINT in the
+    middle of the node's construction) ends quietly too.
 
     Raises
     ------
@@ -113,6 +114,13 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
     except FlexlinkError as err:
         get_logger(name).fatal(str(err))
         raise SystemExit(1) from None
+    except Exception:
+        # A SIGINT that comes while the node is still being built shuts the context down
+        # under it, and rclpy raises from whatever call was under way (e.g. RCLError "Failed
+        # to publish: publisher's context is invalid" from a parameter declaration): that is
+        # a shutdown too. With the context still up it is a failure.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             _destroy(node)
