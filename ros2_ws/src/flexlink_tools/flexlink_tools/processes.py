@@ -21,8 +21,7 @@ import os
 import signal
 import subprocess
 import sys
-import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
@@ -141,35 +140,13 @@ class RosProcess:
         int
             The exit status (negative: killed by that signal).
         """
-        return stop_together([self], timeout_s)[0]
-
-    def wait_or_kill(self, deadline_s: float) -> int:
-        """Wait until ``deadline_s`` (monotonic) for the exit, then SIGKILL; close the log."""
-        try:
-            self.popen.wait(timeout=max(0.0, deadline_s - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            self.signal(signal.SIGKILL)
-            self.popen.wait()
+        if self.running():
+            self.signal(signal.SIGINT)
+            try:
+                self.popen.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                self.signal(signal.SIGKILL)
+                self.popen.wait()
         if not self._log.closed:
             self._log.close()
         return self.popen.returncode
-
-
-def stop_together(procs: Iterable[RosProcess],
-                  timeout_s: float = DEFAULT_STOP_TIMEOUT_S) -> list[int]:
-    """SIGINT every process of ``procs`` at once, wait for them all; SIGKILL those late.
-
-    Their shutdowns overlap, so a group stops in the time of its slowest member. Each gets
-    ``timeout_s`` [s] from the signal.
-
-    Returns
-    -------
-    list of int
-        The exit statuses, in the order of ``procs`` (negative: killed by that signal).
-    """
-    procs = list(procs)
-    for proc in procs:
-        if proc.running():
-            proc.signal(signal.SIGINT)
-    deadline_s = time.monotonic() + timeout_s
-    return [proc.wait_or_kill(deadline_s) for proc in procs]

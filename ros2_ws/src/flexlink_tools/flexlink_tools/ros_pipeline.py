@@ -50,7 +50,7 @@ from trajectory_msgs.msg import JointTrajectory
 from flexlink_tools.command_interfaces import DEFAULT_INTERFACE, INTERFACES
 from flexlink_tools.errors import FlexlinkError
 from flexlink_tools.netns import TwoHosts
-from flexlink_tools.processes import RosProcess, stop_together
+from flexlink_tools.processes import RosProcess
 
 NS_PER_S = 1_000_000_000
 SIM_START_S = 1.0  # sim_node's first simulated instant [s] (ROS reads 0 as "unset")
@@ -496,13 +496,14 @@ class ClosedLoopRun:
     def _stop(self) -> int:
         """Stop every process (idempotent); return the recorder's exit status (0 if none)."""
         self._graph.close()
-        # Generator and sim_node (the clock: everything freezes), then the shaper and any
-        # extra node; the recorder last (it closes the bag). The members of a group stop
-        # together.
+        # Generator, sim_node (the clock: everything freezes), shaper_node, one after the
+        # other; the recorder last (it closes the bag). One at a time, so that the recorder
+        # works off its queue meanwhile: a writer that exits takes with it what a lagging
+        # reader has not acknowledged (stopped together, a 10x run lost its last 1.8 s of
+        # link_state so).
         procs = self._procs
-        clocked = {'flexlink_tools/command_generator', 'flexlink_sim/sim_node'}
-        stop_together(p for p in procs[1:] if p.name in clocked)
-        stop_together(p for p in procs[1:] if p.name not in clocked)
+        for proc in reversed(procs[1:]):
+            proc.stop()
         return procs[0].stop() if procs else 0
 
     def abort(self) -> None:
