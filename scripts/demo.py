@@ -78,8 +78,13 @@ ANALYSIS_WORKERS = 2
 # inputs left in its queue, seen under load) is 2 s: the gap stays far above that. The
 # commands are 10 ms apart, so the gap changes nothing of the shaping itself
 # (trajectory_shaper_node shapes the whole trajectory at once and has no such gap).
+# For the same reason the stamp check: shaper_node's clock is the newest /clock its executor
+# has handed to rclpy's time source, and a 0.1 s stall of that at 10x is 1 s of simulated
+# time, the default stamp_tolerance_s; a command stamped 1.01 s ahead of a stale clock was
+# seen dropped (and EI's residual with it). 10 s still tells the simulated time base from
+# wall time (some 1.8e9 s apart), which is what the check is for.
 LOCKSTEP_SIM = {'input_delay_s': 0.2}  # [s]
-LOCKSTEP_SHAPER = {'max_interp_gap_s': 5.0}  # [s]
+LOCKSTEP_SHAPER = {'max_interp_gap_s': 5.0, 'stamp_tolerance_s': 10.0}  # [s]
 TWO_HOSTS_DIR = 'two-hosts'  # run folder's subfolder of the bags recorded across two hosts
 COMPARISON_PNG = 'comparison.png'  # the figure of the runs overlaid, in the run folder
 
