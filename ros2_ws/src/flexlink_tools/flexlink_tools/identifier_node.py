@@ -93,21 +93,24 @@ class IdentifierNode(Node):
         bookkeeping. LinkState starts with the same layout: a header, then six float64,
         ``tip_deflection`` the fifth.
         """
-        command = cdr_accel.parse(data)
-        if command is None:
-            self._windows.bad_inputs += 1
-            return
-        sec, nanosec, _, values = command
-        self._handle(self._windows.add_command(_stamp_s(sec, nanosec), values[0]))
+        parsed = self._parse(data)
+        if parsed is not None:
+            self._handle(self._windows.add_command(parsed[0], parsed[1][0]))
 
     def _on_link_state(self, data: bytes) -> None:
         """Take a serialized LinkState: its stamp and ``tip_deflection`` (`_on_command`)."""
-        state = cdr_accel.parse(data)
-        if state is None:
+        parsed = self._parse(data)
+        if parsed is not None:
+            self._handle(self._windows.add_sample(parsed[0], parsed[1][4]))
+
+    def _parse(self, data: bytes) -> tuple[float, tuple[float, ...]] | None:
+        """Return (stamp [s], the six float64) of a serialized message; None: counted bad."""
+        fields = cdr_accel.parse(data)
+        if fields is None:
             self._windows.bad_inputs += 1
-            return
-        sec, nanosec, _, values = state
-        self._handle(self._windows.add_sample(_stamp_s(sec, nanosec), values[4]))
+            return None
+        sec, nanosec, _, values = fields
+        return _stamp_s(sec, nanosec), values
 
     def _on_imu(self, msg: Imu) -> None:
         value = getattr(msg.linear_acceleration, self.config.imu_axis)
