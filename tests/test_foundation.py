@@ -170,8 +170,8 @@ def test_the_suite_runs_in_workers_unless_the_arguments_say_otherwise(monkeypatc
         assert extra == ['-n', str(len(os.sched_getaffinity(0)) + 1), '--dist', 'worksteal']
 
 
-# A node whose context SIGINT shuts down while it is still being built: rclpy raises from the
-# call under way (here a publish, as a parameter declaration's event does).
+# A node whose context is shut down from elsewhere while it is still being built: rclpy raises
+# from the call under way (here a publish, as a parameter declaration's event does).
 BUILT_UNDER_SIGINT = r"""
 import rclpy
 from flexlink_common.ros_executor import run_node
@@ -180,7 +180,7 @@ from std_msgs.msg import Int32
 def make():
     node = rclpy.create_node('built_under_sigint')
     pub = node.create_publisher(Int32, 'events', 10)
-    rclpy.shutdown()  # what rclpy's SIGINT handler does
+    rclpy.shutdown()  # what rclpy's own SIGINT handler would do
     pub.publish(Int32())  # RCLError: the publisher's context is invalid
     return node
 
@@ -188,7 +188,7 @@ run_node(make, 'built_under_sigint', args=[])
 """
 
 
-def test_sigint_while_a_node_is_built_ends_quietly(ros_domain) -> None:
+def test_a_shutdown_while_a_node_is_built_ends_quietly(ros_domain) -> None:
     done = subprocess.run([sys.executable, '-c', BUILT_UNDER_SIGINT], capture_output=True,
                           text=True, timeout=60, check=False)
     assert done.returncode == 0, done.stderr

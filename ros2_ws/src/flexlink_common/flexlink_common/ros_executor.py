@@ -10,22 +10,53 @@ has their CPU per run with either), and scripts/bench_shaper.py measures shaper_
 an events relay.
 """
 
+import signal
+import threading
+import time
 from collections.abc import Callable
+from types import FrameType
 from typing import Any, TypeVar
 
 import rclpy
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from flexlink_common.errors import FlexlinkError
 
 NodeT = TypeVar('NodeT', bound=Node)
 
-EXECUTOR_POLL_S = 0.1  # wake-up period of the spin_once loop, to notice a shutdown [s]
+EXECUTOR_POLL_S = 0.1  # wake-up period of the spin_once loop, to notice a stop request [s]
+#: What stops an executable: Ctrl-C, and what ``ros2 launch`` sends after its SIGINT timeout.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: Longest wait at exit for the reliable readers to acknowledge what the node published [s]
+#: (within launch's 5 s between SIGINT and SIGTERM; readers that are alive answer in ms).
+HANDOVER_TIMEOUT_S = 5.0
+
+_stop_requested = threading.Event()
+
+
+def running(context: Context | None = None) -> bool:
+    """Return True until a stop signal has come (:func:`run_node`) or ``context`` shut down.
+
+    The spin loops of the flexlink executables test this instead of ``rclpy.ok()``: the stop
+    signals leave the context valid, so that the node can still hand over what it published.
+    """
+    return not _stop_requested.is_set() and rclpy.ok(context=context)
+
+
+def request_stop() -> None:
+    """Make :func:`running` false: what a stop signal does in a :func:`run_node` process."""
+    _stop_requested.set()
+
+
+def _on_stop_signal(signum: int, frame: FrameType | None) -> None:
+    request_stop()
 
 
 def make_executor(name: str, context: Context | None = None) -> Executor:
@@ -59,23 +90,22 @@ def take_pending(subscription: Subscription, callback: Callable[[Any], None]) ->
 
 
 def spin(node: Node, name: str = 'single_threaded') -> None:
-    """Spin ``node`` with the named executor until the context shuts down.
+    """Spin ``node`` with the named executor until a stop is requested or the context shuts down.
+
+    A loop of ``spin_once`` with a timeout, for either executor: it notices a stop request
+    (:func:`running`) within ``EXECUTOR_POLL_S``; and rclpy 7.1.6's ``EventsExecutor.spin()``
+    was seen pinning a core at 95 % while passing no message between processes.
 
     Raises
     ------
     KeyboardInterrupt, ExternalShutdownException
-        On SIGINT / shutdown, for the caller's Jazzy main() idiom to catch.
+        On an interrupt or a shutdown from elsewhere, for the caller's Jazzy main() idiom.
     """
-    executor = make_executor(name)
+    executor = make_executor(name, node.context)
     executor.add_node(node)
     try:
-        if name == 'events':
-            # EventsExecutor.spin() of rclpy 7.1.6 was seen pinning a core at 95 % while
-            # passing no message between processes; spin_once in a loop behaves.
-            while rclpy.ok(context=node.context):
-                executor.spin_once(timeout_sec=EXECUTOR_POLL_S)
-        else:
-            executor.spin()
+        while running(node.context):
+            executor.spin_once(timeout_sec=EXECUTOR_POLL_S)
     except RuntimeError:
         # rclpy 7.1.6 raises "Unable to convert call argument" from take_message when SIGINT
         # shuts the context down in the middle of a take: that is a shutdown, not a failure.
@@ -89,19 +119,30 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
              run: Callable[[NodeT], None] | None = None) -> None:
     """Run a node the Jazzy main() way, for every flexlink node in one place.
 
-    ``rclpy.init``; build the node; spin it with the executor its ``executor_name`` names
-    (default single-threaded), or hand it to ``run``; end quietly on SIGINT; on a
-    FlexlinkError at start-up (an invalid parameter override) log it fatally and exit 1;
-    always destroy the node (a node that must flush something does it in destroy_node) and
-    ``rclpy.try_shutdown``. An error raised once the context is shut down (SIGINT in the
-    middle of the node's construction) ends quietly too.
+    ``rclpy.init`` without rclpy's signal handlers; build the node; spin it with the executor
+    its ``executor_name`` names (default single-threaded), or hand it to ``run``, until a stop
+    signal (``STOP_SIGNALS``) or the end of ``run``; hand over what it published; destroy the
+    node (a node that must flush something does it in destroy_node); ``rclpy.try_shutdown``.
+
+    The stop signals only request a stop (:func:`running`): rclpy's own handler shuts the
+    context down at once, and a node's publishers can then neither publish (a callback under
+    way fails) nor wait for their readers. A reliable writer that exits takes with it what a
+    reader has not acknowledged yet, with no loss reported anywhere: a reader that lags, being
+    starved of CPU, lost the writer's last messages so. So after the spin every publisher of
+    the node waits until its reliable readers have acknowledged everything (all of them in
+    ``HANDOVER_TIMEOUT_S``); best-effort ones return at once.
+
+    On a FlexlinkError at start-up (an invalid parameter override) the node logs it fatally
+    and exits 1. An interrupt (KeyboardInterrupt), or an error raised once the context is
+    shut down from elsewhere, ends quietly.
 
     Raises
     ------
     SystemExit
         With status 1 if building or running the node raised a FlexlinkError.
     """
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {signum: signal.signal(signum, _on_stop_signal) for signum in STOP_SIGNALS}
     node = None
     try:
         node = make_node()
@@ -109,22 +150,41 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
             spin(node, getattr(node, 'executor_name', 'single_threaded'))
         else:
             run(node)
+        hand_over(node, HANDOVER_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except FlexlinkError as err:
         get_logger(name).fatal(str(err))
         raise SystemExit(1) from None
     except Exception:
-        # A SIGINT that comes while the node is still being built shuts the context down
-        # under it, and rclpy raises from whatever call was under way (e.g. RCLError "Failed
-        # to publish: publisher's context is invalid" from a parameter declaration): that is
-        # a shutdown too. With the context still up it is a failure.
+        # With the context shut down under it (rclpy.shutdown from elsewhere), rclpy raises
+        # from whatever call was under way (e.g. RCLError "Failed to publish: publisher's
+        # context is invalid"): that is a shutdown too. With the context still up it is a
+        # failure.
         if rclpy.ok():
             raise
     finally:
         if node is not None:
             _destroy(node)
         rclpy.try_shutdown()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def hand_over(node: Node, timeout_s: float) -> bool:
+    """Wait until the reliable readers have acknowledged what ``node``'s publishers sent.
+
+    All publishers share ``timeout_s`` [s]; nothing is waited for once the context is shut
+    down. Returns True if every one was acknowledged in time.
+    """
+    if not rclpy.ok(context=node.context):
+        return False
+    deadline = time.monotonic() + timeout_s
+    acked = True
+    for publisher in node.publishers:
+        left_s = max(0.0, deadline - time.monotonic())
+        acked = publisher.wait_for_all_acked(Duration(seconds=left_s)) and acked
+    return acked
 
 
 def _destroy(node: Node) -> None:

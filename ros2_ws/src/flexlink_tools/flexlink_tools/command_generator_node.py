@@ -11,22 +11,20 @@ them follows it).
 Samples are stamped on the exact grid ``t_start + k / rate_hz`` of the node's clock (wall time,
 or /clock with ``use_sim_time``) and published as soon as the clock reaches them, so a run is
 reproducible however the timer callbacks happen to fall. Once the profile is done and the
-reliable readers have acknowledged the last sample (or ``ACK_TIMEOUT_S`` passed), the process
-exits with status 0, as a finished ``ros2 run`` program does.
+reliable readers have acknowledged the last sample (`flexlink_common.ros_executor.run_node`'s
+hand-over), the process exits with status 0, as a finished ``ros2 run`` program does.
 """
 
 from typing import Any
 
 import numpy as np
-import rclpy
 from flexlink_common import ros_qos as qos
 from flexlink_common.param_table import config_from
-from flexlink_common.ros_executor import make_executor, run_node
+from flexlink_common.ros_executor import make_executor, run_node, running
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import declare_table
 from geometry_msgs.msg import AccelStamped, Twist, TwistStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.time import Time
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -34,7 +32,6 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from flexlink_tools.generator_config import PARAMS, GeneratorConfig
 
 NS_PER_S = 1_000_000_000
-ACK_TIMEOUT_S = 5.0  # longest wait for the readers to acknowledge the last sample [s]
 SPIN_POLL_S = 0.1  # wake-up period of the spin loop, to notice the end [s]
 #: Samples of the profile evaluated in one numpy call [-]: numpy's cost per call exceeds its
 #: cost per element, and elementwise the values are the same as one sample at a time.
@@ -97,7 +94,7 @@ class CommandGenerator(Node):
         return self._k >= self._n_samples
 
     def run(self) -> None:
-        """Spin until the profile is done and acknowledged, or the context shuts down.
+        """Spin until the profile is done or a stop is requested (run_node then hands over).
 
         With rclpy's EventsExecutor: the timer and every /clock message wake the node up, and
         the default executor rebuilds its wait set in Python at each wakeup.
@@ -105,10 +102,8 @@ class CommandGenerator(Node):
         executor = make_executor('events', self.context)
         executor.add_node(self)
         try:
-            while rclpy.ok(context=self.context) and not self.done:
+            while running(self.context) and not self.done:
                 executor.spin_once(timeout_sec=SPIN_POLL_S)
-            if self.done:
-                self._pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         finally:
             executor.shutdown()
 

@@ -5,7 +5,8 @@ exactly what the recorder received; header stamps stay as recorded. Message i go
 ``(t_i - t_0) / rate`` of wall time after the first one, where t are the recorded log (receive)
 times. Publishing starts once every replayed topic has a subscriber, and /clock too with
 ``clock_rate_hz`` (or after ``wait_for_subscribers_s``), and the node exits when the last
-message is acknowledged by the reliable readers (or after ``DRAIN_TIMEOUT_S``). With
+message is acknowledged by the reliable readers (`flexlink_common.ros_executor.run_node`'s
+hand-over, bounded). With
 ``clock_rate_hz`` it also publishes /clock (rosgraph_msgs/Clock, sim_node's QoS) at that rate
 of wall time, reading the recorded time the replay has reached, t_0 + rate · (wall time since
 the start): nodes with ``use_sim_time`` then run on the bag's time base, as with
@@ -18,11 +19,10 @@ the timing to the scheduler's wake-up precision (tens of µs), which a 1 kHz tim
 import time
 
 from flexlink_common.param_table import config_from
-from flexlink_common.ros_executor import run_node
+from flexlink_common.ros_executor import run_node, running
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import declare_table
 from flexlink_common.ros_qos import CLOCK_QOS
-from rclpy.duration import Duration
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -35,7 +35,6 @@ from flexlink_tools.topic_names import in_namespace
 
 QOS_DEPTH = 1000  # writer history: 0.5 s of 2 topics at 1 kHz waits for a slow reader
 GRAPH_POLL_S = 0.05  # how often the subscriber counts are checked while waiting [s]
-DRAIN_TIMEOUT_S = 5.0  # longest wait for the readers to acknowledge the last messages [s]
 
 
 class Replay(Node):
@@ -62,7 +61,7 @@ class Replay(Node):
                            if self._config.clock_rate_hz > 0.0 else None)
 
     def run(self) -> None:
-        """Wait for subscribers, publish every message on time, wait for the acks."""
+        """Wait for subscribers, publish every message on time (run_node then hands over)."""
         self._wait_for_subscribers()
         messages = self._bag.messages
         offsets_s = schedule_s([m.log_time_ns for m in messages], self._config.rate)
@@ -75,7 +74,7 @@ class Replay(Node):
             delay_s = start_s + offset_s - time.monotonic()
             if delay_s > 0.0:
                 time.sleep(delay_s)
-            if not self.context.ok():
+            if not running(self.context):
                 return
             if index >= 0:
                 message = messages[index]
@@ -85,8 +84,6 @@ class Replay(Node):
                 tick.clock.sec, tick.clock.nanosec = divmod(now_ns, NS_PER_S)
                 self._clock_pub.publish(tick)
         late_s = time.monotonic() - start_s - offsets_s[-1]
-        for pub in self._pubs.values():
-            pub.wait_for_all_acked(Duration(seconds=DRAIN_TIMEOUT_S))
         get_logger('replay').info(f'done: {len(messages)} messages, last one {late_s * 1e3:.2f} '
                                   'ms late')
 
@@ -95,7 +92,7 @@ class Replay(Node):
         waiting = list(self._pubs.values())
         if self._clock_pub is not None:  # a use_sim_time node would miss the first ticks
             waiting.append(self._clock_pub)
-        while waiting and time.monotonic() < deadline_s and self.context.ok():
+        while waiting and time.monotonic() < deadline_s and running(self.context):
             waiting = [p for p in waiting if p.get_subscription_count() == 0]
             if waiting:
                 time.sleep(GRAPH_POLL_S)  # the graph updates in the background: just poll it

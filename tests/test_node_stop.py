@@ -1,0 +1,112 @@
+"""A node stopped by SIGINT hands over what it has published before it exits.
+
+A reliable writer that exits takes with it what a reader has not acknowledged yet: a reader
+that lags (here: stopped with SIGSTOP, as a starved process is) would lose the writer's last
+messages, with no loss reported. The flexlink executables stop on SIGINT or SIGTERM by
+leaving their spin loop with the context still valid, and wait (bounded) until every reliable
+reader has acknowledged what they published (``flexlink_common.ros_executor.run_node``).
+"""
+
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+DISCOVERY_TIMEOUT_S = 30.0  # [s]
+N_INPUTS = 3000  # more than the middleware's shared-memory port holds for a stopped reader
+INPUT_SPACING_NS = 100_000  # 0.1 ms between stamps [ns]
+READER_STOPPED_S = 0.5  # how long the reader stays stopped after the SIGINT [s]
+READER_TIMEOUT_S = 60.0  # the reader's own bound for the whole stream [s]
+
+# Subscribes cmd_accel (reliable, deep enough for the whole stream); says "ready" once a
+# first message has come (the node's writer has matched it), reads the first stamp of the
+# stream from stdin, and exits once every expected stamp has come or its deadline passed,
+# printing how many came.
+READER = r"""
+import sys, time
+import rclpy
+from geometry_msgs.msg import AccelStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+n, spacing_ns, timeout_s = (int(a) for a in sys.argv[1:4])
+got = set()
+rclpy.init()
+node = rclpy.create_node('lagging_reader')
+node.create_subscription(
+    AccelStamped, 'cmd_accel',
+    lambda m: got.add(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
+    QoSProfile(depth=4 * n, reliability=ReliabilityPolicy.RELIABLE))
+executor = SingleThreadedExecutor()
+executor.add_node(node)
+deadline = time.monotonic() + timeout_s
+while not got and time.monotonic() < deadline:
+    executor.spin_once(timeout_sec=0.05)
+print('ready', flush=True)
+base_ns = int(sys.stdin.readline())
+expected = {base_ns + k * spacing_ns for k in range(n)}
+while not expected <= got and time.monotonic() < deadline:
+    executor.spin_once(timeout_sec=0.05)
+print(len(expected & got), flush=True)
+"""
+
+
+@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM],
+                         ids=['SIGINT', 'SIGTERM'])
+def test_a_stopped_reader_gets_every_answer_sent_before_the_stop(stop_signal, start_executable,
+                                                                 ros_node) -> None:
+    from geometry_msgs.msg import AccelStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    node = ros_node.node
+    reader = subprocess.Popen(
+        [sys.executable, '-c', READER, str(N_INPUTS), str(INPUT_SPACING_NS),
+         str(int(READER_TIMEOUT_S))], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        # every input answered however late the node takes it (no stamp tolerance)
+        shaper = start_executable('flexlink_shaper', 'shaper_node', '-p',
+                                  f'qos_depth:={2 * N_INPUTS}', '-p', 'stamp_tolerance_s:=0.0')
+        qos = QoSProfile(depth=2 * N_INPUTS, reliability=ReliabilityPolicy.RELIABLE)
+        answered: set[int] = set()
+        node.create_subscription(
+            AccelStamped, 'cmd_accel',
+            lambda m: answered.add(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), qos)
+        pub = node.create_publisher(AccelStamped, 'cmd_accel_raw', qos)
+        msg = AccelStamped()
+        assert reader.stdout is not None
+
+        def reader_ready() -> bool:
+            # Warm-up inputs until the reader has had an answer: the node's writer matched it.
+            msg.header.stamp = node.get_clock().now().to_msg()
+            pub.publish(msg)
+            return bool(select.select([reader.stdout], [], [], 0.05)[0])
+
+        assert ros_node.spin_until(reader_ready, DISCOVERY_TIMEOUT_S), shaper.log()
+        assert reader.stdout.readline().strip() == 'ready'
+        base_ns = node.get_clock().now().nanoseconds + 50_000_000  # 50 ms ahead of the clock
+        assert reader.stdin is not None
+        reader.stdin.write(f'{base_ns}\n')
+        reader.stdin.flush()
+        os.kill(reader.pid, signal.SIGSTOP)
+        stamps = [base_ns + k * INPUT_SPACING_NS for k in range(N_INPUTS)]
+        for k, stamp in enumerate(stamps):
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10**9)
+            msg.accel.linear.x = 0.01 * (k % 100)  # [m/s^2]
+            pub.publish(msg)
+        assert ros_node.spin_until(lambda: answered.issuperset(stamps), DISCOVERY_TIMEOUT_S), \
+            (len(answered), shaper.log())
+        shaper.signal(stop_signal)
+        time.sleep(READER_STOPPED_S)  # the scenario: the reader lags this long
+        os.kill(reader.pid, signal.SIGCONT)
+        out, _ = reader.communicate(timeout=READER_TIMEOUT_S + 30.0)
+        assert shaper.stop() == 0, shaper.log()
+        assert int(out.strip()) == N_INPUTS, shaper.log()
+    finally:
+        if reader.poll() is None:
+            os.kill(reader.pid, signal.SIGCONT)
+            reader.kill()
+            reader.wait()
