@@ -60,10 +60,6 @@ RUN_TIMEOUT_MIN_S = 300.0  # ... and at least this long on a loaded machine [s, 
 # A run whose clock stands still this long is stuck (lockstep waits LOCKSTEP_TIMEOUT_S for a
 # late command, then runs on) [s, wall]
 STALL_TIMEOUT_S = 30.0
-# Wall time the recorder gets to work off its queue after the run, before sim_node and the
-# shaper stop: a writer that exits takes with it what a lagging reader has not acknowledged
-# (under load a run lost the last 0.2 to 0.35 s of wall time of link_state so) [s, wall]
-RECORDER_DRAIN_S = 1.0
 GENERATOR_START_DELAY_S = 0.0  # lockstep holds time until the first command: start at once
 LOCKSTEP_TIMEOUT_S = 10.0  # wall time sim_node waits for a late command mid-stream [s]
 # sim_node runs in lockstep with the command stream (it never simulates past the newest command
@@ -439,7 +435,6 @@ class ClosedLoopRun:
         """
         try:
             self._go(progress, during)
-            self._drain()
         finally:
             status = self._stop()
         if status != 0:
@@ -498,27 +493,14 @@ class ClosedLoopRun:
                    f'motion start {graph.motion_start_s} s)')
             raise PipelineError(msg)
 
-    def _drain(self) -> None:
-        """In lockstep: stop the generator, give the recorder `RECORDER_DRAIN_S` to catch up.
-
-        Without commands sim_node's physics holds in lockstep, so the record's end stays what
-        it was; a run without lockstep would fall back to zero meanwhile, and is not drained.
-        """
-        if not self.spec.sim.get('lockstep', True):
-            return
-        generator = self._procs[-1]  # started last
-        assert generator.name == 'flexlink_tools/command_generator', generator.name
-        generator.stop()
-        self._graph.spin_until(lambda: False, RECORDER_DRAIN_S, lambda: None)
-
     def _stop(self) -> int:
         """Stop every process (idempotent); return the recorder's exit status (0 if none)."""
         self._graph.close()
         # Generator, sim_node (the clock: everything freezes), shaper_node, one after the
-        # other; the recorder last (it closes the bag). One at a time, so that the recorder
-        # works off its queue meanwhile: a writer that exits takes with it what a lagging
-        # reader has not acknowledged (stopped together, a 10x run lost its last 1.8 s of
-        # link_state so).
+        # other; the recorder last (it closes the bag). Each writer, stopped, waits until its
+        # readers have acknowledged what it sent (run_node's hand-over): before the nodes did,
+        # a writer that exited took with it what a lagging recorder had not acknowledged
+        # (stopped together, a 10x run lost its last 1.8 s of link_state so).
         procs = self._procs
         for proc in reversed(procs[1:]):
             proc.stop()
