@@ -21,7 +21,7 @@ def test_publishes_the_profile_on_its_grid_then_exits_0(start_executable, ros_no
     assert ros_node.spin_until(lambda: proc.popen.poll() is not None, TIMEOUT_S), proc.log()
     assert proc.popen.returncode == 0, proc.log()
     assert 'profile done' in proc.log()
-    ros_node.spin_until(lambda: len(got) >= 51, 2.0)  # what is still in flight
+    ros_node.spin_until(lambda: len(got) >= 51, TIMEOUT_S)  # what is still in flight
     assert len(got) == 51  # duration_s * rate_hz + 1
     stamps = [m.header.stamp.sec * NS_PER_S + m.header.stamp.nanosec for m in got]
     assert all(b - a == NS_PER_S // 100 for a, b in itertools.pairwise(stamps))
@@ -48,7 +48,7 @@ def test_twist_stamped_carries_the_exact_velocity(start_executable, ros_node) ->
     from geometry_msgs.msg import TwistStamped
 
     got = _run(start_executable, ros_node, TwistStamped, 'cmd_vel_raw', 'twist_stamped')
-    ros_node.spin_until(lambda: len(got) >= 101, 2.0)
+    ros_node.spin_until(lambda: len(got) >= 101, TIMEOUT_S)
     assert len(got) == 101
     v = np.array([m.twist.linear.x for m in got])
     # the trapezoid's velocity: a ramp 0 -> 2 m/s^2 over 0.2 s gives 0.2 m/s, the hold 0.6 m/s
@@ -65,7 +65,7 @@ def test_joint_trajectory_is_the_whole_motion(start_executable, ros_node) -> Non
 
     got = _run(start_executable, ros_node, JointTrajectory, 'joint_trajectory_raw',
                'joint_trajectory')
-    ros_node.spin_until(lambda: bool(got), 2.0)
+    ros_node.spin_until(lambda: bool(got), TIMEOUT_S)
     assert len(got) == 1
     msg = got[0]
     assert list(msg.joint_names) == ['fork_axis'] and len(msg.points) == 101
@@ -100,7 +100,7 @@ def test_every_sample_is_the_profile_at_its_time(start_executable, ros_node) -> 
                             '-p', 'wait_for_subscribers:=1')
     assert ros_node.spin_until(lambda: proc.popen.poll() is not None, TIMEOUT_S), proc.log()
     assert proc.popen.returncode == 0, proc.log()
-    ros_node.spin_until(lambda: len(got) >= n, 2.0)
+    ros_node.spin_until(lambda: len(got) >= n, TIMEOUT_S)  # acknowledged: queued here
     assert len(got) == n
     profile = Profile(ProfileKind.TRAPEZOID, 2.0, 0.5, 0.3)
     period_ns = NS_PER_S // 1000

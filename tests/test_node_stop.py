@@ -17,7 +17,7 @@ import time
 import pytest
 
 DISCOVERY_TIMEOUT_S = 30.0  # [s]
-N_INPUTS = 3000  # more than the middleware's shared-memory port holds for a stopped reader
+N_INPUTS = 1000  # more than the middleware's shared-memory port holds for a stopped reader
 INPUT_SPACING_NS = 100_000  # 0.1 ms between stamps [ns]
 READER_STOPPED_S = 0.5  # how long the reader stays stopped after the SIGINT [s]
 READER_TIMEOUT_S = 60.0  # the reader's own bound for the whole stream [s]

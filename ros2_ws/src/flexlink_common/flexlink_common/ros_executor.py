@@ -130,7 +130,9 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
     reader has not acknowledged yet, with no loss reported anywhere: a reader that lags, being
     starved of CPU, lost the writer's last messages so. So after the spin every publisher of
     the node waits until its reliable readers have acknowledged everything (all of them in
-    ``HANDOVER_TIMEOUT_S``); best-effort ones return at once.
+    ``HANDOVER_TIMEOUT_S``, a warning if that passes); best-effort ones return at once. The
+    wait goes at the middleware's pace: a reader that lost messages (a full shared-memory port)
+    gets them again after the writer's next heartbeat (docs/design/node_tests.md has the times).
 
     On a FlexlinkError at start-up (an invalid parameter override) the node logs it fatally
     and exits 1. An interrupt (KeyboardInterrupt), or an error raised once the context is
@@ -150,7 +152,10 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
             spin(node, getattr(node, 'executor_name', 'single_threaded'))
         else:
             run(node)
-        hand_over(node, HANDOVER_TIMEOUT_S)
+        if not hand_over(node, HANDOVER_TIMEOUT_S) and rclpy.ok():
+            get_logger(name).warning(
+                f'a reliable reader had not acknowledged everything after '
+                f'{HANDOVER_TIMEOUT_S} s: it may miss the last messages')
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except FlexlinkError as err:
