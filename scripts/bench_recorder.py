@@ -9,7 +9,8 @@ Real processes over DDS, as in a run: two command_generator nodes publish AccelS
 /bench/a/cmd_accel_raw and /bench/b/cmd_accel_raw at ``--rate-hz`` each (reliable, writer depth
 raised to 1000 so that only the recorder can lose messages) for ``--duration-s``, and the
 recorder records both, once per executor. Printed per run: messages expected and recorded, the
-loss, the sustained rate, the recorder's CPU use, and the lag of each message's receive time
+loss, the sustained rate, the recorder's CPU use (over the run, and per recorded message from
+the motion's start on, which leaves its start-up out), and the lag of each message's receive time
 behind its stamp (it grows without bound when the recorder falls behind). "holes" are the
 messages missing between the first and the last one received on a topic: what the recorder
 dropped while it was subscribed; the rest of a loss is at the ends (a subscription later than
@@ -65,6 +66,7 @@ class Result:
     missing_inside: int
     sustained_msgps: float
     cpu_fraction: float
+    cpu_per_message_us: float
     lag_p50_ms: float
     lag_p99_ms: float
     lag_max_ms: float
@@ -100,21 +102,26 @@ def bench(executor: str, rate_hz: float, duration_s: float, work: Path) -> Resul
                 work / f'{bag.name}-generator-{p}.log'))
         started_s = time.monotonic()
         cpu_start_s = _cpu_s(procs[0].popen.pid)
+        # The recorder's CPU from the motion's start on: per message, without its start-up.
+        time.sleep(max(0.0, started_s + START_DELAY_S - time.monotonic()))
+        cpu_motion_s = _cpu_s(procs[0].popen.pid)
         _wait_for(bag, 2 * n_samples, started_s + START_DELAY_S + duration_s, procs)
-        cpu_s = _cpu_s(procs[0].popen.pid) - cpu_start_s
+        cpu_end_s = _cpu_s(procs[0].popen.pid)
         wall_s = time.monotonic() - started_s
     finally:
         for proc in reversed(procs):
             proc.stop()
-    return _result(executor, rate_hz, bag, 2 * n_samples, cpu_s / wall_s)
+    return _result(executor, rate_hz, bag, 2 * n_samples, (cpu_end_s - cpu_start_s) / wall_s,
+                   cpu_end_s - cpu_motion_s)
 
 
 def _wait_for(bag: Path, total: int, end_s: float, procs: list[RosProcess]) -> None:
     """Poll the flushed recording until it holds ``total`` messages or stops growing."""
     last, last_change_s = -1, time.monotonic()
     while True:
+        # The generators exit 0 once their profile is done; the recorder must not exit.
         for proc in procs:
-            if not proc.running():
+            if not proc.running() and (proc is procs[0] or proc.popen.returncode != 0):
                 msg = f'{proc.name} exited:\n{proc.log_path.read_text()[-2000:]}'
                 raise SystemExit(msg)
         try:
@@ -130,7 +137,7 @@ def _wait_for(bag: Path, total: int, end_s: float, procs: list[RosProcess]) -> N
 
 
 def _result(executor: str, rate_hz: float, bag: Path, expected: int,
-            cpu_fraction: float) -> Result:
+            cpu_fraction: float, motion_cpu_s: float) -> Result:
     series = read_bag(bag).values()
     log_s = np.concatenate([s.log_time_s for s in series])
     # Holes between the first and last stamp received (the rest of a loss is at the ends).
@@ -141,20 +148,22 @@ def _result(executor: str, rate_hz: float, bag: Path, expected: int,
     span_s = float(log_s.max() - log_s.min()) if recorded > 1 else float('nan')
     p50, p99 = (np.percentile(lag_ms, [50, 99]) if recorded else (np.nan, np.nan))
     return Result(executor, rate_hz, expected, recorded, inside, recorded / span_s, cpu_fraction,
+                  1e6 * motion_cpu_s / recorded if recorded else np.nan,
                   float(p50), float(p99), float(lag_ms.max()) if recorded else np.nan)
 
 
 def report(results: Sequence[Result]) -> str:
     """Return the results as a table, then each executor's ratios to the first one."""
     lines = [f'{"executor":<16} {"rate/topic":>10} {"expected":>9} {"recorded":>9} {"lost":>6} '
-             f'{"(holes)":>7} {"msg/s":>8} {"CPU":>6} {"lag p50":>8} {"p99":>8} {"max":>8}',
+             f'{"(holes)":>7} {"msg/s":>8} {"CPU":>6} {"CPU/msg":>8} {"lag p50":>8} {"p99":>8} '
+             f'{"max":>8}',
              f'{"":<16} {"[Hz]":>10} {"[-]":>9} {"[-]":>9} {"[-]":>6} {"[-]":>7} {"[1/s]":>8} '
-             f'{"[%]":>6} {"[ms]":>8} {"[ms]":>8} {"[ms]":>8}']
+             f'{"[%]":>6} {"[us]":>8} {"[ms]":>8} {"[ms]":>8} {"[ms]":>8}']
     for r in results:
         lines.append(f'{r.executor:<16} {r.rate_hz:>10g} {r.expected:>9} {r.recorded:>9} '
                      f'{r.lost:>6} {r.missing_inside:>7} {r.sustained_msgps:>8.0f} '
-                     f'{100 * r.cpu_fraction:>6.1f} {r.lag_p50_ms:>8.2f} {r.lag_p99_ms:>8.2f} '
-                     f'{r.lag_max_ms:>8.1f}')
+                     f'{100 * r.cpu_fraction:>6.1f} {r.cpu_per_message_us:>8.1f} '
+                     f'{r.lag_p50_ms:>8.2f} {r.lag_p99_ms:>8.2f} {r.lag_max_ms:>8.1f}')
     for rate in sorted({r.rate_hz for r in results}):
         same = [r for r in results if r.rate_hz == rate]
         base = same[0]
