@@ -470,3 +470,60 @@ def test_closing_writes_what_the_executor_left_in_the_queue(tmp_path, ros_contex
         recorder.destroy_node()
     link = link_state_arrays(read_bag(bag)[f'{NS}/link_state'])
     assert link['tip_deflection_m'].tolist() == [float(k) for k in range(n)]
+
+
+def test_log_times_follow_use_sim_time_switched_while_recording(tmp_path, ros_context) -> None:
+    """use_sim_time set and unset while recording: log times go over to /clock and back."""
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from flexlink_common import ros_qos
+    from flexlink_msgs.msg import LinkState
+    from flexlink_tools.recorder_node import Recorder
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+
+    bag = tmp_path / 'switched'
+    recorder = Recorder(context=ros_context, namespace=NS, parameter_overrides=[
+        Parameter('output_dir', value=str(bag)), Parameter('topics', value='link_state')])
+    peer = rclpy.create_node('switch_peer', namespace=NS, context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    sim_s = 1000  # the /clock reading [s]
+
+    def spin_until(done) -> bool:
+        deadline = time.monotonic() + TIMEOUT_S
+        while not done() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        return bool(done())
+
+    def record(k: int) -> None:  # one message, then until it is flushed to the bag
+        pub.publish(LinkState(tip_deflection=float(k)))
+        assert spin_until(lambda: sum(stream_counts(bag).values()) == k + 1), k
+
+    try:
+        pub = peer.create_publisher(LinkState, 'link_state', ros_qos.STATE_QOS)
+        clock_pub = peer.create_publisher(Clock, '/clock', 10)
+        executor.add_node(recorder)
+        assert spin_until(lambda: pub.get_subscription_count() == 1), 'not subscribed'
+        record(0)  # on system time
+        recorder.set_parameters([Parameter('use_sim_time', value=True)])
+
+        def on_clock() -> bool:
+            clock_pub.publish(Clock(clock=Time(sec=sim_s)))
+            return recorder.get_clock().now().nanoseconds == sim_s * 1_000_000_000
+        assert spin_until(on_clock), 'the recorder did not take /clock'
+        record(1)  # on /clock
+        recorder.set_parameters([Parameter('use_sim_time', value=False)])
+        record(2)  # on system time again
+        recorder.close()
+    finally:
+        executor.shutdown()
+        peer.destroy_node()
+        recorder.destroy_node()
+    series = read_bag(bag)[f'{NS}/link_state']
+    log_s = dict(zip(link_state_arrays(series)['tip_deflection_m'].tolist(),
+                     series.log_time_s.tolist(), strict=True))
+    wall_s = time.time()
+    assert abs(log_s[0.0] - wall_s) < 2 * TIMEOUT_S, log_s
+    assert log_s[1.0] == sim_s, log_s  # the one /clock reading: nothing to extrapolate from
+    assert abs(log_s[2.0] - wall_s) < 2 * TIMEOUT_S, log_s

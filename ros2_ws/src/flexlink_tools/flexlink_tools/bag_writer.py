@@ -174,7 +174,7 @@ class BagWriter:
             self._mcap.start(profile=PROFILE, library=LIBRARY)
             # So that even a bag killed at once starts with a valid header (mcap is untyped).
             self._mcap.flush()  # type: ignore[no-untyped-call]
-        self._last_flush_s = clock()
+        self._flush_due_s = clock() + flush_period_s
 
     @property
     def topics(self) -> list[TopicRecord]:
@@ -204,14 +204,18 @@ class BagWriter:
         try:
             yield
         except OSError as err:
-            self._failure = (f'{self.mcap_path}: cannot write ({err.strerror or err}) while '
-                             f'{doing}; at least {self._flushed_count} of {self.message_count} '
-                             'messages are on disk')
-            self._closed = True
-            if hasattr(self, '_file'):
-                with contextlib.suppress(OSError):
-                    self._file.close()
-            raise BagError(self._failure) from None
+            raise self._die(err, doing) from None
+
+    def _die(self, err: OSError, doing: str) -> BagError:
+        """Close the file as a killed writer leaves it; return the BagError that says why."""
+        self._failure = (f'{self.mcap_path}: cannot write ({err.strerror or err}) while '
+                         f'{doing}; at least {self._flushed_count} of {self.message_count} '
+                         'messages are on disk')
+        self._closed = True
+        if hasattr(self, '_file'):
+            with contextlib.suppress(OSError):
+                self._file.close()
+        return BagError(self._failure)
 
     def add_topic(self, name: str, type_info: TypeInfo,
                   offered_qos: Sequence[QosDict] = ()) -> int:
@@ -259,19 +263,25 @@ class BagWriter:
         BagError
             If the file cannot be written (then and for every later call).
         """
-        with self._writing('writing a message'):
-            self._mcap.add_message(channel_id, log_time=log_time_ns, data=data,
-                                   publish_time=log_time_ns if publish_time_ns is None
-                                   else publish_time_ns)
+        # The recorder's per-message path: `_writing`'s work without a context manager.
+        if self._failure:
+            raise BagError(self._failure)
+        try:
+            self._mcap.add_message(channel_id, log_time_ns, data,
+                                   log_time_ns if publish_time_ns is None else publish_time_ns)
+        except OSError as err:
+            raise self._die(err, 'writing a message') from None
         self._topics[channel_id].message_count += 1
         if self._start_ns is None or log_time_ns < self._start_ns:
             self._start_ns = log_time_ns
-        self._end_ns = max(self._end_ns, log_time_ns)
-        self.flush_if_due()
+        if log_time_ns > self._end_ns:
+            self._end_ns = log_time_ns
+        if self._clock() >= self._flush_due_s and not self._closed:
+            self.flush()
 
     def flush_if_due(self) -> bool:
         """Flush when ``flush_period_s`` has passed since the last flush; True if it did."""
-        if self._closed or self._clock() - self._last_flush_s < self._flush_period_s:
+        if self._closed or self._clock() < self._flush_due_s:
             return False
         self.flush()
         return True
@@ -287,7 +297,7 @@ class BagWriter:
         with self._writing('flushing'):
             self._mcap.flush()  # type: ignore[no-untyped-call]
         self._flushed_count = self.message_count
-        self._last_flush_s = self._clock()
+        self._flush_due_s = self._clock() + self._flush_period_s
 
     def close(self) -> Path:
         """Write the summary, the ``rosbag2`` metadata record and ``metadata.yaml``.

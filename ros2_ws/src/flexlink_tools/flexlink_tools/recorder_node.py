@@ -41,7 +41,7 @@ from flexlink_common.param_table import config_from
 from flexlink_common.ros_executor import run_node, take_pending
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import declare_table
-from rclpy.clock import Clock, ClockType, JumpThreshold, ROSClock, TimeJump
+from rclpy.clock import Clock, ClockChange, ClockType, JumpThreshold, ROSClock, TimeJump
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.logging import get_logger
@@ -79,10 +79,15 @@ class Recorder(Node):
         self._lost = LossTally()
         self.failed = False  # a write failed: the bag is left for bag-recover
         self._log_clock = LogClock()
-        # Every /clock step, at the moment the node's clock takes it (see _log_time_ns).
+        # The node clock's reading while it is on ROS time (/clock), None on system time; kept
+        # by the jump callback, so that a message costs no rclpy clock read (see _log_time_ns).
+        self._ros_time_ns: int | None = None
+        self._on_clock_step()
+        # Every /clock step and every switch to or from ROS time, at the moment the node's
+        # clock takes it.
         self._jump_handle = self.get_clock().create_jump_callback(
             JumpThreshold(min_forward=Duration(nanoseconds=1),
-                          min_backward=Duration(nanoseconds=-1), on_clock_change=False),
+                          min_backward=Duration(nanoseconds=-1), on_clock_change=True),
             post_callback=self._on_clock_step)
         wall = Clock(clock_type=ClockType.STEADY_TIME)  # sim time may stall: flush on wall time
         self._wall = wall
@@ -159,18 +164,25 @@ class Recorder(Node):
         return (self._wall.now().nanoseconds - self._start_ns) / 1e9
 
     # ------------------------------------------------------------------ recording
-    def _on_clock_step(self, _jump: TimeJump) -> None:
+    def _on_clock_step(self, jump: TimeJump | None = None) -> None:
         clock = self.get_clock()
-        if isinstance(clock, ROSClock) and clock.ros_time_is_active:
-            self._log_clock.step(clock.now().nanoseconds, time.monotonic_ns())
+        if not (isinstance(clock, ROSClock) and clock.ros_time_is_active):
+            self._ros_time_ns = None
+            return
+        if jump is not None and jump.clock_change == ClockChange.ROS_TIME_ACTIVATED:
+            self._log_clock = LogClock()  # a new time source: no steps of the old one
+        self._ros_time_ns = clock.now().nanoseconds
+        if self._ros_time_ns:  # 0: no /clock yet
+            self._log_clock.step(self._ros_time_ns, time.monotonic_ns())
 
     def _log_time_ns(self) -> int:
         """Return the receive time [ns]: the node clock, between /clock steps as LogClock says."""
-        clock = self.get_clock()
-        now_ns = clock.now().nanoseconds
-        if not (isinstance(clock, ROSClock) and clock.ros_time_is_active) or now_ns == 0:
-            return now_ns  # the system clock, or no /clock yet
-        return self._log_clock.stamp(now_ns, time.monotonic_ns())
+        ros_time_ns = self._ros_time_ns
+        if ros_time_ns is None:
+            return time.time_ns()  # the node clock on system time: CLOCK_REALTIME, as rcl's
+        if ros_time_ns == 0:
+            return 0  # no /clock yet
+        return self._log_clock.stamp(ros_time_ns, time.monotonic_ns())
 
     def _on_raw(self, channel: int, data: bytes) -> None:
         # A single-argument callback: EventsExecutor (rclpy 7.1.6) fails on two-argument ones.
