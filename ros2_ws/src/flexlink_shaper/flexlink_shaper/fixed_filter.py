@@ -430,8 +430,13 @@ class FixedFilter(RawCommandState):
         whenever any is), all times at once otherwise.
         """
         any_slow = True in one_by_one
-        rows = [self._evaluate_valid(float(x)) for x in t] if any_slow else []
         k0, k1 = self._k0, self._k1
+        if not any_slow and k1 > k0:  # the usual case: every channel at all times at once
+            taus = self._taus(t[:, None] - self._all_times_s)
+            knot_t, knot_x, amps = self._knot_t[k0:k1], self._knot_x, self._all_amplitudes
+            return [self._offset[channel] + interp_row(taus, knot_t, knot_x[channel, k0:k1])
+                    @ amps for channel in channels]
+        rows = [self._evaluate_valid(float(x)) for x in t] if any_slow else []
         # the query times of every impulse (one row per time), shared by the channels
         # evaluated all at once; np.interp keeps their shape
         taus = (self._taus(t[:, None] - self._all_times_s)

@@ -51,6 +51,7 @@ import numpy as np
 import numpy.typing as npt
 
 from flexlink_shaper.errors import ShaperConfigError
+from flexlink_shaper.raw_command import interp_row
 from flexlink_shaper.shapers import FREQUENCY_BOUNDS_HZ
 from flexlink_shaper.validation import Bounds, checked_sequence
 
@@ -347,7 +348,8 @@ class FrequencySchedule:
     def accels_from_excitations(self, excitations: FloatArray) -> FloatArray:
         """Return `accel_from_excitation` of each of `excitations` [-] at once [m/s²]."""
         low, high = self._dense_u[0], self._dense_u[-1]
-        inside = np.interp(excitations, self._dense_u, self._dense_a)
+        # np.interp's kernel (`flexlink_shaper.raw_command.interp_row`): the same numbers
+        inside: FloatArray = interp_row(excitations, self._dense_u, self._dense_a)
         values = excitations.tolist()  # a few: Python's min and max cost less than numpy's
         if not values or (low <= min(values) and max(values) <= high):
             return inside  # the common case: no continuation outside the table
@@ -359,7 +361,7 @@ class FrequencySchedule:
 
     def first_frequencies_hz(self, accels_mps2: FloatArray) -> FloatArray:
         """Return `first_frequency_hz` of each of `accels_mps2` [m/s²] at once [Hz]."""
-        result: FloatArray = np.interp(accels_mps2, self._dense_a, self._dense_f1)
+        result: FloatArray = interp_row(accels_mps2, self._dense_a, self._dense_f1)
         return result
 
     def __eq__(self, other: object) -> bool:

@@ -270,7 +270,7 @@ class ScheduledFilter(RawCommandState):
         # (velocity trim, module docstring). They share knots and epochs, so one filter holds
         # both, its two row groups summed apart (the rounding of two filters).
         self._inner = FixedFilter(shaper, n_channels + 1, max_interp_gap_s=self._max_gap_s,
-                                  level=self._to_inner(start, float(start[AXIAL_CHANNEL])))
+                                  level=self._to_inner(start.tolist()))
         self._inner._split = n_channels
         self._split = SplitCorrection(shaper, schedule)
         # what the newest evaluation found, for the commit that follows it; every change of
@@ -411,7 +411,7 @@ class ScheduledFilter(RawCommandState):
             if not gap_s >= 0.0:  # a clock that stood still: refused as the setter refuses it
                 self._inner.max_interp_gap_s = gap_s
         # the linear channel is fed with or without the correction: it may change live
-        inner = self._to_inner(x, axial)
+        inner = self._to_inner(values)
         if not clock_s > inner_filter._last_stamp_s:  # the clock stood still: refused
             inner_filter.push(clock_s, inner)
         changed = values != self._level_values
@@ -667,16 +667,17 @@ class ScheduledFilter(RawCommandState):
                  + 0.5 * float(ahead[-1]))
         return total * step_s, span_s / rate
 
-    def _to_inner(self, x: FloatArray, axial: float) -> FloatArray:
-        """Return the inner filter's sample: `x` with its axial channel as excitation, and it.
+    def _to_inner(self, values: list[float]) -> FloatArray:
+        """Return the inner filter's sample: `values` with its axial channel as excitation, and it.
 
-        `axial` is ``float(x[AXIAL_CHANNEL])``, which the caller has.
+        `values` is a sample as Python floats (``x.tolist()``, which the caller has): one
+        array made from floats holds the same doubles as the sample's.
         """
-        u = np.empty(self._n_channels + 1)
-        u[:self._n_channels] = x
+        axial = values[AXIAL_CHANNEL]
+        u = values.copy()
         u[AXIAL_CHANNEL] = self._schedule.excitation(axial)
-        u[self._n_channels] = axial
-        return u
+        u.append(axial)
+        return np.array(u)
 
 
 class _PhaseClock:
