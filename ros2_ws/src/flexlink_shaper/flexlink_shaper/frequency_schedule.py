@@ -113,12 +113,15 @@ class _ScalarTable:
     several times per sample).
     """
 
-    __slots__ = ('_last', '_xs', '_ys')
+    __slots__ = ('_last', '_slopes', '_xs', '_ys')
 
     def __init__(self, xs: FloatArray, ys: FloatArray) -> None:
         self._xs: list[float] = xs.tolist()
         self._ys: list[float] = ys.tolist()
         self._last = len(self._xs) - 1
+        # each interval's slope, the same double as computed at each reading
+        self._slopes = [(y1 - y0) / (x1 - x0) for x0, x1, y0, y1 in zip(
+            self._xs[:-1], self._xs[1:], self._ys[:-1], self._ys[1:], strict=True)]
 
     def __call__(self, x: float) -> float:
         """Return the table's value at `x`, the end values outside it."""
@@ -130,7 +133,7 @@ class _ScalarTable:
             return ys[j]
         if x != x:  # NaN, as np.interp
             return x
-        return (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j]) * (x - xs[j]) + ys[j]
+        return self._slopes[j] * (x - xs[j]) + ys[j]
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,6 +167,7 @@ class FrequencySchedule:
     _dense_u = _Tabulated[FloatArray]()
     _dense_lag = _Tabulated[FloatArray]()
     _slopes = _Tabulated[tuple[float, float]]()
+    _u_range = _Tabulated[tuple[float, float]]()  # the excitation's range [-], Python floats
     # the same tables read at scalars (`_ScalarTable`) and the frequency at rest
     _read = _Tabulated[dict[str, _ScalarTable]]()
     _ref_hz = _Tabulated[float]()
@@ -229,6 +233,7 @@ class FrequencySchedule:
                                              float((dense_u[-1] - dense_u[-2])
                                                    / (dense_a[-1] - dense_a[-2]))))
         object.__setattr__(self, '_ref_hz', ref_hz)
+        object.__setattr__(self, '_u_range', (float(dense_u[0]), float(dense_u[-1])))
         # last: its presence says the tables are made
         object.__setattr__(self, '_read', {
             'f1': _ScalarTable(dense_a, dense_f[:, 0]), 'u': _ScalarTable(dense_a, dense_u),
@@ -319,7 +324,7 @@ class FrequencySchedule:
 
     def accel_from_excitation(self, excitation: float) -> float:
         """Return the acceleration [m/s²] whose `excitation` [-] it is: its inverse."""
-        low, high = self._dense_u[0], self._dense_u[-1]
+        low, high = self._u_range
         if excitation < low:
             return float(self._dense_a[0] + (excitation - low) / self._slopes[0])
         if excitation > high:
@@ -347,7 +352,7 @@ class FrequencySchedule:
 
     def accels_from_excitations(self, excitations: FloatArray) -> FloatArray:
         """Return `accel_from_excitation` of each of `excitations` [-] at once [m/s²]."""
-        low, high = self._dense_u[0], self._dense_u[-1]
+        low, high = self._u_range
         # np.interp's kernel (`flexlink_shaper.raw_command.interp_row`): the same numbers
         inside: FloatArray = interp_row(excitations, self._dense_u, self._dense_a)
         values = excitations.tolist()  # a few: Python's min and max cost less than numpy's

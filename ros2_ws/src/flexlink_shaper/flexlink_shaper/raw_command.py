@@ -41,6 +41,7 @@ __all__ = [
     'RawIntegral',
     'check_interp_gap',
     'checked_sample',
+    'checked_sample_values',
     'checked_stamp',
     'checked_time',
     'interp_knots',
@@ -95,6 +96,18 @@ def checked_sample(sample: npt.ArrayLike, n_channels: int, name: str) -> FloatAr
     SampleError
         If `sample` is not numbers, has another shape or a non-finite value.
     """
+    return checked_sample_values(sample, n_channels, name)[0]
+
+
+def checked_sample_values(sample: npt.ArrayLike, n_channels: int,
+                          name: str) -> tuple[FloatArray, list[float]]:
+    """Return `checked_sample` and the same values as Python floats (``tolist``).
+
+    Raises
+    ------
+    SampleError
+        As `checked_sample`.
+    """
     try:
         x = np.array(sample, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):
@@ -103,10 +116,11 @@ def checked_sample(sample: npt.ArrayLike, n_channels: int, name: str) -> FloatAr
     if x.shape != (n_channels,):
         msg = f'{name} must have {n_channels} channels, got shape {np.shape(sample)}'
         raise SampleError(msg)
-    if not np.isfinite(x).all():
+    values: list[float] = x.tolist()
+    if not all(map(math.isfinite, values)):  # np.isfinite's test, without an array per sample
         msg = f'{name} must be finite, got {x!r}'
         raise SampleError(msg)
-    return x
+    return x, values
 
 
 def check_interp_gap(max_interp_gap_s: object) -> float:

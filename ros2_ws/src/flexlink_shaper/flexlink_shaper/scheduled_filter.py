@@ -113,7 +113,7 @@ from flexlink_shaper.raw_command import (
     FEW_TERMS,
     MAX_TERMS,
     RawCommandState,
-    checked_sample,
+    checked_sample_values,
     checked_stamp,
     checked_time,
 )
@@ -395,8 +395,8 @@ class ScheduledFilter(RawCommandState):
             invalid; the state is left unchanged.
         """
         stamp = checked_stamp(stamp_s, self._last_stamp_s)
-        x = checked_sample(sample, self._n_channels, 'sample')
-        values = x.tolist()  # Python floats: the axial one, and == as numpy's without arrays
+        # and as Python floats: the axial one, and == as numpy's without arrays
+        x, values = checked_sample_values(sample, self._n_channels, 'sample')
         axial = values[AXIAL_CHANNEL]
         clock_s = self._clock.clock_at(stamp)
         first = self._last_stamp_s == -math.inf
