@@ -215,6 +215,21 @@ def _flat(values: npt.ArrayLike) -> FloatArray:
     return result
 
 
+#: Terms numpy's float sum adds one by one, in order, from 0.0 (its pairwise summation
+#: splits only longer runs).
+_SEQUENTIAL_SUM_TERMS = 7
+
+
+def _ndarray_sum(values: list[float]) -> float:
+    """Return ``np.add.reduce(np.array(values))`` (what ``ndarray.sum`` calls), the same double."""
+    if len(values) > _SEQUENTIAL_SUM_TERMS:
+        return float(np.add.reduce(np.array(values)))
+    total = 0.0
+    for value in values:
+        total += value
+    return total
+
+
 def _time_of(tick: _Tick) -> float:
     return tick.time_s
 
@@ -659,12 +674,15 @@ class ScheduledFilter(RawCommandState):
             if handovers else _NO_HANDOVERS)
         schedule = self._schedule
         accels = schedule.accels_from_excitations(excitations)
-        # the surplus per real second: clock steps last 1 / rate of the command there
-        ahead = (accels - linear) * self._clock.ref_hz / schedule.first_frequencies_hz(accels)
+        # the surplus per real second: clock steps last 1 / rate of the command there; in
+        # Python floats, each the same IEEE operations as numpy's elementwise ones
+        ref_hz = self._clock.ref_hz
+        ahead = [(a - x) * ref_hz / f for a, x, f in zip(
+            accels.tolist(), linear.tolist(), schedule.first_frequencies_hz(accels).tolist(),
+            strict=True)]
         rate = self._clock.rate
-        # np.add.reduce is what ndarray.sum calls
-        total = (0.5 * surplus / rate + float(np.add.reduce(ahead[:-1]))
-                 + 0.5 * float(ahead[-1]))
+        inner_sum = _ndarray_sum(ahead[:-1])
+        total = 0.5 * surplus / rate + inner_sum + 0.5 * ahead[-1]
         return total * step_s, span_s / rate
 
     def _to_inner(self, values: list[float]) -> FloatArray:

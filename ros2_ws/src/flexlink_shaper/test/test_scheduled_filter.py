@@ -11,7 +11,7 @@ from flexlink_shaper.frequency_schedule import (
     fit_schedule,
     symmetric_accelerations_mps2,
 )
-from flexlink_shaper.scheduled_filter import ScheduledFilter
+from flexlink_shaper.scheduled_filter import ScheduledFilter, _ndarray_sum
 from flexlink_shaper.shapers import design_multimode, design_shaper
 from flexlink_shaper.shaping_stream import ShapingStream
 from flexlink_shaper.velocity_trim import VelocityTrim
@@ -106,6 +106,24 @@ def test_scalar_reads_equal_the_vector_reads_bit_for_bit(schedule):
     excitations = np.array([schedule.excitation(a) for a in accels])
     assert ([schedule.accel_from_excitation(u) for u in excitations]
             == schedule.accels_from_excitations(excitations).tolist())
+    # the vector forms call np.interp's kernel: np.interp's own numbers inside the table
+    inside = accels[(accels >= low) & (accels <= high)]
+    assert (schedule.first_frequencies_hz(inside).tolist()
+            == np.interp(inside, schedule._dense_a, schedule._dense_f1).tolist())
+    inside_u = np.array([schedule.excitation(a) for a in inside])
+    assert (schedule.accels_from_excitations(inside_u).tolist()
+            == np.interp(inside_u, schedule._dense_u, schedule._dense_a).tolist())
+
+
+def test_look_ahead_sum_is_numpys_sum_bit_for_bit():
+    """The look-ahead's Python sum gives ndarray.sum's double for every length."""
+    rng = np.random.default_rng(11)
+    for n in range(12):
+        for _ in range(2000):
+            values = rng.normal(size=n) * 10.0 ** rng.integers(-9, 9, size=n)
+            values[rng.random(n) < 0.1] = -0.0
+            assert (_ndarray_sum(values.tolist()).hex()
+                    == float(np.add.reduce(values)).hex()), values.tolist()
 
 
 def test_excitation_is_the_sag_weighted_by_the_ringing(schedule):
