@@ -612,7 +612,7 @@ class ScheduledFilter(RawCommandState):
             return triple
         # the linear axial row only for the trim's surplus
         both = self._inner._evaluate_valid(clock_s, first_rows=not self._split_on)
-        y = both[:self._n_channels]
+        y = both[:self._n_channels] if self._split_on else both  # the n rows either way
         excitation = float(y[AXIAL_CHANNEL])
         main = self._schedule.accel_from_excitation(excitation)
         surplus = 0.0
