@@ -10,9 +10,9 @@ above it, and `flexlink_common`.
 - ``ei``: extra-insensitive shapers (1-3 humps) solved from their defining conditions.
 - ``shapers``: `Shaper` (amplitudes, times) and `design_shaper` / `design_multimode` (ZV, ZVD,
   ZVDD, MZV, EI family), `convolve`.
+- ``raw_command``: the piecewise-linear model of a sampled command that every filter shares.
 - ``frequency_schedule``: `FrequencySchedule`, each mode's frequency against the axial
   acceleration, and `fit_schedule`.
-- ``raw_command``: the piecewise-linear model of a sampled command that every filter shares.
 - ``fixed_filter``: `FixedFilter`, the streaming scatter-form filter with bumpless handovers
   between shapers, and `apply` (lfilter style).
 - ``batch``: `shape_batch`, a whole trajectory through one shaper (exact fractional delays).
