@@ -120,7 +120,7 @@ class _ScalarTable:
         self._ys: list[float] = ys.tolist()
         self._last = len(self._xs) - 1
         # each interval's slope, the same double as computed at each reading
-        self._slopes = [(y1 - y0) / (x1 - x0) for x0, x1, y0, y1 in zip(
+        self._slopes: list[float] = [(y1 - y0) / (x1 - x0) for x0, x1, y0, y1 in zip(
             self._xs[:-1], self._xs[1:], self._ys[:-1], self._ys[1:], strict=True)]
 
     def __call__(self, x: float) -> float:
