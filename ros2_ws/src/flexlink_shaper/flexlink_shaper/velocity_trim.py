@@ -86,6 +86,12 @@ class Trim:
     delays_s: FloatArray
 
     @cached_property
+    def _delays(self) -> list[float]:
+        """`delays_s` as Python floats."""
+        values: list[float] = self.delays_s.tolist()
+        return values
+
+    @cached_property
     def end_s(self) -> float:
         """Time from which the trim is zero [s]."""
         return self.start_s + float(np.max(self.delays_s)) + self.width_s
@@ -96,17 +102,29 @@ class Trim:
         Held for one output period, as the command is, the trim then delivers its area exactly.
         """
         if period_s > 0.0:
-            # the integral of the unit-height trim from -inf to each end, one row per end
-            spans = np.minimum(np.maximum(
-                np.array([[t_s + period_s - self.start_s], [t_s - self.start_s]])
-                - self.delays_s, 0.0), self.width_s)
-            areas = float(self.amplitudes @ spans[0]), float(self.amplitudes @ spans[1])
+            # the integral of the unit-height trim from -inf to each end: each impulse's span
+            # clip(end - start - d_i, 0, width), in Python floats (`_clipped`)
+            width, delays = self.width_s, self._delays
+            late, early = t_s + period_s - self.start_s, t_s - self.start_s
+            areas = (float(self.amplitudes @ np.array([_clipped(late - d, width) for d in delays])),
+                     float(self.amplitudes @ np.array([_clipped(early - d, width)
+                                                       for d in delays])))
             result: FloatArray = self.height * ((areas[0] - areas[1]) / period_s)
             return result
         active = (t_s >= self.start_s + self.delays_s) & (
             t_s < self.start_s + self.delays_s + self.width_s)
         result = self.height * float(self.amplitudes @ active)
         return result
+
+
+def _clipped(x: float, width: float) -> float:
+    """Return ``np.minimum(np.maximum(x, 0.0), width)`` for one double, the same bits.
+
+    numpy's maximum and minimum return the second operand unless the first is larger
+    (smaller) or NaN: so for zeros of either sign as well.
+    """
+    x = x if x > 0.0 or x != x else 0.0
+    return x if x < width or x != x else width
 
 
 class _OfFilter(Generic[_T]):
@@ -159,6 +177,8 @@ class VelocityTrim:
         self.n_trims = 0  # settle trims started
         # the trim due at the time last asked (`_trim_at`); every change of the state drops it
         self._due: tuple[float, Trim | None] | None = None
+        # `_lag`'s answer: (shaper, output period [s], the level's bytes, the lag)
+        self._lag_kept: tuple[Shaper, float, bytes, FloatArray] | None = None
 
     # ------------------------------------------------------------------ properties
     @property
@@ -308,13 +328,28 @@ class VelocityTrim:
         out = scheduled.output_integral(t)
         level = self._level
         raw = self._raw.total() + level * (t - scheduled.last_stamp_s)
-        centroid_s = scheduled.clock_shaper.centroid_s
-        lag = (level - self._origin) * (centroid_s + 0.5 * scheduled.period_s)
+        result: FloatArray = raw - out - self._lag()
+        return result
+
+    def _lag(self) -> FloatArray:
+        """Return the lag `velocity_balance` subtracts (do not mutate it).
+
+        A function of the level's bits, the shaper and the output period only, so it is kept
+        for the next call until one of them changes (at rest it is asked at every output).
+        """
+        scheduled = self._filter
+        level, shaper, period_s = self._level, scheduled.clock_shaper, scheduled.period_s
+        key = level.tobytes()
+        kept = self._lag_kept
+        if kept is not None and kept[0] is shaper and kept[1] == period_s and kept[2] == key:
+            return kept[3]
+        centroid_s = shaper.centroid_s
+        lag = (level - self._origin) * (centroid_s + 0.5 * period_s)
         lag[AXIAL_CHANNEL] += centroid_s * (
             scheduled.schedule.lag_integral(float(level[AXIAL_CHANNEL])) - self._origin_lag
             - float(level[AXIAL_CHANNEL] - self._origin[AXIAL_CHANNEL]))
-        result: FloatArray = raw - out - lag
-        return result
+        self._lag_kept = (shaper, period_s, key, lag)
+        return lag
 
     # ------------------------------------------------------------------ internals
     def _trim_at(self, t_s: float) -> Trim | None:
@@ -343,7 +378,8 @@ class VelocityTrim:
                 or not scheduled.settled(t_s)):
             return None
         balance = self.velocity_balance(t_s)
-        if not (np.abs(balance) > TRIM_TOLERANCE).any():
+        # the test on Python floats: the same comparisons (NaN fails both) without arrays
+        if not any(abs(value) > TRIM_TOLERANCE for value in balance.tolist()):
             return None
         # one period of mode 1 at the level: a rectangle that long has no component at its
         # frequency, and the impulses (stretched to the level) cancel it once more and take

@@ -7,7 +7,7 @@ import pytest
 from flexlink_shaper.errors import SampleError, ShaperConfigError
 from flexlink_shaper.scheduled_filter import ScheduledFilter
 from flexlink_shaper.shapers import design_shaper
-from flexlink_shaper.velocity_trim import VelocityTrim
+from flexlink_shaper.velocity_trim import Trim, VelocityTrim
 from numpy.testing import assert_allclose
 
 # The κ = 0.10 fork of the paper (the `schedule` fixture: conftest.py).
@@ -147,3 +147,26 @@ def test_bad_times_are_refused_like_the_filters(schedule):
         f.push(1.0, [2.0])
     assert_allclose(f.level, [1.0])
     assert f.last_stamp_s == 1.0
+
+
+def test_trim_mean_is_numpys_clipped_spans_bit_for_bit():
+    """The held trim's mean: each span clip(end - start - d_i, 0, width) as numpy clips it."""
+    rng = np.random.default_rng(8)
+    for _ in range(3000):
+        k = int(rng.integers(1, 10))
+        delays = np.sort(rng.choice([0.0, -0.0, 0.25, 0.5], k) + rng.uniform(0.0, 0.5, k)
+                         * (rng.random(k) < 0.7))
+        width = float(rng.choice([0.5, 0.25, 0.7259]))
+        trim = Trim(float(rng.uniform(0.0, 2.0)), rng.normal(size=3), width,
+                    rng.dirichlet(np.ones(k)), delays)
+        # times on, just before and after the impulses' edges, and far from them
+        edges = trim.start_s + np.concatenate([delays, delays + width])
+        t_s = float(rng.choice(np.concatenate([edges, np.nextafter(edges, -np.inf),
+                                               rng.uniform(-1.0, 4.0, 4)])))
+        period_s = float(rng.choice([1e-3, 4e-3, 0.25, width]))
+        spans = np.minimum(np.maximum(
+            np.array([[t_s + period_s - trim.start_s], [t_s - trim.start_s]]) - delays, 0.0),
+            width)
+        expected = trim.height * ((float(trim.amplitudes @ spans[0])
+                                   - float(trim.amplitudes @ spans[1])) / period_s)
+        assert trim.mean(t_s, period_s).tobytes() == expected.tobytes()
