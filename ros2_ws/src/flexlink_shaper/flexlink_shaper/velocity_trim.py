@@ -106,9 +106,9 @@ class Trim:
             # clip(end - start - d_i, 0, width), in Python floats (`_clipped`)
             width, delays = self.width_s, self._delays
             late, early = t_s + period_s - self.start_s, t_s - self.start_s
-            areas = (float(self.amplitudes @ np.array([_clipped(late - d, width) for d in delays])),
-                     float(self.amplitudes @ np.array([_clipped(early - d, width)
-                                                       for d in delays])))
+            amplitudes = self.amplitudes
+            areas = (float(amplitudes @ np.array([_clipped(late - d, width) for d in delays])),
+                     float(amplitudes @ np.array([_clipped(early - d, width) for d in delays])))
             result: FloatArray = self.height * ((areas[0] - areas[1]) / period_s)
             return result
         active = (t_s >= self.start_s + self.delays_s) & (
