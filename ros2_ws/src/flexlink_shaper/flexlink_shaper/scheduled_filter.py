@@ -215,7 +215,7 @@ def _flat(values: npt.ArrayLike) -> FloatArray:
     return result
 
 
-#: Terms numpy's float sum adds one by one, in order, from 0.0 (its pairwise summation
+#: Terms numpy's float sum adds one by one, in order, from 0.0 [-] (its pairwise summation
 #: splits only longer runs).
 _SEQUENTIAL_SUM_TERMS = 7
 
