@@ -51,6 +51,7 @@ import numpy as np
 import numpy.typing as npt
 
 from flexlink_shaper.errors import ShaperConfigError
+from flexlink_shaper.raw_command import interp_row
 from flexlink_shaper.shapers import FREQUENCY_BOUNDS_HZ
 from flexlink_shaper.validation import Bounds, checked_sequence
 
@@ -112,12 +113,15 @@ class _ScalarTable:
     several times per sample).
     """
 
-    __slots__ = ('_last', '_xs', '_ys')
+    __slots__ = ('_last', '_slopes', '_xs', '_ys')
 
     def __init__(self, xs: FloatArray, ys: FloatArray) -> None:
         self._xs: list[float] = xs.tolist()
         self._ys: list[float] = ys.tolist()
         self._last = len(self._xs) - 1
+        # each interval's slope, the same double as computed at each reading
+        self._slopes: list[float] = [(y1 - y0) / (x1 - x0) for x0, x1, y0, y1 in zip(
+            self._xs[:-1], self._xs[1:], self._ys[:-1], self._ys[1:], strict=True)]
 
     def __call__(self, x: float) -> float:
         """Return the table's value at `x`, the end values outside it."""
@@ -129,7 +133,7 @@ class _ScalarTable:
             return ys[j]
         if x != x:  # NaN, as np.interp
             return x
-        return (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j]) * (x - xs[j]) + ys[j]
+        return self._slopes[j] * (x - xs[j]) + ys[j]
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,6 +167,7 @@ class FrequencySchedule:
     _dense_u = _Tabulated[FloatArray]()
     _dense_lag = _Tabulated[FloatArray]()
     _slopes = _Tabulated[tuple[float, float]]()
+    _u_range = _Tabulated[tuple[float, float]]()  # the excitation's range [-], Python floats
     # the same tables read at scalars (`_ScalarTable`) and the frequency at rest
     _read = _Tabulated[dict[str, _ScalarTable]]()
     _ref_hz = _Tabulated[float]()
@@ -228,6 +233,7 @@ class FrequencySchedule:
                                              float((dense_u[-1] - dense_u[-2])
                                                    / (dense_a[-1] - dense_a[-2]))))
         object.__setattr__(self, '_ref_hz', ref_hz)
+        object.__setattr__(self, '_u_range', (float(dense_u[0]), float(dense_u[-1])))
         # last: its presence says the tables are made
         object.__setattr__(self, '_read', {
             'f1': _ScalarTable(dense_a, dense_f[:, 0]), 'u': _ScalarTable(dense_a, dense_u),
@@ -318,7 +324,7 @@ class FrequencySchedule:
 
     def accel_from_excitation(self, excitation: float) -> float:
         """Return the acceleration [m/s²] whose `excitation` [-] it is: its inverse."""
-        low, high = self._dense_u[0], self._dense_u[-1]
+        low, high = self._u_range
         if excitation < low:
             return float(self._dense_a[0] + (excitation - low) / self._slopes[0])
         if excitation > high:
@@ -346,8 +352,9 @@ class FrequencySchedule:
 
     def accels_from_excitations(self, excitations: FloatArray) -> FloatArray:
         """Return `accel_from_excitation` of each of `excitations` [-] at once [m/s²]."""
-        low, high = self._dense_u[0], self._dense_u[-1]
-        inside = np.interp(excitations, self._dense_u, self._dense_a)
+        low, high = self._u_range
+        # np.interp's kernel (`flexlink_shaper.raw_command.interp_row`): the same numbers
+        inside: FloatArray = interp_row(excitations, self._dense_u, self._dense_a)
         values = excitations.tolist()  # a few: Python's min and max cost less than numpy's
         if not values or (low <= min(values) and max(values) <= high):
             return inside  # the common case: no continuation outside the table
@@ -359,7 +366,7 @@ class FrequencySchedule:
 
     def first_frequencies_hz(self, accels_mps2: FloatArray) -> FloatArray:
         """Return `first_frequency_hz` of each of `accels_mps2` [m/s²] at once [Hz]."""
-        result: FloatArray = np.interp(accels_mps2, self._dense_a, self._dense_f1)
+        result: FloatArray = interp_row(accels_mps2, self._dense_a, self._dense_f1)
         return result
 
     def __eq__(self, other: object) -> bool:

@@ -113,7 +113,7 @@ from flexlink_shaper.raw_command import (
     FEW_TERMS,
     MAX_TERMS,
     RawCommandState,
-    checked_sample,
+    checked_sample_values,
     checked_stamp,
     checked_time,
 )
@@ -215,6 +215,21 @@ def _flat(values: npt.ArrayLike) -> FloatArray:
     return result
 
 
+#: Terms numpy's float sum adds one by one, in order, from 0.0 [-] (its pairwise summation
+#: splits only longer runs).
+_SEQUENTIAL_SUM_TERMS = 7
+
+
+def _ndarray_sum(values: list[float]) -> float:
+    """Return ``np.add.reduce(np.array(values))`` (what ``ndarray.sum`` calls), the same double."""
+    if len(values) > _SEQUENTIAL_SUM_TERMS:
+        return float(np.add.reduce(np.array(values)))
+    total = 0.0
+    for value in values:
+        total += value
+    return total
+
+
 def _time_of(tick: _Tick) -> float:
     return tick.time_s
 
@@ -270,7 +285,7 @@ class ScheduledFilter(RawCommandState):
         # (velocity trim, module docstring). They share knots and epochs, so one filter holds
         # both, its two row groups summed apart (the rounding of two filters).
         self._inner = FixedFilter(shaper, n_channels + 1, max_interp_gap_s=self._max_gap_s,
-                                  level=self._to_inner(start, float(start[AXIAL_CHANNEL])))
+                                  level=self._to_inner(start.tolist()))
         self._inner._split = n_channels
         self._split = SplitCorrection(shaper, schedule)
         # what the newest evaluation found, for the commit that follows it; every change of
@@ -395,8 +410,8 @@ class ScheduledFilter(RawCommandState):
             invalid; the state is left unchanged.
         """
         stamp = checked_stamp(stamp_s, self._last_stamp_s)
-        x = checked_sample(sample, self._n_channels, 'sample')
-        values = x.tolist()  # Python floats: the axial one, and == as numpy's without arrays
+        # and as Python floats: the axial one, and == as numpy's without arrays
+        x, values = checked_sample_values(sample, self._n_channels, 'sample')
         axial = values[AXIAL_CHANNEL]
         clock_s = self._clock.clock_at(stamp)
         first = self._last_stamp_s == -math.inf
@@ -411,7 +426,7 @@ class ScheduledFilter(RawCommandState):
             if not gap_s >= 0.0:  # a clock that stood still: refused as the setter refuses it
                 self._inner.max_interp_gap_s = gap_s
         # the linear channel is fed with or without the correction: it may change live
-        inner = self._to_inner(x, axial)
+        inner = self._to_inner(values)
         if not clock_s > inner_filter._last_stamp_s:  # the clock stood still: refused
             inner_filter.push(clock_s, inner)
         changed = values != self._level_values
@@ -597,7 +612,7 @@ class ScheduledFilter(RawCommandState):
             return triple
         # the linear axial row only for the trim's surplus
         both = self._inner._evaluate_valid(clock_s, first_rows=not self._split_on)
-        y = both[:self._n_channels]
+        y = both[:self._n_channels] if self._split_on else both  # the n rows either way
         excitation = float(y[AXIAL_CHANNEL])
         main = self._schedule.accel_from_excitation(excitation)
         surplus = 0.0
@@ -659,24 +674,28 @@ class ScheduledFilter(RawCommandState):
             if handovers else _NO_HANDOVERS)
         schedule = self._schedule
         accels = schedule.accels_from_excitations(excitations)
-        # the surplus per real second: clock steps last 1 / rate of the command there
-        ahead = (accels - linear) * self._clock.ref_hz / schedule.first_frequencies_hz(accels)
+        # the surplus per real second: clock steps last 1 / rate of the command there; in
+        # Python floats, each the same IEEE operations as numpy's elementwise ones
+        ref_hz = self._clock.ref_hz
+        ahead = [(a - x) * ref_hz / f for a, x, f in zip(
+            accels.tolist(), linear.tolist(), schedule.first_frequencies_hz(accels).tolist(),
+            strict=True)]
         rate = self._clock.rate
-        # np.add.reduce is what ndarray.sum calls
-        total = (0.5 * surplus / rate + float(np.add.reduce(ahead[:-1]))
-                 + 0.5 * float(ahead[-1]))
+        inner_sum = _ndarray_sum(ahead[:-1])
+        total = 0.5 * surplus / rate + inner_sum + 0.5 * ahead[-1]
         return total * step_s, span_s / rate
 
-    def _to_inner(self, x: FloatArray, axial: float) -> FloatArray:
-        """Return the inner filter's sample: `x` with its axial channel as excitation, and it.
+    def _to_inner(self, values: list[float]) -> FloatArray:
+        """Return the inner filter's sample: `values` with its axial channel as excitation, and it.
 
-        `axial` is ``float(x[AXIAL_CHANNEL])``, which the caller has.
+        `values` is a sample as Python floats (``x.tolist()``, which the caller has): one
+        array made from floats holds the same doubles as the sample's.
         """
-        u = np.empty(self._n_channels + 1)
-        u[:self._n_channels] = x
+        axial = values[AXIAL_CHANNEL]
+        u = values.copy()
         u[AXIAL_CHANNEL] = self._schedule.excitation(axial)
-        u[self._n_channels] = axial
-        return u
+        u.append(axial)
+        return np.array(u)
 
 
 class _PhaseClock:
