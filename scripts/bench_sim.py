@@ -117,11 +117,12 @@ def step_loop_tip_m(model: BeamModel, accels: NDArray[np.float64],
     Per step what sim_node reads of a state: `BeamModel.outputs` (q, q̇, the tip values).
     """
     state: ModalState = model.static_state()
-    tips = np.empty(accels.size)
-    for index, accel in enumerate(accels.tolist()):
+    tips: list[float] = []  # a list, as sim_node collects its rows (a numpy store per step
+    # would cost a tenth of the step)
+    for accel in accels.tolist():
         state = model.step(state, accel, dt_s)
-        tips[index] = model.outputs(state)[2]
-    return tips
+        tips.append(model.outputs(state)[2])
+    return np.array(tips)
 
 
 

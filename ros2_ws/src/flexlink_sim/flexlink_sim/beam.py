@@ -31,7 +31,7 @@ from flexlink_sim.errors import InvalidInputError, UnstableLinkError
 from flexlink_sim.float_kernels import affine_kernel, readout_kernel
 from flexlink_sim.modal_matrices import ModalMatrices, assemble_modal_matrices
 from flexlink_sim.modes import cantilever_mode_shapes
-from flexlink_sim.transition import Discretiser, propagate
+from flexlink_sim.transition import Discretiser, Transition, propagate
 
 __all__ = [
     'BeamModel',
@@ -104,12 +104,19 @@ class ModalState:
         for name, unit in (('base_position_m', 'm'), ('base_velocity_mps', 'm/s')):
             value = finite_float(name, getattr(self, name), unit, InvalidInputError)
             object.__setattr__(self, name, value)
+        # z = [q, q̇] as 2N floats, what `BeamModel.step` and `BeamModel.outputs` read
+        object.__setattr__(self, '_floats', tuple(self.q_m.tolist() + self.qd_mps.tolist()))
+
+    if TYPE_CHECKING:  # an attribute set by __post_init__, or by the model for its states
+
+        @property
+        def _floats(self) -> tuple[float, ...]:
+            """The state z = [q, q̇] [m, m/s] as 2N floats."""
 
     @property
     def num_modes(self) -> int:
         """Number of modal coordinates N [-]."""
-        floats = self.__dict__.get('_floats')
-        return int(self.q_m.size) if floats is None else len(floats) // 2
+        return len(self._floats) // 2
 
     def _vector(self) -> FloatArray:
         """Return z = [q, q̇] [m, m/s], shape (2N,): kept by states the model computed."""
@@ -137,40 +144,36 @@ class ModalState:
         modal.flags.writeable = False
         size = modal.size // 2
         state.__dict__.update(q_m=modal[:size], qd_mps=modal[size:], _z=modal,
+                              _floats=tuple(modal.tolist()),
                               base_position_m=base_position_m,
                               base_velocity_mps=base_velocity_mps)
         return state
 
-    if TYPE_CHECKING:
 
-        @property
-        def _floats(self) -> tuple[float, ...]:
-            """The state z = [q, q̇] [m, m/s] as 2N floats (made by `__getattr__` if absent)."""
+def _read_only(values: tuple[float, ...]) -> FloatArray:
+    vector = np.array(values, dtype=float)
+    vector.flags.writeable = False
+    return vector
 
-    else:  # to mypy, q_m, qd_mps and _floats stay plain attributes
 
-        def __getattr__(self, name: str) -> object:
-            """Make the attribute missing from this state's __dict__, on its first read.
+class _SteppedState(ModalState):
+    """A state `BeamModel.step` computed in plain floats (`_floats`, the base values).
 
-            A validated state lacks `_floats`; a state `step` computed on its float path
-            lacks q_m and qd_mps (a loop of steps that reads only floats, `BeamModel.outputs`,
-            never builds them).
-            """
-            values = self.__dict__
-            if name == '_floats' and 'q_m' in values:
-                floats = tuple(values['q_m'].tolist() + values['qd_mps'].tolist())
-                values['_floats'] = floats
-                return floats
-            if name not in ('q_m', 'qd_mps') or '_floats' not in values:
-                msg = f'{type(self).__name__!r} object has no attribute {name!r}'
-                raise AttributeError(msg)
-            floats = values['_floats']
-            size = len(floats) // 2
-            for field, part in (('q_m', floats[:size]), ('qd_mps', floats[size:])):
-                vector = np.array(part, dtype=float)
-                vector.flags.writeable = False
-                values[field] = vector
-            return values[name]
+    Its q_m and qd_mps arrays are built when first read: a loop of steps that reads states
+    through `BeamModel.outputs` builds none.
+    """
+
+    if not TYPE_CHECKING:  # to mypy, q_m and qd_mps stay the fields of ModalState
+
+        @functools.cached_property
+        def q_m(self) -> FloatArray:
+            floats = self._floats
+            return _read_only(floats[: len(floats) // 2])
+
+        @functools.cached_property
+        def qd_mps(self) -> FloatArray:
+            floats = self._floats
+            return _read_only(floats[len(floats) // 2 :])
 
 
 @dataclass(frozen=True, eq=False)
@@ -238,6 +241,11 @@ class BeamModel:
         self._kernel = (affine_kernel(self._state_size, self._state_size)
                         if self._state_size <= _FLOAT_PATH_MAX_STATE_SIZE else None)
         self._readout = functools.partial(readout_kernel(self._num_modes), self._tip_shape)
+        # The map `step` used last, for a held command: (a [m/s^2], dt [s], its rows,
+        # a dt^2 / 2 [m], a dt [m/s]), and on the numpy path its Φ and γ arrays.
+        self._held: tuple[float, float, tuple[float, ...], float, float] = (
+            math.nan, math.nan, (), math.nan, math.nan)
+        self._held_arrays: tuple[FloatArray, FloatArray] | None = None
         # Buckling: K_E v = a K_G v with K_G positive definite; the smallest a is critical.
         self._critical_accel_mps2 = float(
             eigh(
@@ -530,34 +538,69 @@ class BeamModel:
         UnstableLinkError
             If the acceleration is at or beyond `critical_accel_mps2`.
         """
-        # Fast path for the node's loop: plain finite floats, stable, a state of N modes.
-        # Anything else takes the checked path below, which raises with the reason.
+        accel, dt, rows, half_a_dt2_m, a_dt_mps = self._held
+        # A held command (plain floats equal to the last ones, which were checked) needs no
+        # check; anything else goes through `_hold`, which raises with the reason.
+        if (type(accel_mps2) is not float or type(dt_s) is not float
+                or accel_mps2 != accel or dt_s != dt):
+            accel, dt, rows, half_a_dt2_m, a_dt_mps = self._hold(accel_mps2, dt_s)
+        velocity_mps = state.base_velocity_mps
         kernel = self._kernel
+        if kernel is None:
+            return self._step_arrays(state, dt, half_a_dt2_m, a_dt_mps)
+        try:
+            floats = kernel(rows, state._floats)
+        except ValueError:  # unpacking a state of another size
+            self._check_state(state)
+            raise
+        # a computed state: floats only, no re-validation (`ModalState._computed`)
+        after = _new_state(_SteppedState)
+        values = after.__dict__
+        values['_floats'] = floats
+        values['base_position_m'] = state.base_position_m + velocity_mps * dt + half_a_dt2_m
+        values['base_velocity_mps'] = velocity_mps + a_dt_mps
+        return after
+
+    def _hold(
+        self, accel_mps2: float, dt_s: float
+    ) -> tuple[float, float, tuple[float, ...], float, float]:
+        """Check (a [m/s²], dt [s]) and make its map the held one; return what `step` keeps.
+
+        Raises
+        ------
+        InvalidInputError
+            If `dt_s` is not finite and > 0 or the acceleration is not finite.
+        UnstableLinkError
+            If the acceleration is at or beyond `critical_accel_mps2`.
+        """
         if not (
-            isinstance(accel_mps2, float)
-            and isinstance(dt_s, float)
+            type(accel_mps2) is float
+            and type(dt_s) is float
             and -_INF < accel_mps2 < self._critical_accel_mps2
             and 0.0 < dt_s < _INF
-            and (len(state._floats) == self._state_size if kernel is not None
-                 else state.q_m.shape[0] == self._num_modes)
         ):
             accel_mps2 = self._require_stable(accel_mps2)
             dt_s = checked('dt_s', dt_s, _TIME_STEP_S, InvalidInputError)
+        rows = self._discretiser.rows(accel_mps2, dt_s)
+        if self._kernel is None:
+            self._held_arrays = Transition(rows, self._state_size).arrays()
+        # as the base integrates: x += v dt + a dt^2 / 2, v += a dt
+        held = (accel_mps2, dt_s, rows, 0.5 * accel_mps2 * dt_s * dt_s, accel_mps2 * dt_s)
+        self._held = held
+        return held
+
+    def _step_arrays(
+        self, state: ModalState, dt_s: float, half_a_dt2_m: float, a_dt_mps: float
+    ) -> ModalState:
+        """Return `step` of `state` for the held map, through numpy (more than 6 modes)."""
+        if state.num_modes != self._num_modes:
             self._check_state(state)
-        transition = self._discretiser.transition(accel_mps2, dt_s)
-        velocity_mps = state.base_velocity_mps
-        position_m = state.base_position_m + velocity_mps * dt_s + 0.5 * accel_mps2 * dt_s * dt_s
-        velocity_mps += accel_mps2 * dt_s
-        if kernel is not None:
-            # a computed state (`ModalState._computed` without re-validation): floats only
-            after = _new_state(ModalState)
-            after.__dict__.update(_floats=kernel(transition.rows, state._floats),
-                                  base_position_m=position_m, base_velocity_mps=velocity_mps)
-            return after
-        phi, gamma = transition.arrays()
+        phi, gamma = self._held_arrays  # type: ignore[misc]  # set with the held map
         modal = phi @ state._vector()
         modal += gamma
-        return ModalState._computed(modal, position_m, velocity_mps)
+        velocity_mps = state.base_velocity_mps
+        return ModalState._computed(modal, state.base_position_m + velocity_mps * dt_s
+                                    + half_a_dt2_m, velocity_mps + a_dt_mps)
 
     def outputs(self, state: ModalState) -> tuple[list[float], list[float], float, float]:
         """Return q [m], q̇ [m/s], the tip deflection [m] and its rate [m/s] as plain floats.
@@ -571,10 +614,11 @@ class BeamModel:
         InvalidInputError
             If the state has the wrong number of modes.
         """
-        values = state._floats
-        if len(values) != self._state_size:
+        try:
+            return self._readout(state._floats)
+        except ValueError:  # unpacking a state of another size
             self._check_state(state)
-        return self._readout(values)
+            raise
 
     def state_derivative(self, state_vector: ArrayLike, accel_mps2: float) -> FloatArray:
         """Return the time derivative of z = [q, q̇] at constant acceleration, for ODE solvers.

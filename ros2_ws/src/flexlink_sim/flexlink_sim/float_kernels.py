@@ -13,6 +13,8 @@ from collections.abc import Callable, Sequence
 
 #: f(rows, z) -> W z + c, for the rows [Wᵢ cᵢ] one after the other (`transition.Transition`).
 AffineKernel = Callable[[Sequence[float], Sequence[float]], tuple[float, ...]]
+#: f(coeffs, t) -> (Σ_k c_ek T_k(t) for each entry e), for t in [-1, 1].
+ChebyshevKernel = Callable[[Sequence[float], float], tuple[float, ...]]
 #: f(shape, z) -> (q, q̇, shape·q, shape·q̇) for z = [q, q̇].
 ReadoutKernel = Callable[
     [Sequence[float], Sequence[float]], tuple[list[float], list[float], float, float]
@@ -35,7 +37,10 @@ def _compile(lines: list[str], name: str) -> object:
 
 
 def __getattr__(name: str) -> object:
-    """Resolve the names of generated kernels: ``affine_<outputs>_<inputs>``, ``readout_<N>``."""
+    """Resolve the names of generated kernels.
+
+    ``affine_<outputs>_<inputs>``, ``readout_<N>``, ``chebyshev_<degree of each entry>``.
+    """
     kind, _, sizes = name.partition('_')
     numbers = sizes.split('_')
     if all(n.isdigit() for n in numbers):
@@ -43,6 +48,8 @@ def __getattr__(name: str) -> object:
             return affine_kernel(int(numbers[0]), int(numbers[1]))
         if kind == 'readout' and len(numbers) == 1:
             return readout_kernel(int(numbers[0]))
+        if kind == 'chebyshev':
+            return chebyshev_kernel(tuple(int(n) for n in numbers))
     msg = f'module {__name__!r} has no attribute {name!r}'
     raise AttributeError(msg)
 
@@ -70,6 +77,30 @@ def affine_kernel(outputs: int, inputs: int) -> AffineKernel:
         f'    return ({", ".join(sums)},)',
     ]
     return _compile(lines, f'affine_{outputs}_{inputs}')  # type: ignore[return-value]
+
+
+@functools.cache
+def chebyshev_kernel(degrees: tuple[int, ...]) -> ChebyshevKernel:
+    """Return ``f(coeffs, t) = (Σ_{k <= d_e} c_ek T_k(t) for each entry e)``, d_e = `degrees`[e].
+
+    `coeffs` holds each entry's (c_e1, ..., c_e,d_e, c_e0) one after the other. T_1 = t and
+    T_(k+1) = (2t) T_k - T_(k-1), computed once for all entries; entry e is
+    ((c_e1 T_1 + c_e2 T_2) + ...) + c_e0, so an entry of degree 0 costs nothing.
+    """
+    top = max(degrees, default=0)
+    lines = ['def kernel(coeffs, t):']
+    names = ', '.join(f'c{entry}_{k}' for entry, degree in enumerate(degrees)
+                      for k in (*range(1, degree + 1), 0))
+    lines.append(f'    {names}, = coeffs')
+    lines.append('    t1 = t')
+    if top >= 2:
+        lines.append('    two_t = 2.0 * t')
+        lines.append('    t2 = two_t * t - 1.0')
+    lines += [f'    t{k} = two_t * t{k - 1} - t{k - 2}' for k in range(3, top + 1)]
+    sums = [' + '.join([*(f'c{entry}_{k} * t{k}' for k in range(1, degree + 1)), f'c{entry}_0'])
+            for entry, degree in enumerate(degrees)]
+    lines.append(f'    return ({", ".join(sums)},)')
+    return _compile(lines, 'chebyshev_' + '_'.join(map(str, degrees)))  # type: ignore[return-value]
 
 
 @functools.cache

@@ -27,13 +27,15 @@ only if it matches exact exponentials at the points between the nodes to `_CHEBY
 otherwise more nodes are tried and, at last, every value is computed directly.
 """
 
+import functools
 import math
 from collections import OrderedDict
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from flexlink_sim.float_kernels import affine_kernel
+from flexlink_sim.float_kernels import chebyshev_kernel
 from flexlink_sim.modal_matrices import ModalMatrices
 
 #: Distinct (a, dt) pairs whose transition `Discretiser.transition` keeps; a node with a
@@ -55,6 +57,10 @@ _PIECE_NODE_COUNTS = (5, 6, 8)
 # Accepted error of an interval's interpolant at the check points, row i of Φ relative to that
 # row's largest |Φᵢⱼ| and γᵢ relative to |γᵢ| [-]: a few ulps, the rounding of expm itself.
 _PIECE_RTOL = 1e-14
+# An entry's trailing Chebyshev coefficients whose magnitudes sum to at most this, relative to
+# the scale of `_PIECE_RTOL`, are dropped from its evaluation [-]: a tenth of the accepted
+# error, below the rounding of expm (the coefficients past the entry's degree fit that rounding).
+_PIECE_TRUNCATION_RTOL = 1e-15
 # Largest number of entries 2N (2N + 1) whose interpolant is evaluated in plain floats: above
 # it (N > 2) a numpy product is cheaper (docs/design/simulation.md).
 _KERNEL_MAX_OUTPUTS = 20
@@ -104,16 +110,13 @@ class Discretiser:
         self._generator_per_accel[velocity_rows, :num_modes] = solve(
             mass, matrices.geometric_stiffness_kgpm, assume_a='pos'
         )
-        self._cache: dict[tuple[float, float], Transition] = {}
+        self._cache: dict[tuple[float, float], tuple[float, ...]] = {}
         self._cache_size = max(1, int(cache_size))
         # (interval index, dt) -> interpolant of the top 2N rows of exp(G dt), or None where
         # it missed `_PIECE_RTOL`
-        self._pieces: OrderedDict[tuple[int, float], _Interpolant | None] = OrderedDict()
+        self._pieces: OrderedDict[tuple[int, float], _Evaluate | None] = OrderedDict()
         self._last_piece_key: tuple[int, float] | None = None
-        self._last_piece: _Interpolant | None = None
-        self._last_accel = math.nan  # the newest transition used: its (a, dt) and the map
-        self._last_dt = math.nan
-        self._last: Transition | None = None
+        self._last_piece: _Evaluate | None = None
 
     def derivative(self, state: FloatArray, accel_mps2: float) -> FloatArray:
         """Return ż = A(a) z + b [m/s, m/s²] for the state z = [q [m], q̇ [m/s]], (2N,)."""
@@ -141,61 +144,57 @@ class Discretiser:
         Returns
         -------
         Transition
-            The rows [Φᵢ γᵢ] as floats and Φ, γ as read-only arrays, cached per
-            (accel_mps2, dt_s); from the interval's interpolant (see the module docstring) or,
-            where it missed `_PIECE_RTOL`, from an exact exponential.
+            The rows [Φᵢ γᵢ] of `rows` as floats and Φ, γ as read-only arrays.
         """
-        if accel_mps2 == self._last_accel and dt_s == self._last_dt:  # a held command
-            return self._last  # type: ignore[return-value]  # set with _last_accel
-        key = (float(accel_mps2), float(dt_s))
-        cached = self._cache.get(key)
-        if cached is None:
-            cached = self._new_transition(*key)
-            if len(self._cache) >= self._cache_size:
-                self._cache.clear()  # cheaper per step than LRU order, for a ramp's new values
-            self._cache[key] = cached
-        self._last_accel, self._last_dt, self._last = key[0], key[1], cached
-        return cached
+        return Transition(self.rows(float(accel_mps2), float(dt_s)), self._state_size)
 
-    def _new_transition(self, accel_mps2: float, dt_s: float) -> 'Transition':
-        """Return the map of (a [m/s²], dt [s]) from its interval's interpolant, or exactly."""
-        size = self._state_size
+    def rows(self, accel_mps2: float, dt_s: float) -> tuple[float, ...]:
+        """Return the rows [Φᵢ γᵢ] of one step's map, 2N (2N + 1) floats one after the other.
+
+        The input of `flexlink_sim.float_kernels.affine_kernel`; cached per (`accel_mps2`
+        [m/s²], `dt_s` [s]), both plain floats (not checked here); from the interval's
+        interpolant (see the module docstring) or, where it missed `_PIECE_RTOL`, from an
+        exact exponential.
+        """
+        key = (accel_mps2, dt_s)
+        rows = self._cache.get(key)
+        if rows is not None:
+            return rows
         index = math.floor(accel_mps2 / _PIECE_WIDTH_MPS2)
-        piece = self._piece(index, dt_s)
-        if piece is None:
-            exact = self._exact(np.array([accel_mps2]), dt_s)[0, :size]
-            return Transition(tuple(exact.ravel().tolist()), size, exact)
-        # t in [-1, 1) across the interval [index W, (index + 1) W)
-        rows, matrix = piece(2.0 * (accel_mps2 / _PIECE_WIDTH_MPS2 - index) - 1.0)
-        return Transition(rows, size, matrix)
+        piece_key = (index, dt_s)
+        # a ramp stays in one interval for many steps
+        evaluate = (self._last_piece if piece_key == self._last_piece_key
+                    else self._piece(piece_key))
+        if evaluate is None:
+            exact = self._exact(np.array([accel_mps2]), dt_s)[0, : self._state_size]
+            rows = tuple(exact.ravel().tolist())
+        else:
+            # t in [-1, 1) across the interval [index W, (index + 1) W)
+            rows = evaluate(2.0 * (accel_mps2 / _PIECE_WIDTH_MPS2 - index) - 1.0)
+        if len(self._cache) >= self._cache_size:
+            self._cache.clear()  # cheaper per step than LRU order, for a ramp's new values
+        self._cache[key] = rows
+        return rows
 
-    def _piece(self, index: int, dt_s: float) -> '_Interpolant | None':
-        """Return the interpolant of interval `index` at `dt_s` [s] (built on first use)."""
-        key = (index, dt_s)
-        if key == self._last_piece_key:  # a ramp stays in one interval for many steps
-            return self._last_piece
+    def _piece(self, key: tuple[int, float]) -> '_Evaluate | None':
+        """Return the interpolant of (interval index, dt [s]) `key` (built on first use)."""
         if key in self._pieces:
             self._pieces.move_to_end(key)
             self._last_piece_key, self._last_piece = key, self._pieces[key]
             return self._last_piece
+        index, dt_s = key
         size = self._state_size
         lower = index * _PIECE_WIDTH_MPS2
         found = None
         for count in _PIECE_NODE_COUNTS:
-            candidate = _Interpolant(
-                self._chebyshev_fit(lower, lower + _PIECE_WIDTH_MPS2, dt_s, count)[:, :size]
-            )
+            coeffs = self._chebyshev_fit(lower, lower + _PIECE_WIDTH_MPS2, dt_s, count)[:, :size]
+            candidate = _interpolant(coeffs, _entry_scales(coeffs[0]))
             # checked, as it will be evaluated, at the extrema of T_count, the ends included
             check_t = np.cos(math.pi * np.arange(count + 1) / count)
             exact = self._exact(lower + 0.5 * _PIECE_WIDTH_MPS2 * (check_t + 1.0), dt_s)[:, :size]
-            interpolated = np.array([candidate(t)[0] for t in check_t.tolist()])
-            interpolated = interpolated.reshape(exact.shape)
-            error = np.abs(interpolated - exact).max(axis=0)
-            scale = np.abs(exact).max(axis=0)
-            phi_scale = scale[:, :size].max(axis=1, keepdims=True)
-            if np.all(error[:, :size] <= _PIECE_RTOL * phi_scale) and np.all(
-                error[:, size] <= _PIECE_RTOL * scale[:, size]
-            ):
+            interpolated = np.array([candidate(t) for t in check_t.tolist()])
+            error = np.abs(interpolated.reshape(exact.shape) - exact).max(axis=0)
+            if np.all(error <= _PIECE_RTOL * _entry_scales(np.abs(exact).max(axis=0))):
                 found = candidate
                 break
         self._pieces[key] = found
@@ -220,17 +219,19 @@ class Discretiser:
             (Φ [mixed units], γ [m, m/s]); exact to `_CHEBYSHEV_RTOL` or better.
         """
         values = np.asarray(accels_mps2, dtype=float)
+        size = self._state_size
         if values.size < _CHEBYSHEV_MIN_VALUES:
-            # Few values (a node's batch of steps): the cached maps of `transition`, the
-            # same as `step` takes.
-            maps = [self.transition(value, dt_s).arrays() for value in values.tolist()]
-            return np.array([m[0] for m in maps]), np.array([m[1] for m in maps])
+            # Few values (a node's batch of steps): the cached maps of `rows`, the same as
+            # `step` takes.
+            dt = float(dt_s)
+            maps = np.array([self.rows(value, dt) for value in values.tolist()])
+            maps = maps.reshape(values.size, size, size + 1)
+            return maps[:, :, :size], maps[:, :, size]
         exponentials = None
         if np.ptp(values) > 0.0:
             exponentials = self._chebyshev(values, dt_s)
         if exponentials is None:
             exponentials = self._exact(values, dt_s)
-        size = self._state_size
         return exponentials[:, :size, :size], exponentials[:, :size, size]
 
     def _chebyshev_fit(self, lower: float, upper: float, dt_s: float, count: int) -> FloatArray:
@@ -311,41 +312,62 @@ class Transition:
         return self._arrays
 
 
-class _Interpolant:
-    """``t ↦ Σ_k c_k T_k(t)`` for t in [-1, 1], as the rows of `Transition`.
+#: t ↦ the rows of `Transition` at t in [-1, 1] (`_interpolant`).
+_Evaluate = Callable[[float], tuple[float, ...]]
+
+
+def _interpolant(coeffs: FloatArray, scales: FloatArray) -> _Evaluate:
+    """Return ``t ↦ Σ_k c_k T_k(t)`` for t in [-1, 1], as the rows of `Transition`.
 
     Parameters
     ----------
     coeffs : numpy.ndarray
         Chebyshev coefficients c_k of the top 2N rows of exp(G dt), shape (m, 2N, 2N+1).
+    scales : numpy.ndarray
+        Each entry's scale [its units], shape (2N, 2N+1) (`_entry_scales`).
 
     Notes
     -----
-    The sum is affine in (T_1(t), ..., T_{m-1}(t)) with offset c_0. For a small state it is
-    evaluated in plain floats by the unrolled `affine_kernel` of the per-step path; for a
-    larger one (more than `_KERNEL_MAX_OUTPUTS` entries) by one numpy product, then cheaper.
+    For a small state the sum is evaluated in plain floats by
+    `flexlink_sim.float_kernels.chebyshev_kernel`, each entry up to its own degree: the
+    highest k at which the |c_j| of j >= k sum to more than `_PIECE_TRUNCATION_RTOL` of the
+    entry's scale (as |T_j| <= 1, the terms dropped move the entry by no more than that sum).
+    For a larger one (more than `_KERNEL_MAX_OUTPUTS` entries) by one numpy product of all
+    terms, then cheaper.
     """
+    order = coeffs.shape[0]
+    flat = coeffs.reshape(order, -1)
+    if flat.shape[1] > _KERNEL_MAX_OUTPUTS:
+        return functools.partial(_evaluate_numpy, np.ascontiguousarray(flat))
+    tails = np.cumsum(np.abs(flat[::-1]), axis=0)[::-1]
+    kept = tails > _PIECE_TRUNCATION_RTOL * scales.reshape(1, -1)
+    kept[0] = True
+    degrees = (order - 1 - np.argmax(kept[::-1], axis=0)).tolist()
+    # entry e: (c_e1, ..., c_e,d_e, c_e0)
+    rows = tuple(value for entry, degree in enumerate(degrees)
+                 for value in (*flat[1 : degree + 1, entry].tolist(), float(flat[0, entry])))
+    return functools.partial(chebyshev_kernel(tuple(degrees)), rows)
 
-    def __init__(self, coeffs: FloatArray) -> None:
-        self._shape = coeffs.shape[1:]
-        flat = coeffs.reshape(coeffs.shape[0], -1)
-        self._order = flat.shape[0]
-        self._kernel = None
-        if flat.shape[1] <= _KERNEL_MAX_OUTPUTS:
-            # output e: (c_1[e], ..., c_{m-1}[e], c_0[e])
-            self._rows = tuple(np.vstack([flat[1:], flat[:1]]).T.ravel().tolist())
-            self._kernel = affine_kernel(flat.shape[1], self._order - 1)
-        self._flat = np.ascontiguousarray(flat)
 
-    def __call__(self, t: float) -> tuple[tuple[float, ...], FloatArray | None]:
-        """Return the rows at t as floats, and as an array (shape (2N, 2N+1)) if built."""
-        basis = [1.0, t]
-        for _ in range(2, self._order):
-            basis.append(2.0 * t * basis[-1] - basis[-2])
-        if self._kernel is not None:
-            return self._kernel(self._rows, basis[1:]), None
-        matrix = (np.array(basis) @ self._flat).reshape(self._shape)
-        return tuple(matrix.ravel().tolist()), matrix
+def _evaluate_numpy(flat: FloatArray, t: float) -> tuple[float, ...]:
+    """Return Σ_k c_k T_k(t) for the coefficients `flat`, shape (m, entries), as floats."""
+    basis = [1.0, t]
+    for _ in range(2, flat.shape[0]):
+        basis.append(2.0 * t * basis[-1] - basis[-2])
+    return tuple((np.array(basis[: flat.shape[0]]) @ flat).tolist())
+
+
+def _entry_scales(values: FloatArray) -> FloatArray:
+    """Return each entry's scale for rows [Φᵢ γᵢ], shape (2N, 2N+1), from values of that shape.
+
+    Φᵢⱼ: the largest |Φᵢₖ| of its row; γᵢ: |γᵢ| itself.
+    """
+    size = values.shape[0]
+    magnitudes = np.abs(values)
+    scales = np.empty_like(magnitudes)
+    scales[:, :size] = magnitudes[:, :size].max(axis=1, keepdims=True)
+    scales[:, size] = magnitudes[:, size]
+    return scales
 
 
 def _chebyshev_eval(coeffs: FloatArray, t: FloatArray) -> FloatArray:
