@@ -11,10 +11,11 @@ exact solution (Van Loan's augmented matrix exponential) is
 which is exact for any a, including a beyond the critical value (where Φ grows); the model
 refuses such accelerations before getting here. G is affine in a: G(a) = G₀ + a G₁.
 
-Single steps: `Discretiser.transition` serves each (a, dt) from an interpolant in a of
-exp(G(a) dt) on a fixed grid of acceleration intervals (`_PIECE_WIDTH_MPS2` wide), built once per
-interval from a few exact exponentials and accepted only if it matches exact exponentials at
-every row to `_PIECE_RTOL` of that row's scale; an interval that fails takes exact exponentials.
+Single steps: `Discretiser.rows` (`transition` wraps it) serves each (a, dt) from an
+interpolant in a of exp(G(a) dt) on a fixed grid of acceleration intervals (`_PIECE_WIDTH_MPS2`
+wide), built once per interval from a few exact exponentials and accepted only if it matches
+exact exponentials at every row to `_PIECE_RTOL` of that row's scale; an interval that fails
+takes exact exponentials.
 A ramp, whose acceleration is new at every step, so costs a polynomial evaluation per step
 instead of an exponential. The grid is fixed, so the map of an (a, dt) does not depend on
 which values came before.
