@@ -496,13 +496,17 @@ class ClosedLoopRun:
     def _stop(self) -> int:
         """Stop every process (idempotent); return the recorder's exit status (0 if none)."""
         self._graph.close()
-        # Generator, sim_node (the clock: everything freezes), shaper_node, one after the
-        # other; the recorder last (it closes the bag). Each writer, stopped, waits until its
-        # readers have acknowledged what it sent (run_node's hand-over): before the nodes did,
-        # a writer that exited took with it what a lagging recorder had not acknowledged
-        # (stopped together, a 10x run lost its last 1.8 s of link_state so).
+        # The writers (generator, sim_node, shaper_node) together, then the recorder (it
+        # closes the bag). Each writer, stopped, waits until its readers have acknowledged
+        # what it sent (run_node's hand-over), at the middleware's heartbeat pace: together,
+        # the run waits for one of those, not for three in a row. Before the nodes handed
+        # over, a writer that exited took with it what a lagging recorder had not
+        # acknowledged (stopped together, a 10x run lost its last 1.8 s of link_state so).
         procs = self._procs
-        for proc in reversed(procs[1:]):
+        writers = procs[:0:-1]
+        for proc in writers:
+            proc.signal(signal.SIGINT)
+        for proc in writers:
             proc.stop()
         return procs[0].stop() if procs else 0
 
