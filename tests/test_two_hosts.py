@@ -184,9 +184,9 @@ def test_link_outage_falls_back_to_zero_and_resumes(hosts: TwoHosts, tmp_path: P
     last_s = shaped_s[arrived_s < t[i] - READER_SKEW_S].max()
     assert t[i] >= last_s + COMMAND_TIMEOUT_S - 1.0 / SIM_RATE_HZ, (t[i], last_s)
     # Resumed by itself: new shaped commands from the other host, the plateau again, and at
-    # the end of the run. The record goes on while the processes stop, the generator first:
-    # sim_node, stopped after it, may fall back to 0 meanwhile (it did when the generator took
-    # over 0.5 s to exit under load), so the end is the run's, record_s after the motion start.
+    # the end of the run. The record goes on while the processes stop: sim_node may fall back
+    # to 0 meanwhile (it did when it was stopped after the generator, which took over 0.5 s to
+    # exit under load), so the end is the run's, record_s after the motion start.
     assert j < len(t), f'the stream did not resume\n{logs}'
     assert np.any(shaped_s > t[j]), 'no shaped commands after the outage'
     assert np.any(np.isclose(applied[j:], plateau)), logs

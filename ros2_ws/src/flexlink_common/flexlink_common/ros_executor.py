@@ -34,8 +34,8 @@ NodeT = TypeVar('NodeT', bound=Node)
 EXECUTOR_POLL_S = 0.1  # wake-up period of the spin_once loop, to notice a stop request [s]
 #: What stops an executable: Ctrl-C, and what ``ros2 launch`` sends after its SIGINT timeout.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-#: Longest wait at exit for the reliable readers to acknowledge what the node published [s]
-#: (within launch's 5 s between SIGINT and SIGTERM; readers that are alive answer in ms).
+#: Longest wait at exit for the reliable readers to acknowledge what the node published [s]:
+#: the 5 s ``ros2 launch`` leaves between its SIGINT and its SIGTERM.
 HANDOVER_TIMEOUT_S = 5.0
 
 _stop_requested = threading.Event()
@@ -107,8 +107,8 @@ def spin(node: Node, name: str = 'single_threaded') -> None:
         while running(node.context):
             executor.spin_once(timeout_sec=EXECUTOR_POLL_S)
     except RuntimeError:
-        # rclpy 7.1.6 raises "Unable to convert call argument" from take_message when SIGINT
-        # shuts the context down in the middle of a take: that is a shutdown, not a failure.
+        # rclpy 7.1.6 raises "Unable to convert call argument" from take_message when the
+        # context shuts down in the middle of a take: that is a shutdown, not a failure.
         if rclpy.ok(context=node.context):
             raise
     finally:
