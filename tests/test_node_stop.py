@@ -26,6 +26,7 @@ DISCOVERY_TIMEOUT_S = 30.0  # [s]
 N_INPUTS = 1000  # more than the middleware's shared-memory port holds for a stopped reader
 INPUT_SPACING_NS = 100_000  # 0.1 ms between stamps [ns]
 READER_STOPPED_S = 0.5  # how long the reader stays stopped after the SIGINT [s]
+SIGNAL_AGAIN_S = 0.02  # period of the further stop signals until the node has exited [s]
 READER_TIMEOUT_S = 60.0  # the reader's own bound for the whole stream [s]
 LEFT_BEHIND = 'a reliable reader had not acknowledged everything'  # the node's warning
 
@@ -110,6 +111,12 @@ def test_a_stopped_reader_gets_every_answer_sent_before_the_stop(stop_signal, st
         time.sleep(READER_STOPPED_S)  # the scenario: the reader lags this long
         os.kill(reader.pid, signal.SIGCONT)
         out, _ = reader.communicate(timeout=READER_TIMEOUT_S + 30.0)
+        # More stop signals until it has exited (a second Ctrl-C, launch's SIGTERM): during
+        # the hand-over and the teardown they only ask again, and the exit stays clean.
+        deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+        while shaper.running() and time.monotonic() < deadline:
+            shaper.signal(stop_signal)
+            ros_node.spin_until(lambda: not shaper.running(), SIGNAL_AGAIN_S)
         assert shaper.stop() == 0, shaper.log()
         got, log = int(out.strip()), shaper.log()
         assert got == N_INPUTS or (0 < got and LEFT_BEHIND in log), (got, log)

@@ -144,7 +144,12 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
         With status 1 if building or running the node raised a FlexlinkError.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    previous = {signum: signal.signal(signum, _on_stop_signal) for signum in STOP_SIGNALS}
+    # Kept until the process exits: a stop signal during the hand-over or the teardown (a
+    # second Ctrl-C, launch's SIGTERM after its SIGINT) only asks again. Put back, Python's
+    # own SIGINT handler raised KeyboardInterrupt in the teardown and the process died of
+    # that SIGINT (status -2).
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, _on_stop_signal)
     node = None
     try:
         node = make_node()
@@ -172,8 +177,6 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
         if node is not None:
             _destroy(node)
         rclpy.try_shutdown()
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
 
 
 def hand_over(node: Node, timeout_s: float) -> bool:
