@@ -50,13 +50,8 @@ def running(context: Context | None = None) -> bool:
     return not _stop_requested.is_set() and rclpy.ok(context=context)
 
 
-def request_stop() -> None:
-    """Make :func:`running` false: what a stop signal does in a :func:`run_node` process."""
-    _stop_requested.set()
-
-
 def _on_stop_signal(signum: int, frame: FrameType | None) -> None:
-    request_stop()
+    _stop_requested.set()
 
 
 def make_executor(name: str, context: Context | None = None) -> Executor:
