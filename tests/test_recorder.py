@@ -322,7 +322,8 @@ def test_lost_messages_are_counted(tmp_path, start_executable, ros_node) -> None
             sent += 1
         ros_node.spin_until(lambda: False, 0.3)
     assert ros_node.spin_until(lambda: sum(stream_counts(bag).values()) > 0, TIMEOUT_S)
-    assert proc.stop() == 0
+    # its stop takes in and writes the queued burst (32 kB each), after the hand-over
+    assert proc.stop(TIMEOUT_S) == 0
     summary = [line for line in proc.log().splitlines() if 'closed' in line][-1]
     match = re.search(r'\((\d+) lost before reaching the recorder: (\S+) (\d+)\)', summary)
     assert match, summary
