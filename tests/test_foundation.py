@@ -1,6 +1,7 @@
 """The workspace layout and the executables, exactly as ``ros2 run`` sees them."""
 
 import math
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -193,3 +194,44 @@ def test_a_shutdown_while_a_node_is_built_ends_quietly(ros_domain) -> None:
                           text=True, timeout=60, check=False)
     assert done.returncode == 0, done.stderr
     assert 'Traceback' not in done.stderr
+
+
+# A node that stops itself, then a finaliser that holds the interpreter's exit open: Python
+# has put back the default action of the signals it handled by the time module globals are
+# finalised, so a stop signal then (a second Ctrl-C, launch's SIGTERM) would kill the process.
+STOPPED_THEN_FINALISED = r"""
+import os, signal, sys, time
+import rclpy
+from flexlink_common.ros_executor import run_node
+
+def make():
+    node = rclpy.create_node('stopped_then_finalised')
+    node.create_timer(0.01, lambda: os.kill(os.getpid(), signal.SIGTERM))
+    return node
+
+class HoldsTheExit:
+    def __del__(self, write=os.write, sleep=time.sleep, hold_s=float(sys.argv[1])):
+        write(1, b'finalising\n')
+        sleep(hold_s)
+
+run_node(make, 'stopped_then_finalised', args=[])
+held = HoldsTheExit()
+"""
+FINALISER_HOLD_S = 2.0  # the window the test signals in [s]
+
+
+@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_a_stop_signal_while_the_process_exits_leaves_the_exit_clean(ros_domain,
+                                                                      stop_signal) -> None:
+    proc = subprocess.Popen([sys.executable, '-c', STOPPED_THEN_FINALISED, str(FINALISER_HOLD_S)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        assert proc.stdout.readline() == 'finalising\n', proc.stderr.read() if proc.stderr else ''
+        proc.send_signal(stop_signal)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert proc.returncode == 0, err
+    assert 'Traceback' not in err

@@ -117,7 +117,8 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
     ``rclpy.init`` without rclpy's signal handlers; build the node; spin it with the executor
     its ``executor_name`` names (default single-threaded), or hand it to ``run``, until a stop
     signal (``STOP_SIGNALS``) or the end of ``run``; hand over what it published; destroy the
-    node (a node that must flush something does it in destroy_node); ``rclpy.try_shutdown``.
+    node (a node that must flush something does it in destroy_node); ``rclpy.try_shutdown``;
+    ignore the stop signals until the process exits. It is a process's main.
 
     The stop signals only request a stop (:func:`running`): rclpy's own handler shuts the
     context down at once, and a node's publishers can then neither publish (a callback under
@@ -172,6 +173,11 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
         if node is not None:
             _destroy(node)
         rclpy.try_shutdown()
+        # The stop is done: a stop signal from here to the exit has nothing left to ask, and is
+        # ignored. Left handled, it killed the process (status -15 or -2): at finalisation
+        # Python puts SIG_DFL back for every signal it handles, ignored ones excepted.
+        for signum in STOP_SIGNALS:
+            signal.signal(signum, signal.SIG_IGN)
 
 
 def hand_over(node: Node, timeout_s: float) -> bool:
