@@ -35,6 +35,8 @@ from pathlib import Path
 
 import pytest
 
+from tests import suite_order
+
 ROOT = Path(__file__).resolve().parent
 ROS_FIXTURE = 'ros_domain'
 ROS_PACKAGES = frozenset({'rclpy', 'ament_index_python', 'launch', 'launch_ros',
@@ -123,6 +125,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line('markers', 'ros: the test needs ROS (set by conftest.py)')
+    config.addinivalue_line('markers', f'{suite_order.MARKER}(wall_s): a test of about wall_s '
+                            'seconds, started early in its worker (tests/suite_order.py)')
     config.stash[_ignored] = {}
     config.stash[_deselected] = []
     config.stash[_other] = []
@@ -162,6 +166,14 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         config.stash[_deselected].extend(drop)
         config.stash[_other].extend(other)
         items[:] = keep
+    # In an xdist worker (whose own --dist reads "no"): the order worksteal's split wants.
+    workers = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '0'))
+    items[:] = suite_order.spread(items, _long_running_wall_s, workers)
+
+
+def _long_running_wall_s(item: pytest.Item) -> float | None:
+    marker = item.get_closest_marker(suite_order.MARKER)
+    return None if marker is None else float(marker.args[0])
 
 
 def pytest_terminal_summary(terminalreporter: object, config: pytest.Config) -> None:

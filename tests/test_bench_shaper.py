@@ -5,9 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.long_running(28)  # its wall time on 2 cores [s]
 def test_bench_shaper_reports_both_nodes_against_the_relay_of_the_same_run():
     done = subprocess.run(
         [sys.executable, str(ROOT / 'scripts' / 'bench_shaper.py'), '--rates-hz', '200',

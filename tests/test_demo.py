@@ -11,6 +11,7 @@ ROOT = Path(__file__).resolve().parents[1]
 AGREEMENT = 0.02  # ROS pipeline vs pure-core simulate on the same scenario [-]
 
 
+@pytest.mark.long_running(22)  # its wall time on 2 cores [s]
 def test_demo_reproduces_the_papers_claims(tmp_path: Path) -> None:
     out = tmp_path / 'demo'
     done = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'demo.py'), '-o', str(out)],

@@ -34,6 +34,7 @@ def _lost_link_states(bag: Path) -> int:
     return sum(n for topic, n in lost_by_topic(bag).items() if topic.endswith('/link_state'))
 
 
+@pytest.mark.long_running(35)  # its wall time on 2 cores [s]
 @pytest.mark.timeout(RUN_TIMEOUT_S)
 @pytest.mark.parametrize('case_name', ['zv', 'ei2'])
 def test_twist_and_trajectory_leave_the_accel_residual(case_name: str, tmp_path: Path,

@@ -199,6 +199,7 @@ def test_invalid_override_stops_the_node(ros_node):
             Parameter('window_s', value=2.0), Parameter('min_window_s', value=3.0)])
 
 
+@pytest.mark.long_running(50)  # its wall time on 2 cores [s]
 def test_through_the_nodes_the_retune_brings_the_residual_back(tmp_path: Path, ros_domain):
     out = tmp_path / 'demo'
     done = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'demo.py'), '-o', str(out),

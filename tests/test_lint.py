@@ -22,6 +22,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / 'ros2_ws' / 'src'
 #: Generated or foreign trees inside the checkout (colcon's output), never checked.
@@ -125,6 +127,7 @@ def test_ruff_clean() -> None:
     assert not failing, _report(failing)
 
 
+@pytest.mark.long_running(14)  # its wall time on 2 cores [s]
 def test_mypy_strict_clean() -> None:
     failing = mypy_findings()
     assert not failing, _report(failing)

@@ -219,6 +219,7 @@ def storm_link(start_executable, ros_context):
         link.close()
 
 
+@pytest.mark.long_running(14)  # its wall time on 2 cores [s]
 def test_a_storm_of_live_changes_loses_no_command(storm_link) -> None:
     link = storm_link
     storm = subprocess.Popen([sys.executable, '-c', STORM, str(CHANGES_HZ), str(STORM_S)],

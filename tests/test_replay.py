@@ -8,6 +8,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+import pytest
 from flexlink_tools.bag_reader import read_raw
 from flexlink_tools.bag_recover import stream_counts
 from flexlink_tools.errors import BagError
@@ -60,6 +61,7 @@ def run_cli_spinning(ros_node, script: str, *args: str) -> tuple[int, str]:
     return proc.returncode, text
 
 
+@pytest.mark.long_running(17)  # its wall time on 2 cores [s]
 def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_node) -> None:
     first, again = tmp_path / 'first', tmp_path / 'again'
     rec1 = recorder(start_executable, '/rec1', first)

@@ -61,6 +61,7 @@ def test_modes_writes_the_schedule_shaper_node_loads(tmp_path):
     assert params_of(out)['schedule_accelerations_mps2'] == (0.0, 5.0, 10.0)
 
 
+@pytest.mark.long_running(15)  # its wall time on 2 cores [s]
 def test_nodes_on_the_schedule_reproduce_simulate_and_tune_fits_the_run(tmp_path):
     model = beam_model_from_config(SimConfig())
     schedule = model_schedule(model)

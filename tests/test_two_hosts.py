@@ -65,6 +65,7 @@ def hosts() -> Iterator[TwoHosts]:
         pair.close()
 
 
+@pytest.mark.long_running(16)  # its wall time on 2 cores [s]
 def test_fig7_across_two_hosts_leaves_the_one_host_residual(
         hosts: TwoHosts, tmp_path: Path, ros_domain: int, script_module) -> None:
     """The demo's two-hump EI case of Fig. 7 with shaper_node on the other host.
@@ -112,6 +113,7 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
 
 
+@pytest.mark.long_running(25)  # its wall time on 2 cores [s]
 def test_link_outage_falls_back_to_zero_and_resumes(hosts: TwoHosts, tmp_path: Path,
                                                     ros_domain: int) -> None:
     """Cut the veth for 2 s mid-move: sim_node holds 0 after its timeout, then resumes."""
