@@ -2,16 +2,17 @@
 
 scipy.signal, .interpolate, .optimize, .linalg, .integrate and matplotlib cost 0.5-1.3 s of
 CPU each to import (docs/design/startup.md); the package modules import them in the functions
-that use them. Each check runs a fresh interpreter with ``-X importtime``, whose report lists
-every module the process imported, so nothing this test process has loaded can hide one.
+that use them. Each check runs a fresh interpreter, so that nothing this test process has
+loaded can hide one: the node modules' imports in one, the CLIs' runs (``runpy``, as
+``python scripts/CLI.py`` runs them) in another, each step followed by the heavy modules
+loaded so far.
 """
 
 import json
 import subprocess
 import sys
 from pathlib import Path
-
-import pytest
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 #: What no node module import and no CLI's --help or argument error may load.
@@ -31,19 +32,43 @@ CLIS = ('analyze', 'bag_recover', 'bench_identification', 'bench_trajectory', 'm
 ERROR_CLIS = ('analyze', 'modes', 'plot', 'simulate', 'tune')
 
 
-def imported(*args: str) -> tuple[set[str], subprocess.CompletedProcess[str]]:
-    """Run ``python -X importtime ARGS`` in this suite's environment; the modules it imported."""
-    done = subprocess.run([sys.executable, '-X', 'importtime', *args], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120, check=False)
-    modules = {line.rsplit('|', 1)[1].strip() for line in done.stderr.splitlines()
-               if line.startswith('import time:') and '|' in line}
-    modules.discard('imported package')  # the report's header
-    return modules, done
+# Run in one fresh interpreter: each step (a module import, or a CLI run as ``python
+# scripts/CLI.py ARGS`` runs it) in turn, and after each the heavy modules loaded so far. A
+# step that loads one shows it, and so does every later step: the first such step is the one.
+STEPS = r"""
+import contextlib, io, importlib, json, runpy, sys
+kind, steps = sys.argv[1], json.loads(sys.argv[2])
+heavy = tuple(json.loads(sys.argv[3]))
+sys.path.insert(0, 'scripts')
+out = {}
+for step in steps:
+    status, stdout, stderr = 0, io.StringIO(), io.StringIO()
+    if kind == 'import':
+        importlib.import_module(step)
+        ran = step in sys.modules
+    else:
+        cli, *args = step
+        sys.argv = [f'scripts/{cli}.py', *args]
+        with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+            try:
+                runpy.run_path(f'scripts/{cli}.py', run_name='__main__')
+            except SystemExit as stop:
+                status = stop.code if isinstance(stop.code, int) else 1
+        ran = True
+    out[json.dumps(step)] = {'ran': ran, 'status': status, 'stdout': stdout.getvalue(),
+                             'stderr': stderr.getvalue(),
+                             'heavy': sorted(m for m in sys.modules if m.startswith(heavy))}
+sys.__stdout__.write(json.dumps(out) + chr(10))
+"""
 
 
-def heavy_in(modules: set[str]) -> list[str]:
-    """Return the heavy packages (`HEAVY`) among `modules`, sorted."""
-    return sorted(m for m in modules if m.startswith(HEAVY))
+def run_steps(kind: str, steps: list[Any]) -> dict[str, dict[str, Any]]:
+    """Run ``steps`` in one fresh interpreter (`STEPS`); per step, what it gave."""
+    done = subprocess.run([sys.executable, '-c', STEPS, kind, json.dumps(steps),
+                           json.dumps(HEAVY)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=300, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def started(node_module: str, node_class: str, *overrides: tuple[str, object]) -> set[str]:
@@ -68,36 +93,38 @@ def started(node_module: str, node_class: str, *overrides: tuple[str, object]) -
             for m in json.loads(done.stdout.strip().splitlines()[-1])}
 
 
-@pytest.mark.parametrize('module', NODE_MODULES)
-def test_node_modules_import_no_heavy_library(module: str, ros_domain: int) -> None:
-    modules, done = imported('-c', f'import {module}')
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert module in modules  # the report does list what was imported
-    assert heavy_in(modules) == []
+def test_node_modules_import_no_heavy_library(ros_domain: int) -> None:
+    results = run_steps('import', list(NODE_MODULES))
+    for module in NODE_MODULES:
+        got = results[json.dumps(module)]
+        assert got['ran'], module
+        assert got['heavy'] == [], f'importing {module} loaded {got["heavy"]}'
 
 
-def _help_imports_no_heavy_library(cli: str) -> None:
-    modules, done = imported(f'scripts/{cli}.py', '--help')
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert 'usage:' in done.stdout
-    assert heavy_in(modules) == []
+def _cli_runs_import_no_heavy_library(clis: tuple[str, ...], args: list[str],
+                                      status: int) -> None:
+    results = run_steps('cli', [[cli, *args] for cli in clis])
+    for cli in clis:
+        got = results[json.dumps([cli, *args])]
+        assert got['status'] == status, (cli, got['stderr'][-2000:])
+        if status == 0:
+            assert 'usage:' in got['stdout'], cli
+        else:
+            assert ': error: ' in got['stderr'], cli
+        assert got['heavy'] == [], f'scripts/{cli}.py {" ".join(args)} loaded {got["heavy"]}'
 
 
-@pytest.mark.parametrize('cli', CLIS)
-def test_cli_help_imports_no_heavy_library(cli: str) -> None:
-    _help_imports_no_heavy_library(cli)
+def test_cli_help_imports_no_heavy_library() -> None:
+    _cli_runs_import_no_heavy_library(CLIS, ['--help'], 0)
 
 
 def test_demo_help_imports_no_heavy_library(ros_domain: int) -> None:
-    _help_imports_no_heavy_library('demo')  # demo.py imports rclpy: a ROS test
+    # demo.py imports rclpy: a ROS test
+    _cli_runs_import_no_heavy_library(('demo',), ['--help'], 0)
 
 
-@pytest.mark.parametrize('cli', ERROR_CLIS)
-def test_cli_argument_error_imports_no_heavy_library(cli: str) -> None:
-    modules, done = imported(f'scripts/{cli}.py', '--no-such-option')
-    assert done.returncode == 2, done.stderr[-2000:]
-    assert ': error: ' in done.stderr
-    assert heavy_in(modules) == []
+def test_cli_argument_error_imports_no_heavy_library() -> None:
+    _cli_runs_import_no_heavy_library(ERROR_CLIS, ['--no-such-option'], 2)
 
 
 def test_shaper_nodes_load_every_design_library_at_start(ros_domain: int) -> None:
