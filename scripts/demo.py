@@ -65,9 +65,11 @@ PAPER_EI_MAX_RATIO = 0.10  # "less than 10 % of the original amplitude" (sec. 6)
 RESIDUAL_WINDOW_S = 10.0  # residual measured over 10 s after the shaped command settles [s]
 MARGIN_S = 0.5  # recorded beyond the window's end [s]
 DEFAULT_REAL_TIME_FACTOR = 10.0  # lockstep keeps the result independent of it [-]
-# A finished run's bag is read and analysed in worker processes while the next run goes: the
-# runs mostly wait on their nodes, the analysis is CPU work.
-ANALYSIS_WORKERS = 2
+# A finished run's bag is read and analysed in a worker process while the next run goes: the
+# runs mostly wait on their nodes, the analysis is CPU work. One: each worker pays about 3 s of
+# CPU for its imports (matplotlib, scipy), and one keeps up with the runs (the demo took as
+# long with two, and 1 to 2 s more CPU).
+ANALYSIS_WORKERS = 1
 # In lockstep sim_node's clock leads the newest command by input_delay_s; the generator polls
 # that clock every command period of wall time, so the lead bounds the speed: at most
 # input_delay_s of simulated time per poll. shaper_node must not read that lead, or a stall
