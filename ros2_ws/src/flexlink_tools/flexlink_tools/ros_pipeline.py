@@ -36,11 +36,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import rclpy
+from flexlink_common.ros_executor import make_executor
 from flexlink_msgs.msg import ShaperStatus
 from flexlink_sim.config import SimConfig
 from geometry_msgs.msg import AccelStamped, TwistStamped
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
@@ -189,13 +189,18 @@ def _param_args(params: Mapping[str, object]) -> list[str]:
 
 
 class _Graph:
-    """A private node that watches the graph and the clock."""
+    """A private node that watches the graph and the clock.
+
+    Spun by the EventsExecutor: every /clock message wakes it (150 a second at 3x), and the
+    single-threaded executor's rebuilt wait set cost the demo's process 2 s of CPU in the
+    auto-retune run.
+    """
 
     def __init__(self, clock_topic: str) -> None:
         self.context = Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('flexlink_pipeline', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = make_executor('events', context=self.context)
         self.executor.add_node(self.node)
         self.clock_s = 0.0
         self.motion_start_s: float | None = None
