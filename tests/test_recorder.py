@@ -528,3 +528,69 @@ def test_log_times_follow_use_sim_time_switched_while_recording(tmp_path, ros_co
     assert abs(log_s[0.0] - wall_s) < 2 * TIMEOUT_S, log_s
     assert log_s[1.0] == sim_s, log_s  # the one /clock reading: nothing to extrapolate from
     assert abs(log_s[2.0] - wall_s) < 2 * TIMEOUT_S, log_s
+
+
+# A reader of /parameter_events that says so for each event of the recorder's; SIGSTOPped,
+# it acknowledges nothing, and holds the recorder's hand-over for its whole bound.
+EVENTS_READER = r"""
+import sys
+import rclpy
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+rclpy.init()
+node = rclpy.create_node('events_reader')
+node.create_subscription(
+    ParameterEvent, '/parameter_events',
+    lambda e: e.node == sys.argv[1] and print('event', flush=True),
+    QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+rclpy.spin(node)
+"""
+
+
+def test_the_bag_is_complete_before_the_stop_hands_over(tmp_path, start_executable,
+                                                         ros_node) -> None:
+    """A kill during the hand-over (a reader that does not acknowledge) loses nothing."""
+    import select
+
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    bag = tmp_path / 'handed'
+    proc = start_recorder(start_executable, bag)
+    pubs = Publishers(ros_node)
+    pubs.wait_for_recorder(proc)
+    n = 200
+    pubs.send(n)
+    pubs.wait_delivered(proc)
+    reader = subprocess.Popen([sys.executable, '-c', EVENTS_READER, f'{NS}/recorder'],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        client = AsyncParameterClient(ros_node.node, f'{NS}/recorder')
+        assert client.wait_for_services(TIMEOUT_S), proc.log()
+        assert reader.stdout is not None
+
+        def set_parameter() -> None:  # a change the recorder publishes an event of
+            future = client.set_parameters([Parameter('use_sim_time', value=False)])
+            assert ros_node.spin_until(future.done, TIMEOUT_S), proc.log()
+
+        def reader_has_one() -> bool:
+            set_parameter()
+            return bool(select.select([reader.stdout], [], [], 0.1)[0])
+
+        assert ros_node.spin_until(reader_has_one, TIMEOUT_S), proc.log()
+        os.kill(reader.pid, signal.SIGSTOP)
+        set_parameter()  # an event the stopped reader cannot acknowledge
+        proc.signal(signal.SIGINT)
+        assert ros_node.spin_until((bag / 'metadata.yaml').exists, TIMEOUT_S), proc.log()
+        handing_over = 'had not acknowledged' not in proc.log()
+        proc.signal(signal.SIGKILL)
+    finally:
+        reader.kill()
+        os.kill(reader.pid, signal.SIGCONT)
+        reader.wait()
+    assert handing_over, proc.log()  # the bag was closed before the hand-over ran out
+    run = read_bag(bag)
+    link = link_state_arrays(run[f'{NS}/link_state'])
+    assert link['tip_deflection_m'].tolist() == [float(k) for k in range(n)]
+    assert accel_arrays(run[f'{NS}/cmd_accel'])['accel_mps2'][:, 0].tolist() == list(range(n))

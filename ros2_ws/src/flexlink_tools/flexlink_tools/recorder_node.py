@@ -38,7 +38,7 @@ from collections.abc import Callable
 from typing import Any
 
 from flexlink_common.param_table import config_from
-from flexlink_common.ros_executor import run_node, take_pending
+from flexlink_common.ros_executor import run_node, spin, take_pending
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import declare_table
 from rclpy.clock import Clock, ClockChange, ClockType, JumpThreshold, ROSClock, TimeJump
@@ -268,7 +268,7 @@ class Recorder(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    """Run the recorder until SIGINT/SIGTERM, then close the bag.
+    """Run the recorder until SIGINT/SIGTERM, then close the bag, then hand over (run_node).
 
     Raises
     ------
@@ -281,6 +281,12 @@ def main(args: list[str] | None = None) -> None:
         nodes.append(Recorder())
         return nodes[-1]
 
-    run_node(make, 'recorder', args)
+    def record(node: Recorder) -> None:
+        # The bag is complete before the hand-over of what the node published (its parameter
+        # events and log, for up to HANDOVER_TIMEOUT_S): a kill during that loses nothing.
+        spin(node, node.executor_name)
+        node.close()
+
+    run_node(make, 'recorder', args, run=record)
     if nodes and nodes[-1].failed:
         raise SystemExit(1)
