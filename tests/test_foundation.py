@@ -235,3 +235,45 @@ def test_a_stop_signal_while_the_process_exits_leaves_the_exit_clean(ros_domain,
         proc.wait()
     assert proc.returncode == 0, err
     assert 'Traceback' not in err
+
+
+# The first warning of a node built by run_node, with what shaper_node has loaded by then:
+# rclpy's logger looks its caller up (inspect.getframeinfo), and a lookup that has to map the
+# modules loaded since the last one calls inspect.getabsfile once per module.
+FIRST_WARNING = r"""
+import inspect, sys
+import rclpy
+import flexlink_shaper.shaper_node
+import scipy.optimize, scipy.interpolate  # what shaper_node loads when it is built
+from flexlink_common import ros_executor
+
+calls = []
+
+def run(node):
+    real = inspect.getabsfile
+    inspect.getabsfile = lambda *a, **k: calls.append(1) or real(*a, **k)
+    node.get_logger().warning('the first warning')
+    inspect.getabsfile = real
+
+if sys.argv[1] == 'cold':
+    ros_executor.warm_caller_lookup = lambda: None
+ros_executor.run_node(lambda: rclpy.create_node('first_warning'), 'first_warning', args=[],
+                      run=run)
+print(len(calls), sum(hasattr(m, '__file__') for m in list(sys.modules.values())))
+"""
+
+
+def test_a_nodes_first_warning_maps_no_modules(ros_domain) -> None:
+    """run_node maps them when the node is built: a first warning in a callback took 45 ms."""
+    def lookups(mode: str) -> tuple[int, int]:
+        done = subprocess.run([sys.executable, '-c', FIRST_WARNING, mode], capture_output=True,
+                              text=True, timeout=60, check=False)
+        assert done.returncode == 0, done.stderr
+        assert 'the first warning' in done.stderr
+        calls, modules = done.stdout.split()
+        return int(calls), int(modules)
+
+    warm, modules = lookups('warm')
+    cold, _ = lookups('cold')
+    assert cold > modules // 2  # the lookup the warm-up spares: one per module
+    assert warm < 20, (warm, modules)

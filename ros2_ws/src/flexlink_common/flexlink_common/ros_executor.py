@@ -28,6 +28,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from flexlink_common.errors import FlexlinkError
+from flexlink_common.ros_logging import warm_caller_lookup
 
 NodeT = TypeVar('NodeT', bound=Node)
 
@@ -149,6 +150,7 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
     node = None
     try:
         node = make_node()
+        warm_caller_lookup()  # not in the first warning's callback
         if run is None:
             spin(node, getattr(node, 'executor_name', 'single_threaded'))
         else:
