@@ -24,10 +24,11 @@ def warm_caller_lookup() -> None:
 
     rclpy's logger finds the caller of each message with ``inspect.getframeinfo``, and the
     first such lookup after imports maps the file of every module loaded since
-    (``inspect.getmodule``, a ``realpath`` per module): 45 ms with rclpy, numpy and scipy
-    loaded, in a node's first warning, i.e. in its command path, with the commands behind it
-    waiting. Called once the node is built (its start-up imports done), it leaves a later
-    message 0.4 ms.
+    (``inspect.getmodule``, a ``realpath`` per module): tens of milliseconds with rclpy, numpy
+    and scipy loaded, paid by a node's first warning, in its command path, with the commands
+    behind it waiting. Called once the node is built (its start-up imports done), it leaves a
+    later message only its own caller to look up (docs/design/shaper_performance.md has the
+    times).
     """
     frame = inspect.currentframe()
     if frame is not None:
