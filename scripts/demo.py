@@ -66,9 +66,8 @@ RESIDUAL_WINDOW_S = 10.0  # residual measured over 10 s after the shaped command
 MARGIN_S = 0.5  # recorded beyond the window's end [s]
 DEFAULT_REAL_TIME_FACTOR = 10.0  # lockstep keeps the result independent of it [-]
 # A finished run's bag is read and analysed in a worker process while the next run goes: the
-# runs mostly wait on their nodes, the analysis is CPU work. One: each worker pays about 3 s of
-# CPU for its imports (matplotlib, scipy), and one keeps up with the runs (the demo took as
-# long with two, and 1 to 2 s more CPU).
+# runs mostly wait on their nodes, the analysis is CPU work. One: each worker pays for its own
+# imports of matplotlib and scipy, and one keeps up with the runs (docs/design/test_suite.md).
 ANALYSIS_WORKERS = 1
 # In lockstep sim_node's clock leads the newest command by input_delay_s; the generator polls
 # that clock every command period of wall time, so the lead bounds the speed: at most

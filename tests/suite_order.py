@@ -42,17 +42,17 @@ def spread(items: Sequence[T], wall_s: Callable[[T], float | None], n_workers: i
     is the collection's.
     """
     weights = [wall_s(item) for item in items]
-    longs = sorted((i for i, w in enumerate(weights) if w is not None),
-                   key=lambda i: (-(weights[i] or 0.0), i))
+    longs = sorted(((w, i) for i, w in enumerate(weights) if w is not None),
+                   key=lambda long: (-long[0], long[1]))
     if n_workers < 2 or not longs:
         return list(items)
     sizes = share_sizes(len(items), n_workers)
     dealt: list[list[int]] = [[] for _ in range(n_workers)]
     loads = [0.0] * n_workers
-    for i in longs:
+    for w, i in longs:
         share = min(range(n_workers), key=lambda s: (loads[s], s))
         dealt[share].append(i)
-        loads[share] += weights[i] or 0.0
+        loads[share] += w
     if any(len(d) > size for d, size in zip(dealt, sizes, strict=True)):
         return list(items)
     shorts = iter(i for i, w in enumerate(weights) if w is None)

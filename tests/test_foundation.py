@@ -237,15 +237,13 @@ def test_a_stop_signal_while_the_process_exits_leaves_the_exit_clean(ros_domain,
     assert 'Traceback' not in err
 
 
-# The first warning of a node built by run_node, with what shaper_node has loaded by then:
+# The first warning of a shaper_node built by run_node (which loads the design libraries):
 # rclpy's logger looks its caller up (inspect.getframeinfo), and a lookup that has to map the
 # modules loaded since the last one calls inspect.getabsfile once per module.
 FIRST_WARNING = r"""
 import inspect, sys
-import rclpy
-import flexlink_shaper.shaper_node
-import scipy.optimize, scipy.interpolate  # what shaper_node loads when it is built
 from flexlink_common import ros_executor
+from flexlink_shaper.shaper_node import ShaperNode
 
 calls = []
 
@@ -257,8 +255,7 @@ def run(node):
 
 if sys.argv[1] == 'cold':
     ros_executor.warm_caller_lookup = lambda: None
-ros_executor.run_node(lambda: rclpy.create_node('first_warning'), 'first_warning', args=[],
-                      run=run)
+ros_executor.run_node(ShaperNode, 'shaper_node', args=[], run=run)
 print(len(calls), sum(hasattr(m, '__file__') for m in list(sys.modules.values())))
 """
 

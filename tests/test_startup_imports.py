@@ -45,7 +45,6 @@ for step in steps:
     status, stdout, stderr = 0, io.StringIO(), io.StringIO()
     if kind == 'import':
         importlib.import_module(step)
-        ran = step in sys.modules
     else:
         cli, *args = step
         sys.argv = [f'scripts/{cli}.py', *args]
@@ -54,8 +53,7 @@ for step in steps:
                 runpy.run_path(f'scripts/{cli}.py', run_name='__main__')
             except SystemExit as stop:
                 status = stop.code if isinstance(stop.code, int) else 1
-        ran = True
-    out[json.dumps(step)] = {'ran': ran, 'status': status, 'stdout': stdout.getvalue(),
+    out[json.dumps(step)] = {'status': status, 'stdout': stdout.getvalue(),
                              'stderr': stderr.getvalue(),
                              'heavy': sorted(m for m in sys.modules if m.startswith(heavy))}
 sys.__stdout__.write(json.dumps(out) + chr(10))
@@ -97,7 +95,6 @@ def test_node_modules_import_no_heavy_library(ros_domain: int) -> None:
     results = run_steps('import', list(NODE_MODULES))
     for module in NODE_MODULES:
         got = results[json.dumps(module)]
-        assert got['ran'], module
         assert got['heavy'] == [], f'importing {module} loaded {got["heavy"]}'
 
 

@@ -117,8 +117,10 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
 
     ``rclpy.init`` without rclpy's signal handlers; build the node; spin it with the executor
     its ``executor_name`` names (default single-threaded), or hand it to ``run``, until a stop
-    signal (``STOP_SIGNALS``) or the end of ``run``; hand over what it published; destroy the
-    node (a node that must flush something does it in destroy_node); ``rclpy.try_shutdown``;
+    signal (``STOP_SIGNALS``) or the end of ``run`` (a node whose output must be complete
+    before the hand-over, as the recorder's bag, finishes it there); hand over what it
+    published; destroy the node (a node that must flush something does it in destroy_node);
+    ``rclpy.try_shutdown``;
     ignore the stop signals until the process exits. It is a process's main.
 
     The stop signals only request a stop (:func:`running`): rclpy's own handler shuts the

@@ -191,9 +191,8 @@ def _param_args(params: Mapping[str, object]) -> list[str]:
 class _Graph:
     """A private node that watches the graph and the clock.
 
-    Spun by the EventsExecutor: every /clock message wakes it (150 a second at 3x), and the
-    single-threaded executor's rebuilt wait set cost the demo's process 2 s of CPU in the
-    auto-retune run.
+    Spun by the EventsExecutor: every /clock message wakes it, and the single-threaded
+    executor rebuilds its wait set at each wakeup (docs/design/test_suite.md has the cost).
     """
 
     def __init__(self, clock_topic: str) -> None:
