@@ -92,6 +92,9 @@ _ZERO_AMPLITUDE = 1e-15
 _INITIAL_CAPACITY = 256
 #: Knots `FixedFilter._prune` steps over one by one before it searches for the first [-].
 _PRUNE_STEPS = 4
+#: The impulse sums' matrix products: ``np.dot`` is the BLAS product ``@`` calls, for a
+#: third less of numpy's dispatch per call.
+_dot = np.dot
 
 
 @dataclass
@@ -391,19 +394,46 @@ class FixedFilter(RawCommandState):
         taus = self._taus(t - self._all_times_s)
         split = self._split
         rows = split if first_rows and split is not None else self._n_channels
-        if self._k1 > self._k0:
-            raw = interp_knots(self._knot_t[self._k0:self._k1],
-                          self._knot_x[:rows, self._k0:self._k1], taus)
+        k0, k1 = self._k0, self._k1
+        if k1 > k0:
+            raw = interp_knots(self._knot_t[k0:k1], self._knot_x[:rows, k0:k1], taus)
             amps = self._all_amplitudes
             offset = self._offset if rows == self._n_channels else self._offset[:rows]
             y: FloatArray = offset + (
-                raw @ amps if split is None or rows == split
-                else np.concatenate((raw[:split] @ amps, raw[split:] @ amps)))
+                _dot(raw, amps) if split is None or rows == split
+                else np.concatenate((_dot(raw[:split], amps), _dot(raw[split:], amps))))
         else:  # no sample yet: the raw command is the initial level everywhere
             y = (self._offset + self._level * float(np.sum(self._all_amplitudes)))[:rows]
         for handover in self._handovers:
             y = y + handover.value(t)[:rows]
         return y
+
+    def _evaluate_groups_valid(self, t: float) -> tuple[FloatArray, float]:
+        """Return `_evaluate_valid` (t) as its rows before the split and the row at it.
+
+        For a split whose second group is one row (`ScheduledFilter`): the same numbers, without
+        joining the groups into one array and taking them apart again.
+        """
+        split = self._split
+        k0, k1 = self._k0, self._k1
+        if split is None or split != self._n_channels - 1 or self._handovers or k1 <= k0:
+            both = self._evaluate_valid(t)
+            return both[:-1], float(both[-1])
+        raw = interp_knots(self._knot_t[k0:k1], self._knot_x[:, k0:k1],
+                           self._taus(t - self._all_times_s))
+        amps, offset = self._all_amplitudes, self._offset
+        # a one-row matrix product and a dot product are the same sum (BLAS ddot)
+        main: FloatArray = offset[:split] + _dot(raw[:split], amps)
+        return main, float(offset[split]) + float(_dot(raw[split], amps))
+
+    def _channel_valid(self, t: float, channel: int) -> float:
+        """Return `_evaluate_valid` (t) [`channel`], the same double, evaluating that row only."""
+        k0, k1 = self._k0, self._k1
+        if self._handovers or k1 <= k0:
+            return float(self._evaluate_valid(t)[channel])
+        raw = interp_row(self._taus(t - self._all_times_s), self._knot_t[k0:k1],
+                         self._knot_x[channel, k0:k1])
+        return float(self._offset[channel]) + float(_dot(raw, self._all_amplitudes))
 
     def evaluate_many(self, times_s: npt.ArrayLike, channel: int) -> FloatArray:
         """Return one channel of `evaluate` at each of `times_s` [s] at once, shape (m,).
@@ -434,8 +464,8 @@ class FixedFilter(RawCommandState):
         if not any_slow and k1 > k0:  # the usual case: every channel at all times at once
             taus = self._taus(t[:, None] - self._all_times_s)
             knot_t, knot_x, amps = self._knot_t[k0:k1], self._knot_x, self._all_amplitudes
-            return [self._offset[channel] + interp_row(taus, knot_t, knot_x[channel, k0:k1])
-                    @ amps for channel in channels]
+            return [self._offset[channel] + _dot(interp_row(taus, knot_t, knot_x[channel, k0:k1]),
+                                                 amps) for channel in channels]
         rows = [self._evaluate_valid(float(x)) for x in t] if any_slow else []
         # the query times of every impulse (one row per time), shared by the channels
         # evaluated all at once; np.interp keeps their shape
@@ -452,7 +482,7 @@ class FixedFilter(RawCommandState):
                 results.append(np.full(t.size, level))
             else:
                 raw = interp_row(taus, knot_t, self._knot_x[channel, k0:k1])
-                results.append(self._offset[channel] + raw @ self._all_amplitudes)
+                results.append(self._offset[channel] + _dot(raw, self._all_amplitudes))
         return results
 
     def change_shaper(

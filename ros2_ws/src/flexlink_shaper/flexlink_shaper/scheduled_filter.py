@@ -611,13 +611,15 @@ class ScheduledFilter(RawCommandState):
             self._memo = (t_s, triple)
             return triple
         # the linear axial row only for the trim's surplus
-        both = self._inner._evaluate_valid(clock_s, first_rows=not self._split_on)
-        y = both[:self._n_channels] if self._split_on else both  # the n rows either way
+        if self._split_on:
+            y, linear = self._inner._evaluate_groups_valid(clock_s)
+        else:
+            y = self._inner._evaluate_valid(clock_s, first_rows=True)
         excitation = float(y[AXIAL_CHANNEL])
         main = self._schedule.accel_from_excitation(excitation)
         surplus = 0.0
         if self._split_on:
-            surplus = main - float(both[self._n_channels])
+            surplus = main - linear
             # rounding once the move has settled must not keep feeding changes
             if abs(surplus) <= ROUNDING * max(1.0, abs(main)):
                 surplus = 0.0

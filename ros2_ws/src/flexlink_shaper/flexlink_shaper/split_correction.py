@@ -148,7 +148,7 @@ class SplitCorrection:
         if clock_s >= self._filter.tail_end_s:  # at rest: skip the sum
             return float(self._filter._level[0])
         # finite (the scheduled filter checked it) and no earlier than the newest sample
-        return float(self._filter._evaluate_valid(max(clock_s, self._filter._last_stamp_s))[0])
+        return self._filter._channel_valid(max(clock_s, self._filter._last_stamp_s), 0)
 
     def settled(self, clock_s: float) -> bool:
         """Return True if the correction is zero from `clock_s` [s] on."""
