@@ -150,6 +150,36 @@ def test_setup_is_a_no_op_when_nothing_changed(monkeypatch, tmp_path) -> None:
     assert not flexlink.build_current()
 
 
+def _cache_is_current(source: Path) -> bool:
+    """Tell whether the bytecode cache of ``source`` is one Python would read (PEP 552 header)."""
+    import importlib.util
+
+    cache = Path(importlib.util.cache_from_source(str(source)))
+    if not cache.exists():
+        return False
+    header, stat = cache.read_bytes()[:16], source.stat()
+    return (header[:4] == importlib.util.MAGIC_NUMBER and header[4:8] == bytes(4)
+            and int.from_bytes(header[8:12], 'little') == int(stat.st_mtime) & 0xFFFFFFFF
+            and int.from_bytes(header[12:16], 'little') == stat.st_size & 0xFFFFFFFF)
+
+
+def test_the_built_packages_and_scripts_have_a_current_bytecode_cache() -> None:
+    """`scripts/flexlink` writes the caches Python skips under PYTHONDONTWRITEBYTECODE.
+
+    After each build for the installed packages, before each run of the suite for the
+    scripts and the tests' helpers (not for the test files, which pytest rewrites itself).
+    """
+    packages = ('flexlink_common', 'flexlink_shaper', 'flexlink_sim', 'flexlink_tools')
+    sources = [path for package in packages
+               for path in Path(get_package_prefix(package)).glob(f'lib/python*/site-packages/'
+                                                                  f'{package}/**/*.py')]
+    sources += [*(ROOT / 'scripts').glob('*.py'), ROOT / 'tests' / 'in_process.py']
+    assert len(sources) > 100
+    stale = [str(path) for path in sources if not _cache_is_current(path)]
+    assert not stale
+    assert not _cache_is_current(ROOT / 'tests' / 'test_foundation.py')
+
+
 @pytest.mark.parametrize(('args', 'added'), [
     ([], True),
     (['tests/test_lint.py', '-x', '-q'], True),
