@@ -402,7 +402,8 @@ def report(out: Path, rows: list[Row]) -> int:
             'case': row.case.name, 'label': row.case.label, 'bag': str(row.bag),
             'shaper_duration_s': row.delay_s, 'residual_p2p_m': live.residual_p2p_m,
             'ratio_to_unshaped': ratio, 'simulate_residual_p2p_m': twin.residual_p2p_m,
-            'freq_ratio_min': live.freq_ratio_min, 'freq_ratio_max': live.freq_ratio_max}
+            'freq_ratio_min': live.freq_ratio_min, 'freq_ratio_max': live.freq_ratio_max,
+            'motion_start_s': live.motion_start_s, 'window_start_s': live.window_start_s}
         if across is not None:
             entry.update(two_hosts_residual_p2p_m=across.residual_p2p_m,
                          two_hosts_bag=str(out / TWO_HOSTS_DIR / row.case.name))

@@ -9,10 +9,11 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 AGREEMENT = 0.02  # ROS pipeline vs pure-core simulate on the same scenario [-]
+WINDOW_TOL_S = 1e-6  # the window start is found from the commands' stamps: float noise [s]
 
 
 @pytest.mark.long_running(22)  # its wall time on 2 cores [s]
-def test_demo_reproduces_the_papers_claims(tmp_path: Path) -> None:
+def test_demo_reproduces_the_papers_claims(tmp_path: Path, script_module) -> None:
     out = tmp_path / 'demo'
     done = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'demo.py'), '-o', str(out)],
                           capture_output=True, text=True, timeout=600, check=False)
@@ -23,10 +24,14 @@ def test_demo_reproduces_the_papers_claims(tmp_path: Path) -> None:
     assert all(c['held'] for c in summary['claims'])
     assert runs['ei2']['ratio_to_unshaped'] <= 0.10
     assert runs['ei2']['residual_p2p_m'] < runs['zv']['residual_p2p_m']
+    ramp_end_s = script_module('demo').scenario().profile.end_s
     for run in runs.values():
         rel = abs(run['residual_p2p_m'] / run['simulate_residual_p2p_m'] - 1.0)
         assert rel <= AGREEMENT, (run['case'], rel)
         assert Path(run['bag'], 'metadata.yaml').is_file()
+        # The shaped command reaches its final value a shaper duration after the ramp.
+        assert run['window_start_s'] - run['motion_start_s'] == pytest.approx(
+            ramp_end_s + run['shaper_duration_s'], abs=WINDOW_TOL_S), run['case']
     # The fork softens during the motion: omega_1 drops to about 0.944 of its base value.
     assert 0.93 < runs['none']['freq_ratio_min'] < 0.95
     png = out / 'comparison.png'

@@ -1,11 +1,12 @@
 """The demo's interfaces agree: a velocity or a trajectory leaves the acceleration's residual.
 
 Each shaped case of the demo (ZV and two-hump EI on modes 1+2) runs through the installed
-nodes on the three interfaces (``scripts/flexlink demo --interface``): accel (AccelStamped),
-twist (TwistStamped, differentiated by sim_node) and trajectory (one JointTrajectory through
+nodes on the two other interfaces (``scripts/flexlink demo --interface``): twist
+(TwistStamped, differentiated by sim_node) and trajectory (one JointTrajectory through
 trajectory_shaper_node), with the demo's own run specifications and analysis. Input shaping is
-linear, so all three carry the same shaped motion; the residuals must agree within 2 %, and
-the acceleration one with the pure-core twin.
+linear, so they carry the acceleration interface's shaped motion: each residual must agree
+within 2 % with the pure-core twin of the acceleration pipeline (what ``tests/test_demo.py``
+holds the demo's acceleration runs to, at the same 2 %).
 """
 
 import subprocess
@@ -16,15 +17,14 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-AGREEMENT = 0.02  # twist / trajectory residual vs the accel pipeline's, relative [-]
-TWIN_AGREEMENT = 0.02  # accel pipeline vs the pure-core twin, as tests/test_demo.py [-]
+AGREEMENT = 0.02  # twist / trajectory residual vs the accel pipeline's twin, relative [-]
 WINDOW_TOL_S = 1e-6  # the window start is found from the commands' stamps: float noise [s]
 # An upper bound: lockstep lets the nodes set the pace (ros_pipeline caps a trajectory's).
 # At 10x and 20x (link_state at 5 and 10 kHz) the recorder lost link_state in bursts while
 # the machine was loaded, and a peak-to-peak residual read off fewer samples comes out low;
 # the trajectory runs at 4x anyway (ros_pipeline's cap).
 REAL_TIME_FACTOR = 4.0  # [-]
-RUN_TIMEOUT_S = 600  # three closed-loop runs on a loaded 2-core machine [s]
+RUN_TIMEOUT_S = 600  # two closed-loop runs on a loaded 2-core machine [s]
 
 
 def _lost_link_states(bag: Path) -> int:
@@ -34,7 +34,7 @@ def _lost_link_states(bag: Path) -> int:
     return sum(n for topic, n in lost_by_topic(bag).items() if topic.endswith('/link_state'))
 
 
-@pytest.mark.long_running(35)  # its wall time on 2 cores [s]
+@pytest.mark.long_running(24)  # its wall time on 2 cores [s]
 @pytest.mark.timeout(RUN_TIMEOUT_S)
 @pytest.mark.parametrize('case_name', ['zv', 'ei2'])
 def test_twist_and_trajectory_leave_the_accel_residual(case_name: str, tmp_path: Path,
@@ -44,25 +44,21 @@ def test_twist_and_trajectory_leave_the_accel_residual(case_name: str, tmp_path:
 
     scenario = demo.scenario()
     case = next(c for c in scenario.cases if c.name == case_name)
-    measured = {}
-    for interface in ('accel', 'twist', 'trajectory'):
+    twin = None
+    for interface in ('twist', 'trajectory'):
         spec = demo.run_spec(case, interface, scenario.record_s, REAL_TIME_FACTOR)
         bag = run_closed_loop(spec, tmp_path / interface)
         assert _lost_link_states(bag) == 0, f'{interface}: the recorder lost link_state'
-        if interface == 'accel':
+        if twin is None:  # the twin shapes the acceleration interface, whatever the bag's
             delay_s, live, twin = demo.analyse(bag, scenario.model, scenario.profile,
                                                case.shaper)
         else:
             live = demo.measure(bag)
-        measured[interface] = live
         # The shaped command reaches its final value a shaper duration after the ramp.
         assert live.window_start_s - live.motion_start_s == pytest.approx(
             scenario.profile.end_s + delay_s, abs=WINDOW_TOL_S), interface
-    accel = measured['accel'].residual_p2p_m
-    assert accel == pytest.approx(twin.residual_p2p_m, rel=TWIN_AGREEMENT)
-    for interface in ('twist', 'trajectory'):
-        residual = measured[interface].residual_p2p_m
-        assert residual == pytest.approx(accel, rel=AGREEMENT), (interface, residual, accel)
+        assert live.residual_p2p_m == pytest.approx(twin.residual_p2p_m, rel=AGREEMENT), (
+            interface, live.residual_p2p_m, twin.residual_p2p_m)
 
 
 def test_two_hosts_and_auto_retune_refuse_another_interface(tmp_path: Path) -> None:
