@@ -138,3 +138,11 @@ def test_identifier_node_loads_its_fit_at_start(ros_domain: int) -> None:
     # not in the first window's callback, where the import would back up the queues
     assert {'scipy.linalg', 'scipy.optimize'} <= started('flexlink_tools.identifier_node',
                                                          'IdentifierNode')
+
+
+def test_sim_node_builds_its_default_model_without_a_root_solver(ros_domain: int) -> None:
+    # the cantilever roots of a model of up to 12 modes are tabulated (flexlink_sim.modes)
+    loaded = started('flexlink_sim.sim_node', 'SimNode')
+    assert 'scipy.linalg' in loaded  # the model was built
+    assert 'scipy.optimize' not in loaded
+    assert 'scipy.optimize' in started('flexlink_sim.sim_node', 'SimNode', ('num_modes', 13))

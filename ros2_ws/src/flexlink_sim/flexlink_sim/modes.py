@@ -37,6 +37,14 @@ from flexlink_sim.errors import BeamConfigError
 _ROOT_XTOL = 1e-15
 _ROOT_RTOL = 4.0 * np.finfo(float).eps
 
+#: `solved_beta_l` (12): the first 12 cantilever roots βₙL [-] as the solver returns them (the
+#: package's tests compare them bit for bit); the first five are Blevins' table 8-1 to 1e-6.
+TABULATED_BETA_L = tuple(map(float.fromhex, (
+    '0x1.e006d1fbb6e39p+0', '0x1.2c6bfd372454bp+2', '0x1.f6b4588acf91ep+2',
+    '0x1.5fdb783e4407bp+3', '0x1.c463aef732dd7p+3', '0x1.1475cc8e1c46ap+4',
+    '0x1.46b9c348305acp+4', '0x1.78fdb9eff69a1p+4', '0x1.ab41b09887579p+4',
+    '0x1.dd85a7410f54fp+4', '0x1.07e4cef4cbd99p+5', '0x1.2106ca4910069p+5')))
+
 #: Highest derivative order of a mode shape that `cantilever_mode_shapes` evaluates.
 MAX_DERIVATIVE = 4
 _MODE_COUNT = Bounds.of('-', at_least=1)
@@ -57,6 +65,10 @@ def _characteristic(x: float) -> float:
 def cantilever_beta_l(num_modes: int) -> NDArray[np.float64]:
     """Return the first roots βₙL of the cantilever equation ``cos βL cosh βL + 1 = 0``.
 
+    The first `TABULATED_BETA_L` are the solver's roots (`solved_beta_l`) kept as constants,
+    bit for bit, so that a model of that many modes or fewer needs no scipy.optimize (a
+    quarter of a second of CPU at every sim_node start); more are solved.
+
     Parameters
     ----------
     num_modes : int
@@ -73,7 +85,25 @@ def cantilever_beta_l(num_modes: int) -> NDArray[np.float64]:
     BeamConfigError
         If `num_modes` is not an integer >= 1.
     """
-    # deferred: scipy.optimize costs ~0.7 s of start-up; a CLI's --help finds no roots
+    count = checked_int('num_modes', num_modes, _MODE_COUNT, BeamConfigError)
+    if count <= len(TABULATED_BETA_L):
+        return np.array(TABULATED_BETA_L[:count])
+    return solved_beta_l(count)
+
+
+def solved_beta_l(num_modes: int) -> NDArray[np.float64]:
+    """Return `cantilever_beta_l` (`num_modes`) found by ``scipy.optimize.brentq``.
+
+    The k-th root is bracketed in ((k-1)π, kπ) and solved to about 1 ulp
+    (`_ROOT_XTOL`, `_ROOT_RTOL`).
+
+    Raises
+    ------
+    BeamConfigError
+        If `num_modes` is not an integer >= 1.
+    """
+    # deferred: scipy.optimize costs ~0.25 s of start-up beside scipy.linalg, which a model
+    # of up to len(TABULATED_BETA_L) modes does without
     from scipy.optimize import brentq
 
     count = checked_int('num_modes', num_modes, _MODE_COUNT, BeamConfigError)

@@ -5,7 +5,12 @@ import math
 import numpy as np
 import pytest
 from flexlink_sim.errors import BeamConfigError
-from flexlink_sim.modes import cantilever_beta_l, cantilever_mode_shapes
+from flexlink_sim.modes import (
+    TABULATED_BETA_L,
+    cantilever_beta_l,
+    cantilever_mode_shapes,
+    solved_beta_l,
+)
 from numpy.testing import assert_allclose
 
 LENGTH_M = 1.8
@@ -27,6 +32,14 @@ def textbook_shape(x_m, beta_l, length_m=LENGTH_M):
 
 def test_beta_l_matches_literature_to_1e_6():
     assert_allclose(cantilever_beta_l(5), LITERATURE_BETA_L, rtol=0.0, atol=1e-6)
+
+
+def test_the_tabulated_roots_are_the_solvers_bit_for_bit():
+    solved = solved_beta_l(30)
+    assert [float(x).hex() for x in solved[:len(TABULATED_BETA_L)]] == [
+        x.hex() for x in TABULATED_BETA_L]
+    for count in (1, 4, len(TABULATED_BETA_L), len(TABULATED_BETA_L) + 1, 30):
+        assert cantilever_beta_l(count).tolist() == solved[:count].tolist()
 
 
 def test_beta_l_solves_characteristic_equation_and_approaches_asymptote():
