@@ -218,3 +218,26 @@ def test_an_array_of_another_length_is_dropped_and_named(start_in_process, ros_n
     link.wait_for(lambda: np.allclose(link.kind.values(link.shaped[-1]), samples[-1]))
     out = [link.kind.values(m) for m in link.shaped[n_before:]]
     assert all(len(v) == 3 and all(math.isfinite(x) for x in v) for v in out)
+
+
+def test_bytes_that_only_look_like_an_array_are_dropped_and_counted(start_in_process,
+                                                                    ros_node) -> None:
+    """A corrupt Float64MultiArray (a label longer than the message) is one rejection.
+
+    The subscription takes the wire bytes as they come, so a publisher that writes serialized
+    bytes can send anything; the node goes on shaping the next good array.
+    """
+    import struct
+
+    from flexlink_shaper.cdr_accel import CDR_LE
+
+    link = _start(start_in_process, ros_node, 'float64_multi_array')
+    link.pub.publish(link.kind.make(0, [0.0, 0.0, 0.0]))
+    link.wait_for(lambda: link.status[-1].accepted_inputs == 1)
+    for label_bytes in (2**32 - 1, 100):  # one layout.dim whose label runs past the end
+        link.pub.publish(CDR_LE + struct.pack('<II', 1, label_bytes) + bytes(16))
+    link.wait_for(lambda: link.status[-1].rejected_inputs == 2)
+    assert 'not a serialized std_msgs/Float64MultiArray' in link.status[-1].last_rejection
+    link.pub.publish(link.kind.make(0, [1.0, 2.0, 3.0]))
+    link.wait_for(lambda: link.status[-1].accepted_inputs == 2)
+    link.wait_for(lambda: bool(link.shaped) and link.kind.values(link.shaped[-1]) != [0.0] * 3)

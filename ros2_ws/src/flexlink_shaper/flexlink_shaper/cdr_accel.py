@@ -103,7 +103,8 @@ def parse_array(data: bytes) -> tuple[bytes, tuple[float, ...]] | None:
     """Return (the bytes before ``data``'s count, the values) of a Float64MultiArray.
 
     The first item is the encapsulation header and the layout, which `serialize_array` writes
-    back unchanged. None if ``data`` is not a serialized Float64MultiArray.
+    back unchanged. None if ``data`` is not a serialized Float64MultiArray: every length in it
+    is checked against the bytes there are, so no input raises.
     """
     if data[:2] == b'\x00\x01':
         uint, order = _UINT[0], '<'
@@ -119,7 +120,8 @@ def parse_array(data: bytes) -> tuple[bytes, tuple[float, ...]] | None:
             return None
         for _ in range(n_dims):
             (n,) = uint.unpack_from(data, at)  # label, with its NUL
-            if n < 1 or data[at + 4 + n - 1] != 0:
+            end = at + 4 + n
+            if n < 1 or end > len(data) or data[end - 1] != 0:
                 return None
             at = _HEADER_BYTES + _aligned4(at + 4 + n - _HEADER_BYTES) + 8  # size, stride
         at += 4  # data_offset
