@@ -232,3 +232,27 @@ def test_without_a_shaper_node_the_retune_is_skipped_and_the_node_goes_on(harnes
     estimates = h.run(3)
     assert all(e.accepted and not e.retuned for e in estimates)
     assert estimates[-1].retunes == 0 and estimates[-1].moves_used == 1
+
+
+def test_inputs_stamped_before_the_epoch_are_dropped_and_counted(harness):
+    """ROS time cannot be negative (rclpy and rclcpp refuse it), though a stamp's int32 sec can.
+
+    A window cut from such inputs could not be reported: they are bad inputs, counted, and the
+    node goes on with the good moves after them.
+    """
+    from builtin_interfaces.msg import Time as TimeMsg
+    from std_msgs.msg import Header
+
+    h = harness()
+    before = Header(stamp=TimeMsg(sec=-100, nanosec=0), frame_id='fork_base')
+    n_bad = 0
+    for k in range(3 * round(RATE_HZ)):  # a move and its decay, all before the epoch
+        before.stamp.sec, before.stamp.nanosec = divmod(-100 * 10**9 + k * 10**7, 10**9)
+        h.cmd.publish(AccelStamped(header=before, accel=_accel(1.0 if k < 50 else 0.0)))
+        h.link.publish(LinkState(header=before, tip_deflection=decay(k / RATE_HZ)))
+        n_bad += 2
+        h.ros.executor.spin_once(timeout_sec=0.0)
+    estimates = h.run(2)
+    assert all(e.accepted for e in estimates), [e.rejection for e in estimates]
+    assert estimates[-1].bad_samples == n_bad
+    assert estimates[-1].windows == 2

@@ -25,6 +25,6 @@ uint32 moves_used                       # consistent accepted windows behind the
 bool retuned                            # true: this estimate sent the shaper its new parameters
 uint64 windows                          # windows closed since start [-]
 uint64 rejected_windows                 # of windows: not accepted [-]
-uint64 bad_samples                      # samples/commands dropped (non-finite, stamps backwards) [-]
+uint64 bad_samples                      # samples/commands dropped (unreadable, non-finite, stamped backwards or before 0) [-]
 uint64 lost_messages                    # messages the middleware reported lost [-]
 uint64 retunes                          # shaper parameter changes made since start [-]

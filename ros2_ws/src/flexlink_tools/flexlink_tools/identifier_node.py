@@ -104,18 +104,38 @@ class IdentifierNode(Node):
             self._handle(self._windows.add_sample(parsed[0], parsed[1][4]))
 
     def _parse(self, data: bytes) -> tuple[float, tuple[float, ...]] | None:
-        """Return (stamp [s], the six float64) of a serialized message; None: counted bad."""
+        """Return (stamp [s], the six float64) of a serialized message; None: counted bad.
+
+        Bad: bytes that are not the type, or a stamp before the epoch (`_before_epoch`).
+        """
         fields = cdr_accel.parse(data)
-        if fields is None:
+        if fields is None or self._before_epoch(fields[0]):
             self._windows.bad_inputs += 1
             return None
         sec, nanosec, _, values = fields
         return _stamp_s(sec, nanosec), values
 
     def _on_imu(self, msg: Imu) -> None:
-        value = getattr(msg.linear_acceleration, self.config.imu_axis)
         stamp = msg.header.stamp
+        if self._before_epoch(stamp.sec):
+            self._windows.bad_inputs += 1
+            return
+        value = getattr(msg.linear_acceleration, self.config.imu_axis)
         self._handle(self._windows.add_sample(_stamp_s(stamp.sec, stamp.nanosec), value))
+
+    def _before_epoch(self, sec: int) -> bool:
+        """Tell whether a stamp's ``sec`` lies before time 0, and warn (throttled) if so.
+
+        A stamp's int32 ``sec`` may be negative, but ROS time may not (rclpy and rclcpp refuse
+        it), so a window of such inputs could not be reported: they are bad inputs.
+        """
+        if sec >= 0:
+            return False
+        node_logger(self).warning(
+            f'input dropped: stamped {sec} s, before time 0, which ROS time cannot hold '
+            f'({self._windows.bad_inputs + 1} bad inputs so far)',
+            throttle_duration_sec=WARN_THROTTLE_S)
+        return True
 
     def _on_lost(self, topic: str, total: int) -> None:
         new = total - self._lost_by_topic[topic]
