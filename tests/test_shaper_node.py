@@ -269,6 +269,25 @@ def test_far_stamps_are_dropped_without_locking_the_stream_out(link) -> None:
     link.wait_for(lambda: 'stamp_tolerance_s' in link.proc.log())
 
 
+
+@pytest.mark.parametrize('link', [('-p', 'stamp_tolerance_s:=0.0')], indirect=True)
+def test_a_stamp_no_output_could_carry_is_dropped(link) -> None:
+    """With the tolerance off any stamp is taken, but not one after the last header second.
+
+    A nanosec field of 1 s or more in the last second an int32 sec holds: its output's stamp
+    would not fit the message. The last second itself is taken.
+    """
+    last_s = 2**31 - 1
+    command = _command(last_s * NS_PER_S, (1.0, 0, 0, 0, 0, 0))
+    command.header.stamp.nanosec = 2**32 - 1
+    link.pub.publish(command)
+    link.wait_for(lambda: link.status[-1].rejected_inputs == 1)
+    assert 'nanosec field is 1 s or more' in link.status[-1].last_rejection
+    link.stream([last_s * NS_PER_S + 999_999_999], [(1.0, 0, 0, 0, 0, 0)])
+    link.wait_for(lambda: link.status[-1].accepted_inputs == 1)
+    link.wait_for(lambda: any(m.header.stamp.sec == last_s for m in link.shaped))
+    assert link.status[-1].rejected_inputs == 1
+
 @pytest.mark.parametrize('link', [('-p', 'use_sim_time:=true')], indirect=True)
 def test_use_sim_time_without_clock_is_reported_not_silent(link) -> None:
     from rosgraph_msgs.msg import Clock

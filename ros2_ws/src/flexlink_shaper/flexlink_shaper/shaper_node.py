@@ -121,8 +121,9 @@ CHANGE_SPACING_S = 0.25
 #: answered at most this late (0.05 s: the default max_interp_gap_s, within which the tail
 #: waits for late inputs anyway)
 DRAIN_PERIOD_S = 0.05
-#: Latest stamp a message can carry: builtin_interfaces/Time.sec is an int32 [ns]
-MAX_STAMP_NS = (2**31 - 1) * NS_PER_S
+#: Latest stamp a message can carry: builtin_interfaces/Time.sec is an int32, and nanosec
+#: below 1 s [ns]
+MAX_STAMP_NS = (2**31 - 1) * NS_PER_S + NS_PER_S - 1
 
 
 class ShaperNode(Node):
@@ -240,8 +241,8 @@ class ShaperNode(Node):
             return
         sec, nanosec, frame, sample = fields
         stamp_ns = sec * NS_PER_S + nanosec
-        if now_ns == 0 or stamp_ns == 0 or (self._tolerance_ns
-                                            and abs(stamp_ns - now_ns) > self._tolerance_ns):
+        if now_ns == 0 or stamp_ns == 0 or stamp_ns > MAX_STAMP_NS or (
+                self._tolerance_ns and abs(stamp_ns - now_ns) > self._tolerance_ns):
             odd_ns = self._odd_stamp(stamp_ns, now_ns)
             if odd_ns is None:
                 return
@@ -348,7 +349,9 @@ class ShaperNode(Node):
         """Return the stamp to shape a command at whose stamp or clock is odd; None: dropped.
 
         A clock at zero (no /clock yet) times nothing; an unset stamp is the arrival time;
-        a stamp beyond ``stamp_tolerance_s`` from the clock is on another time base.
+        a stamp beyond ``stamp_tolerance_s`` from the clock is on another time base; one
+        after `MAX_STAMP_NS` (a nanosec field of 1 s or more in the last second an int32 sec
+        holds) could not stamp the output.
         """
         if now_ns == 0:
             self._reject('dropped command: the node clock reads 0 (use_sim_time is true and no '
@@ -362,6 +365,12 @@ class ShaperNode(Node):
                        'commands with the clock of the node that computes them (header.stamp = '
                        'get_clock().now()) so that they are shaped at the time they are meant '
                        'for')
+        if stamp_ns > MAX_STAMP_NS:
+            sec, nanosec = divmod(MAX_STAMP_NS, NS_PER_S)
+            self._reject(f'dropped command: stamp {stamp_ns / NS_PER_S:.3f} s is later than any '
+                         f'header stamp can be ({sec}.{nanosec:09d} s): its nanosec field is '
+                         '1 s or more')
+            return None
         if self._tolerance_ns and abs(stamp_ns - now_ns) > self._tolerance_ns:
             self._far_stamped += 1
             self._reject(f'dropped command: stamp {stamp_ns / NS_PER_S:.6f} s is '
