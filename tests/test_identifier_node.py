@@ -256,3 +256,25 @@ def test_inputs_stamped_before_the_epoch_are_dropped_and_counted(harness):
     assert all(e.accepted for e in estimates), [e.rejection for e in estimates]
     assert estimates[-1].bad_samples == n_bad
     assert estimates[-1].windows == 2
+
+
+UNUSABLE_STATUSES = {
+    'no damping for two modes': dict(shaper_type='zv', design_frequencies=[1.0, 2.0],
+                                     damping_ratios=[], vibration_tolerance=0.05),
+    'non-finite design': dict(shaper_type='zv', design_frequencies=[math.inf],
+                              damping_ratios=[2.0], vibration_tolerance=-1.0),
+    'unknown type': dict(shaper_type='bogus', design_frequencies=[1.0], damping_ratios=[0.0],
+                         vibration_tolerance=0.05),
+}
+
+
+@pytest.mark.parametrize('case', list(UNUSABLE_STATUSES))
+def test_a_status_the_policy_cannot_weigh_is_not_used(harness, case):
+    """Anything may publish on shaper_status: a design no shaper can have weighs nothing."""
+    h = harness()
+    h.status.publish(ShaperStatus(enabled=True, **UNUSABLE_STATUSES[case]))
+    assert h.ros.spin_until(lambda: h.identifier._design is None, TIMEOUT_S)
+    estimates = h.run(2)
+    assert all(e.accepted and not e.retuned for e in estimates), [e.rejection for e in estimates]
+    assert estimates[-1].retunes == 0
+    assert h.shaper_frequencies() == [DESIGN_HZ]

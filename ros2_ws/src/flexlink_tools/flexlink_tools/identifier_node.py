@@ -147,9 +147,16 @@ class IdentifierNode(Node):
     def _on_status(self, msg: ShaperStatus) -> None:
         if self._pending:
             return  # the reply of the request in flight says what is in force
-        self._design = ShaperDesign(msg.shaper_type, tuple(msg.design_frequencies),
-                                    tuple(msg.damping_ratios), msg.vibration_tolerance,
-                                    msg.enabled and not msg.scheduled)
+        design = ShaperDesign(msg.shaper_type, tuple(msg.design_frequencies),
+                              tuple(msg.damping_ratios), msg.vibration_tolerance,
+                              msg.enabled and not msg.scheduled)
+        fault = design.fault()
+        if fault:  # the shaper's state is unknown: nothing is weighed until a usable one
+            self._design = None
+            node_logger(self).warning(f'shaper_status not used: {fault}',
+                                      throttle_duration_sec=WARN_THROTTLE_S)
+            return
+        self._design = design
 
     # ------------------------------------------------------------------ windows
     def _handle(self, windows: list[Window]) -> None:
@@ -192,7 +199,7 @@ class IdentifierNode(Node):
     def _consider(self, freqs: tuple[float, ...], dampings: tuple[float, ...]) -> tuple[int, bool]:
         """Run the policy on a trusted estimate; start a retune if it decides so."""
         if self._design is None:
-            node_logger(self).info('estimate not weighed: no shaper_status seen yet',
+            node_logger(self).info('estimate not weighed: no usable shaper_status seen yet',
                                    throttle_duration_sec=WARN_THROTTLE_S)
             return 0, False
         decision, self._history = decide(self._history, self._design, freqs, dampings,

@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, replace
 from functools import lru_cache
 
+from flexlink_common.errors import FlexlinkError
 from flexlink_shaper.shapers import design_multimode, insensitivity_band_hz
 
 #: An estimate pairs with a design mode only within this frequency ratio [-]: the first two
@@ -59,6 +60,23 @@ class ShaperDesign:
     def damping(self, mode: int) -> float:
         """Return the design damping ratio of `mode` [-]."""
         return self.damping_ratios[mode if len(self.damping_ratios) > 1 else 0]
+
+    def fault(self) -> str:
+        """Return what keeps the policy from weighing this design, or '' if nothing does.
+
+        A design with frequencies must be one the shaper package can design (its type, and
+        frequencies, damping ratios and tolerance in range, one damping or one per mode): a
+        status from anything but shaper_node may report any values. One without frequencies
+        ('none', 'custom') has nothing to weigh, which the policy says itself.
+        """
+        if not self.frequencies_hz:
+            return ''
+        try:
+            design_multimode(self.shaper_type, self.frequencies_hz, self.damping_ratios,
+                             self.vibration_tolerance)
+        except FlexlinkError as err:
+            return str(err)
+        return ''
 
 
 @dataclass(frozen=True)
