@@ -241,3 +241,18 @@ def test_bytes_that_only_look_like_an_array_are_dropped_and_counted(start_in_pro
     link.pub.publish(link.kind.make(0, [1.0, 2.0, 3.0]))
     link.wait_for(lambda: link.status[-1].accepted_inputs == 2)
     link.wait_for(lambda: bool(link.shaped) and link.kind.values(link.shaped[-1]) != [0.0] * 3)
+
+
+def test_a_first_array_longer_than_the_node_shapes_does_not_fix_the_length(start_in_process,
+                                                                            ros_node) -> None:
+    """One huge first array would size the filter (its memory and cost per message) for good."""
+    from flexlink_shaper.config import MAX_ARRAY_LENGTH
+
+    link = _start(start_in_process, ros_node, 'float64_multi_array')
+    link.pub.publish(link.kind.make(0, [0.0] * (MAX_ARRAY_LENGTH + 1)))
+    link.wait_for(lambda: link.status[-1].rejected_inputs == 1)
+    assert f'more than the {MAX_ARRAY_LENGTH} the node shapes' in link.status[-1].last_rejection
+    link.pub.publish(link.kind.make(0, [1.0] * MAX_ARRAY_LENGTH))  # the most it takes
+    link.wait_for(lambda: link.status[-1].accepted_inputs == 1)
+    link.wait_for(lambda: bool(link.shaped) and len(link.kind.values(link.shaped[-1]))
+                  == MAX_ARRAY_LENGTH)

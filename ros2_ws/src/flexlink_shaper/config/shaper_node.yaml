@@ -40,7 +40,7 @@
     time_base_reset_count: 10
     # rclpy executor that spins the node (see scripts/bench_shaper.py).
     # executor: 'events'  (read-only: set at start-up)
-    # Message the node shapes: accel_stamped (geometry_msgs/AccelStamped, cmd_accel_raw -> cmd_accel), twist_stamped (geometry_msgs/TwistStamped, cmd_vel_raw -> cmd_vel), twist (geometry_msgs/Twist, cmd_vel_raw -> cmd_vel, stamped on arrival), float64_multi_array (std_msgs/Float64MultiArray, commands_raw -> commands, stamped on arrival; the first message fixes the length).
+    # Message the node shapes: accel_stamped (geometry_msgs/AccelStamped, cmd_accel_raw -> cmd_accel), twist_stamped (geometry_msgs/TwistStamped, cmd_vel_raw -> cmd_vel), twist (geometry_msgs/Twist, cmd_vel_raw -> cmd_vel, stamped on arrival), float64_multi_array (std_msgs/Float64MultiArray, commands_raw -> commands, stamped on arrival; the first message fixes the length, at most 1024 entries).
     # command_type: 'accel_stamped'  (read-only: set at start-up)
     # Channels to shape, separated by commas or spaces: 'linear.x angular.z' for the twist and accel types, indices into data ('0 2') for arrays; empty: every channel. The others carry the newest input's value at every output stamp (the raw command held).
     # shaped_channels: ''  (read-only: set at start-up)

@@ -82,6 +82,11 @@ MAX_DELAY_BOUNDS_S = Bounds(0.0, 60.0, low_open=True, unit='s')
 #: be finite, and the sum of all of them 1.
 CUSTOM_AMPLITUDE_BOUNDS = Bounds(-math.inf, math.inf)
 
+#: Most entries a float64_multi_array command may have [entries]: more than any robot has
+#: joints; the filter's memory and its cost per message grow with the length, so one huge
+#: first array must not fix it.
+MAX_ARRAY_LENGTH = 1024
+
 #: The range of each bounded parameter (of every element of an array), as the core checks it.
 BOUNDS: Mapping[str, Bounds] = {
     'frequencies_hz': FREQUENCY_BOUNDS_HZ,
@@ -495,7 +500,8 @@ PARAMS: tuple[ParamSpec, ...] = (
          'cmd_accel_raw -> cmd_accel), twist_stamped (geometry_msgs/TwistStamped, cmd_vel_raw '
          '-> cmd_vel), twist (geometry_msgs/Twist, cmd_vel_raw -> cmd_vel, stamped on arrival), '
          'float64_multi_array (std_msgs/Float64MultiArray, commands_raw -> commands, stamped on '
-         'arrival; the first message fixes the length).', read_only=True,
+         f'arrival; the first message fixes the length, at most {MAX_ARRAY_LENGTH} entries).',
+         read_only=True,
          constraints='one of ' + ', '.join(COMMAND_TYPES)),
     _row('shaped_channels', "Channels to shape, separated by commas or spaces: 'linear.x "
          "angular.z' for the twist and accel types, indices into data ('0 2') for arrays; "

@@ -83,6 +83,7 @@ from std_msgs.msg import Float64MultiArray
 
 from flexlink_shaper import cdr_accel
 from flexlink_shaper.config import (
+    MAX_ARRAY_LENGTH,
     PARAMS,
     VECTOR_CHANNELS,
     ShaperConfig,
@@ -309,9 +310,11 @@ class ShaperNode(Node):
     def _fix_length(self, length: int) -> bool:
         """Fix the arrays' length at the first one's and build the filter; False: refused."""
         channels = self._channels or ()
-        if length == 0 or (channels and channels[-1] >= length):
-            what = (f'shaped_channels names index {channels[-1]}' if length else
-                    'no channel to shape')
+        if length == 0 or length > MAX_ARRAY_LENGTH or (channels and channels[-1] >= length):
+            what = ('no channel to shape' if not length else
+                    f'more than the {MAX_ARRAY_LENGTH} the node shapes'
+                    if length > MAX_ARRAY_LENGTH else
+                    f'shaped_channels names index {channels[-1]}')
             self._reject(f'dropped command: data has {length} entries, {what}')
             return False
         self._length = length
