@@ -17,7 +17,7 @@ trajectory that starts at rest.
 
 Bad input is refused whole: an empty trajectory, lengths that do not match ``joint_names``, a
 non-increasing ``time_from_start``, a non-finite value, values so large that their
-interpolation overflows, an output longer than a million points, a ``shaped_joints`` name the
+interpolation overflows, an output longer than 100,000 points, a ``shaped_joints`` name the
 trajectory lacks, a replacement with other joints. Each is logged in one line naming the
 field, counted in ``trajectory_shaper_status`` (flexlink_msgs/ShaperStatus:
 ``rejected_inputs``, ``last_rejection``; ``accepted_inputs`` counts the shaped ones) and

@@ -56,9 +56,11 @@ NS_PER_S = 1_000_000_000
 _FIELDS = ('positions', 'velocities', 'accelerations')
 #: A waypoint as messages hold it: positions, velocities, accelerations, time_from_start [ns].
 PointFields = tuple[Sequence[float], Sequence[float], Sequence[float], int]
-#: Most points one shaped trajectory may have: 1000 s at 1 kHz (80 MB of float64 for 6
-#: joints); a longer output is a stamp or time_from_start mistake, not a motion.
-MAX_OUTPUT_POINTS = 1_000_000
+#: Most points one shaped trajectory may have: 1000 s at the node's default 10 ms (100 s at
+#: 1 kHz). The node builds and publishes every point as a message object (about 2 s of CPU and
+#: 250 MB at the peak for this many, 6 joints: docs/design/trajectory_shaping.md), so one
+#: message with a stamp or time_from_start mistake must not ask for more.
+MAX_OUTPUT_POINTS = 100_000
 
 
 def _rows(rows: Sequence[Sequence[float]], n: int) -> FloatArray:

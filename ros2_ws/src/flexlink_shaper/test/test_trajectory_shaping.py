@@ -294,6 +294,24 @@ def test_overflowing_or_endless_trajectories_are_refused_and_the_state_kept():
     assert not core.running(0)
 
 
+def test_the_longest_output_is_shaped_and_one_point_more_refused():
+    """`MAX_OUTPUT_POINTS` bounds what one message may make the node build and publish."""
+    from flexlink_shaper.trajectory_shaping import MAX_OUTPUT_POINTS
+
+    duration_ns = math.ceil(SHAPER.duration_s * 1e9)  # the shaped end: the raw one plus it
+
+    def lasting(points: int) -> RawTrajectory:  # an output of `points` points
+        end_ns = (points - 2) * PERIOD_NS - duration_ns
+        return RawTrajectory.from_points(('a',), 0, [([0.0], [], [], 0), ([1.0], [], [], end_ns)])
+
+    out = TrajectoryShaper().shape(lasting(MAX_OUTPUT_POINTS), 0, SHAPER, np.ones(1, bool),
+                                   PERIOD_NS)
+    assert len(out.times_from_start_ns) <= MAX_OUTPUT_POINTS
+    with pytest.raises(TrajectoryError, match=f'more than {MAX_OUTPUT_POINTS}$'):
+        TrajectoryShaper().shape(lasting(MAX_OUTPUT_POINTS + 1), 0, SHAPER, np.ones(1, bool),
+                                 PERIOD_NS)
+
+
 def test_a_chain_of_replacements_stays_continuous():
     """Three replanned trajectories, each from the raw state at its arrival (cubic)."""
     t, p, v, _ = _waypoints('cubic')
