@@ -234,8 +234,17 @@ def test_without_a_shaper_node_the_retune_is_skipped_and_the_node_goes_on(harnes
     assert estimates[-1].retunes == 0 and estimates[-1].moves_used == 1
 
 
-def test_inputs_stamped_before_the_epoch_are_dropped_and_counted(harness):
-    """ROS time cannot be negative (rclpy and rclcpp refuse it), though a stamp's int32 sec can.
+# (sec, nanosec) of the k-th input 10 ms apart: before the epoch, or past the last second an
+# int32 sec holds (a nanosec field of 1 s or more there)
+STAMPS_NO_TIME_HOLDS = {
+    'before the epoch': lambda k: divmod(-100 * 10**9 + k * 10**7, 10**9),
+    'after the last second': lambda k: (2**31 - 1, 10**9 + k * 10**7),
+}
+
+
+@pytest.mark.parametrize('case', list(STAMPS_NO_TIME_HOLDS))
+def test_inputs_stamped_where_ros_time_cannot_be_are_dropped_and_counted(harness, case):
+    """ROS time lies in [0, 2^31) s (rclpy and rclcpp refuse others), a stamp's fields need not.
 
     A window cut from such inputs could not be reported: they are bad inputs, counted, and the
     node goes on with the good moves after them.
@@ -244,12 +253,12 @@ def test_inputs_stamped_before_the_epoch_are_dropped_and_counted(harness):
     from std_msgs.msg import Header
 
     h = harness()
-    before = Header(stamp=TimeMsg(sec=-100, nanosec=0), frame_id='fork_base')
+    header = Header(stamp=TimeMsg(), frame_id='fork_base')
     n_bad = 0
-    for k in range(3 * round(RATE_HZ)):  # a move and its decay, all before the epoch
-        before.stamp.sec, before.stamp.nanosec = divmod(-100 * 10**9 + k * 10**7, 10**9)
-        h.cmd.publish(AccelStamped(header=before, accel=_accel(1.0 if k < 50 else 0.0)))
-        h.link.publish(LinkState(header=before, tip_deflection=decay(k / RATE_HZ)))
+    for k in range(3 * round(RATE_HZ)):  # a move and its decay
+        header.stamp.sec, header.stamp.nanosec = STAMPS_NO_TIME_HOLDS[case](k)
+        h.cmd.publish(AccelStamped(header=header, accel=_accel(1.0 if k < 50 else 0.0)))
+        h.link.publish(LinkState(header=header, tip_deflection=decay(k / RATE_HZ)))
         n_bad += 2
         h.ros.executor.spin_once(timeout_sec=0.0)
     estimates = h.run(2)

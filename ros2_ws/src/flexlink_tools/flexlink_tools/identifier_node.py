@@ -32,6 +32,8 @@ from flexlink_tools.window_fit import identify
 
 NS_PER_S = 1_000_000_000
 WARN_THROTTLE_S = 2.0
+#: ROS time is before this [ns]: builtin_interfaces/Time.sec is an int32
+MAX_ROS_TIME_NS = 2**31 * NS_PER_S
 
 
 def _stamp_s(sec: int, nanosec: int) -> float:
@@ -106,10 +108,10 @@ class IdentifierNode(Node):
     def _parse(self, data: bytes) -> tuple[float, tuple[float, ...]] | None:
         """Return (stamp [s], the six float64) of a serialized message; None: counted bad.
 
-        Bad: bytes that are not the type, or a stamp before the epoch (`_before_epoch`).
+        Bad: bytes that are not the type, or a stamp ROS time cannot hold (`_no_ros_time`).
         """
         fields = cdr_accel.parse(data)
-        if fields is None or self._before_epoch(fields[0]):
+        if fields is None or self._no_ros_time(fields[0], fields[1]):
             self._windows.bad_inputs += 1
             return None
         sec, nanosec, _, values = fields
@@ -117,23 +119,24 @@ class IdentifierNode(Node):
 
     def _on_imu(self, msg: Imu) -> None:
         stamp = msg.header.stamp
-        if self._before_epoch(stamp.sec):
+        if self._no_ros_time(stamp.sec, stamp.nanosec):
             self._windows.bad_inputs += 1
             return
         value = getattr(msg.linear_acceleration, self.config.imu_axis)
         self._handle(self._windows.add_sample(_stamp_s(stamp.sec, stamp.nanosec), value))
 
-    def _before_epoch(self, sec: int) -> bool:
-        """Tell whether a stamp's ``sec`` lies before time 0, and warn (throttled) if so.
+    def _no_ros_time(self, sec: int, nanosec: int) -> bool:
+        """Tell whether a stamp lies where ROS time cannot, and warn (throttled) if so.
 
-        A stamp's int32 ``sec`` may be negative, but ROS time may not (rclpy and rclcpp refuse
-        it), so a window of such inputs could not be reported: they are bad inputs.
+        A stamp's int32 ``sec`` may be negative and its ``nanosec`` 1 s or more, but ROS time
+        lies in [0, 2^31) s (rclpy and rclcpp refuse others), so a window of such inputs could
+        not be reported: they are bad inputs.
         """
-        if sec >= 0:
+        if 0 <= sec * NS_PER_S + nanosec < MAX_ROS_TIME_NS:
             return False
         node_logger(self).warning(
-            f'input dropped: stamped {sec} s, before time 0, which ROS time cannot hold '
-            f'({self._windows.bad_inputs + 1} bad inputs so far)',
+            f'input dropped: stamped {sec} s + {nanosec} ns, outside [0, 2^31) s where ROS '
+            f'time lies ({self._windows.bad_inputs + 1} bad inputs so far)',
             throttle_duration_sec=WARN_THROTTLE_S)
         return True
 
