@@ -415,10 +415,13 @@ class FixedFilter(RawCommandState):
         joining the groups into one array and taking them apart again.
         """
         split = self._split
+        if split is None or split != self._n_channels - 1:  # never: the caller's split
+            msg = f'rows split at {split!r} of {self._n_channels}, not before the last'
+            raise AssertionError(msg)
         k0, k1 = self._k0, self._k1
-        if split is None or split != self._n_channels - 1 or self._handovers or k1 <= k0:
+        if self._handovers or k1 <= k0:
             both = self._evaluate_valid(t)
-            return both[:-1], float(both[-1])
+            return both[:split], float(both[split])
         raw = interp_knots(self._knot_t[k0:k1], self._knot_x[:, k0:k1],
                            self._taus(t - self._all_times_s))
         amps, offset = self._all_amplitudes, self._offset
