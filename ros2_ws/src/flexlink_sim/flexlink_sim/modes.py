@@ -65,8 +65,8 @@ def _characteristic(x: float) -> float:
 def cantilever_beta_l(num_modes: int) -> NDArray[np.float64]:
     """Return the first roots βₙL of the cantilever equation ``cos βL cosh βL + 1 = 0``.
 
-    The first `TABULATED_BETA_L` are the solver's roots (`solved_beta_l`) kept as constants,
-    bit for bit, so that a model of that many modes or fewer needs no scipy.optimize (a
+    The first 12 are the solver's roots (`solved_beta_l`) kept as constants, bit for bit
+    (`TABULATED_BETA_L`), so that a model of 12 modes or fewer needs no scipy.optimize (a
     quarter of a second of CPU at every sim_node start); more are solved.
 
     Parameters
