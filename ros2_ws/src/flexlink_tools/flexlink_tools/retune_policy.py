@@ -67,16 +67,10 @@ class ShaperDesign:
         A design with frequencies must be one the shaper package can design (its type, and
         frequencies, damping ratios and tolerance in range, one damping or one per mode): a
         status from anything but shaper_node may report any values. One without frequencies
-        ('none', 'custom') has nothing to weigh, which the policy says itself.
+        ('none', 'custom') has nothing to weigh, which the policy says itself. Kept per design:
+        shaper_status repeats it at its rate, and an EI design solves equations.
         """
-        if not self.frequencies_hz:
-            return ''
-        try:
-            design_multimode(self.shaper_type, self.frequencies_hz, self.damping_ratios,
-                             self.vibration_tolerance)
-        except FlexlinkError as err:
-            return str(err)
-        return ''
+        return _fault(self)
 
 
 @dataclass(frozen=True)
@@ -141,6 +135,19 @@ def pair_modes(design_hz: tuple[float, ...], estimated_hz: tuple[float, ...]
             pairs[j] = i
             used.add(i)
     return tuple(pairs)
+
+
+@lru_cache(maxsize=64)
+def _fault(design: ShaperDesign) -> str:
+    """`ShaperDesign.fault`, kept per design."""
+    if not design.frequencies_hz:
+        return ''
+    try:
+        design_multimode(design.shaper_type, design.frequencies_hz, design.damping_ratios,
+                         design.vibration_tolerance)
+    except FlexlinkError as err:
+        return str(err)
+    return ''
 
 
 @lru_cache(maxsize=64)
