@@ -61,6 +61,9 @@ PointFields = tuple[Sequence[float], Sequence[float], Sequence[float], int]
 #: 250 MB at the peak for this many, 6 joints: docs/design/trajectory_shaping.md), so one
 #: message with a stamp or time_from_start mistake must not ask for more.
 MAX_OUTPUT_POINTS = 100_000
+#: Most values (points x joints) each field of one shaped trajectory may have: that many points
+#: of 6 joints; a trajectory of thousands of joints must not multiply them.
+MAX_OUTPUT_VALUES = 6 * MAX_OUTPUT_POINTS
 
 
 def _rows(rows: Sequence[Sequence[float]], n: int) -> FloatArray:
@@ -353,6 +356,11 @@ class TrajectoryShaper:
                    f'trajectory would last {(end_ns - first_ns) / NS_PER_S:.6g} s, '
                    f'{n_points} points at {sample_period_ns / NS_PER_S:g} s, more than '
                    f'{MAX_OUTPUT_POINTS}')
+            raise TrajectoryError(msg)
+        if n_points * len(names) > MAX_OUTPUT_VALUES:
+            msg = (f'joint_names: {len(names)} joints over the {n_points} points of the shaped '
+                   f'trajectory would be {n_points * len(names)} values per field, more than '
+                   f'{MAX_OUTPUT_VALUES}')
             raise TrajectoryError(msg)
         times_ns = sample_times_ns(first_ns, end_ns, sample_period_ns)
         times_s = (times_ns - origin_ns) / NS_PER_S

@@ -312,6 +312,23 @@ def test_the_longest_output_is_shaped_and_one_point_more_refused():
                                  PERIOD_NS)
 
 
+def test_a_trajectory_of_thousands_of_joints_does_not_multiply_the_output():
+    """`MAX_OUTPUT_VALUES` bounds points x joints: each joint is a column of every field."""
+    from flexlink_shaper.trajectory_shaping import MAX_OUTPUT_VALUES
+
+    n_joints = 20_000
+    names = tuple(f'j{i}' for i in range(n_joints))
+    raw = RawTrajectory.from_points(names, 0, [([0.0] * n_joints, [], [], 0),
+                                               ([1.0] * n_joints, [], [], 10**9)])
+    with pytest.raises(TrajectoryError, match=rf'^joint_names: {n_joints} joints .* more than '
+                                              rf'{MAX_OUTPUT_VALUES}$'):
+        TrajectoryShaper().shape(raw, 0, SHAPER, np.ones(n_joints, bool), PERIOD_NS)
+    few = RawTrajectory.from_points(names[:6], 0, [([0.0] * 6, [], [], 0),
+                                                   ([1.0] * 6, [], [], 10**9)])
+    out = TrajectoryShaper().shape(few, 0, SHAPER, np.ones(6, bool), PERIOD_NS)
+    assert out.positions.shape[1] == 6
+
+
 def test_a_chain_of_replacements_stays_continuous():
     """Three replanned trajectories, each from the raw state at its arrival (cubic)."""
     t, p, v, _ = _waypoints('cubic')
