@@ -269,7 +269,6 @@ def test_far_stamps_are_dropped_without_locking_the_stream_out(link) -> None:
     link.wait_for(lambda: 'stamp_tolerance_s' in link.proc.log())
 
 
-
 @pytest.mark.parametrize('link', [('-p', 'stamp_tolerance_s:=0.0')], indirect=True)
 def test_a_stamp_no_output_could_carry_is_dropped(link) -> None:
     """With the tolerance off any stamp is taken, but not one after the last header second.
