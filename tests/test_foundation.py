@@ -150,6 +150,26 @@ def test_setup_is_a_no_op_when_nothing_changed(monkeypatch, tmp_path) -> None:
     assert not flexlink.build_current()
 
 
+def test_setup_finds_the_modules_a_rename_left_in_the_install_tree(monkeypatch,
+                                                                    tmp_path) -> None:
+    """colcon never removes an installed module the sources dropped; setup deletes them.
+
+    Only ament_python packages (a setup.py) are compared: a package's generated modules (the
+    messages') have no source file of their own.
+    """
+    flexlink = _load_flexlink(monkeypatch, Path(sys.prefix))
+    monkeypatch.setattr(flexlink, 'WS', tmp_path)
+    for path in ('src/pkg/setup.py', 'src/pkg/pkg/a.py', 'src/pkg/pkg/sub/b.py',
+                 'src/msgs/package.xml'):
+        (tmp_path / path).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / path).write_text('')
+    site = tmp_path / 'install/pkg/lib/python3.11/site-packages'
+    for path in ('pkg/a.py', 'pkg/old.py', 'pkg/sub/b.py', 'pkg/sub/gone.py',
+                 '../../../../msgs/lib/python3.11/site-packages/msgs/_generated.py'):
+        (site / path).parent.mkdir(parents=True, exist_ok=True)
+        (site / path).write_text('')
+    assert flexlink.stale_modules() == [site / 'pkg/old.py', site / 'pkg/sub/gone.py']
+
 def _cache_is_current(source: Path) -> bool:
     """Tell whether the bytecode cache of ``source`` is one Python would read (PEP 552 header)."""
     import importlib.util
