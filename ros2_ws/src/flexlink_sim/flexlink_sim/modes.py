@@ -37,8 +37,10 @@ from flexlink_sim.errors import BeamConfigError
 _ROOT_XTOL = 1e-15
 _ROOT_RTOL = 4.0 * np.finfo(float).eps
 
-#: `solved_beta_l` (12): the first 12 cantilever roots βₙL [-] as the solver returns them (the
-#: package's tests compare them bit for bit); the first five are Blevins' table 8-1 to 1e-6.
+#: `solved_beta_l` (12): the first 12 cantilever roots βₙL [-] as the solver returned them where
+#: they were tabulated (the package's tests hold them within 4 ulp of the solver wherever they
+#: run, whose libm may round cos and exp otherwise); the first five are Blevins' table 8-1 to
+#: 1e-6. Every machine's model of up to 12 modes uses these same roots.
 TABULATED_BETA_L = tuple(map(float.fromhex, (
     '0x1.e006d1fbb6e39p+0', '0x1.2c6bfd372454bp+2', '0x1.f6b4588acf91ep+2',
     '0x1.5fdb783e4407bp+3', '0x1.c463aef732dd7p+3', '0x1.1475cc8e1c46ap+4',
@@ -65,7 +67,7 @@ def _characteristic(x: float) -> float:
 def cantilever_beta_l(num_modes: int) -> NDArray[np.float64]:
     """Return the first roots βₙL of the cantilever equation ``cos βL cosh βL + 1 = 0``.
 
-    The first 12 are the solver's roots (`solved_beta_l`) kept as constants, bit for bit
+    The first 12 are the solver's roots (`solved_beta_l`) kept as constants
     (`TABULATED_BETA_L`), so that a model of 12 modes or fewer needs no scipy.optimize (a
     quarter of a second of CPU at every sim_node start); more are solved.
 

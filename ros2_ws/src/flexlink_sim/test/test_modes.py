@@ -34,11 +34,15 @@ def test_beta_l_matches_literature_to_1e_6():
     assert_allclose(cantilever_beta_l(5), LITERATURE_BETA_L, rtol=0.0, atol=1e-6)
 
 
-def test_the_tabulated_roots_are_the_solvers_bit_for_bit():
+def test_the_tabulated_roots_are_the_solvers():
+    """Within 4 ulp of this machine's solver (its libm's cos and exp may round otherwise)."""
+    n = len(TABULATED_BETA_L)
     solved = solved_beta_l(30)
-    assert [float(x).hex() for x in solved[:len(TABULATED_BETA_L)]] == [
-        x.hex() for x in TABULATED_BETA_L]
-    for count in (1, 4, len(TABULATED_BETA_L), len(TABULATED_BETA_L) + 1, 30):
+    table = np.array(TABULATED_BETA_L)
+    assert np.all(np.abs(solved[:n] - table) <= 4 * np.spacing(table)), (solved[:n] - table)
+    for count in (1, 4, n):
+        assert cantilever_beta_l(count).tolist() == list(TABULATED_BETA_L[:count])
+    for count in (n + 1, 30):  # solved
         assert cantilever_beta_l(count).tolist() == solved[:count].tolist()
 
 
