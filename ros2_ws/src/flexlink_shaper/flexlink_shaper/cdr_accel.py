@@ -35,6 +35,9 @@ _VALUES = struct.Struct('<6d')
 _HEADER_BYTES = 4  # encapsulation
 _FIXED_BYTES = 12  # sec, nanosec, frame_id length
 _DOUBLE_ALIGN = 8
+#: Latest stamp a header can carry [ns]: builtin_interfaces/Time's sec is an int32 and its
+#: nanosec below 1 s (ROS time, which rclpy and rclcpp hold, lies in [0, this])
+MAX_STAMP_NS = (2**31 - 1) * 1_000_000_000 + 999_999_999
 
 
 def _aligned(offset: int) -> int:

@@ -122,9 +122,6 @@ CHANGE_SPACING_S = 0.25
 #: answered at most this late (0.05 s: the default max_interp_gap_s, within which the tail
 #: waits for late inputs anyway)
 DRAIN_PERIOD_S = 0.05
-#: Latest stamp a message can carry: builtin_interfaces/Time.sec is an int32, and nanosec
-#: below 1 s [ns]
-MAX_STAMP_NS = (2**31 - 1) * NS_PER_S + NS_PER_S - 1
 
 
 class ShaperNode(Node):
@@ -242,7 +239,7 @@ class ShaperNode(Node):
             return
         sec, nanosec, frame, sample = fields
         stamp_ns = sec * NS_PER_S + nanosec
-        if now_ns == 0 or stamp_ns == 0 or stamp_ns > MAX_STAMP_NS or (
+        if now_ns == 0 or stamp_ns == 0 or stamp_ns > cdr_accel.MAX_STAMP_NS or (
                 self._tolerance_ns and abs(stamp_ns - now_ns) > self._tolerance_ns):
             odd_ns = self._odd_stamp(stamp_ns, now_ns)
             if odd_ns is None:
@@ -310,16 +307,18 @@ class ShaperNode(Node):
     def _fix_length(self, length: int) -> bool:
         """Fix the arrays' length at the first one's and build the filter; False: refused."""
         channels = self._channels or ()
-        if length == 0 or length > MAX_ARRAY_LENGTH or (channels and channels[-1] >= length):
-            what = ('no channel to shape' if not length else
-                    f'more than the {MAX_ARRAY_LENGTH} the node shapes'
-                    if length > MAX_ARRAY_LENGTH else
-                    f'shaped_channels names index {channels[-1]}')
-            self._reject(f'dropped command: data has {length} entries, {what}')
-            return False
-        self._length = length
-        self._filter = self._new_filter(length)
-        return True
+        if length == 0:
+            what = 'no channel to shape'
+        elif length > MAX_ARRAY_LENGTH:
+            what = f'more than the {MAX_ARRAY_LENGTH} the node shapes'
+        elif channels and channels[-1] >= length:
+            what = f'shaped_channels names index {channels[-1]}'
+        else:
+            self._length = length
+            self._filter = self._new_filter(length)
+            return True
+        self._reject(f'dropped command: data has {length} entries, {what}')
+        return False
 
     def _reject_value(self, sample: tuple[float, ...]) -> None:
         limit = self._max_abs
@@ -353,8 +352,8 @@ class ShaperNode(Node):
 
         A clock at zero (no /clock yet) times nothing; an unset stamp is the arrival time;
         a stamp beyond ``stamp_tolerance_s`` from the clock is on another time base; one
-        after `MAX_STAMP_NS` (a nanosec field of 1 s or more in the last second an int32 sec
-        holds) could not stamp the output.
+        after `cdr_accel.MAX_STAMP_NS` (a nanosec field of 1 s or more in the last second an
+        int32 sec holds) could not stamp the output.
         """
         if now_ns == 0:
             self._reject('dropped command: the node clock reads 0 (use_sim_time is true and no '
@@ -368,8 +367,8 @@ class ShaperNode(Node):
                        'commands with the clock of the node that computes them (header.stamp = '
                        'get_clock().now()) so that they are shaped at the time they are meant '
                        'for')
-        if stamp_ns > MAX_STAMP_NS:
-            sec, nanosec = divmod(MAX_STAMP_NS, NS_PER_S)
+        if stamp_ns > cdr_accel.MAX_STAMP_NS:
+            sec, nanosec = divmod(cdr_accel.MAX_STAMP_NS, NS_PER_S)
             self._reject(f'dropped command: stamp {stamp_ns / NS_PER_S:.3f} s is later than any '
                          f'header stamp can be ({sec}.{nanosec:09d} s): its nanosec field is '
                          '1 s or more')
@@ -448,7 +447,7 @@ class ShaperNode(Node):
             return
         period_ns = round(NS_PER_S / self._config.output_rate_hz)
         end_ns = min(self._origin_ns + self._filter.tail_end_s * NS_PER_S + period_ns,
-                     MAX_STAMP_NS + self._offset_ns)
+                     cdr_accel.MAX_STAMP_NS + self._offset_ns)
         next_ns = self._output_ns + period_ns
         while next_ns <= now_ns and next_ns <= end_ns:
             self._publish(next_ns)

@@ -32,8 +32,6 @@ from flexlink_tools.window_fit import identify
 
 NS_PER_S = 1_000_000_000
 WARN_THROTTLE_S = 2.0
-#: ROS time is before this [ns]: builtin_interfaces/Time.sec is an int32
-MAX_ROS_TIME_NS = 2**31 * NS_PER_S
 
 
 def _stamp_s(sec: int, nanosec: int) -> float:
@@ -129,10 +127,10 @@ class IdentifierNode(Node):
         """Tell whether a stamp lies where ROS time cannot, and warn (throttled) if so.
 
         A stamp's int32 ``sec`` may be negative and its ``nanosec`` 1 s or more, but ROS time
-        lies in [0, 2^31) s (rclpy and rclcpp refuse others), so a window of such inputs could
-        not be reported: they are bad inputs.
+        lies in [0, `cdr_accel.MAX_STAMP_NS`] (rclpy and rclcpp refuse others), so a window of
+        such inputs could not be reported: they are bad inputs.
         """
-        if 0 <= sec * NS_PER_S + nanosec < MAX_ROS_TIME_NS:
+        if 0 <= sec * NS_PER_S + nanosec <= cdr_accel.MAX_STAMP_NS:
             return False
         node_logger(self).warning(
             f'input dropped: stamped {sec} s + {nanosec} ns, outside [0, 2^31) s where ROS '
