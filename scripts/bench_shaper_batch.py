@@ -14,6 +14,9 @@
    stream of the same run; goal <= 2 x fixed either way.
 4. Schedule toggles: the CPU cost of one toggle (schedule on or off mid-move) on that stream,
    against the fixed stream of the same run.
+5. Shaper length (``--lengths``): the node stream's CPU per sample and that of one live change
+   against the shaper's impulse count, ZV on 2 to 10 modes (4 to 1024 impulses), as ratios to
+   the 4-impulse row of the same run: why `flexlink_shaper.shapers.MAX_IMPULSES` is where it is.
 
 Times are the best of several repeats (``time.perf_counter``; the node stream's in CPU time,
 ``time.process_time``); nothing is estimated.
@@ -31,7 +34,7 @@ import numpy as np
 from flexlink_shaper.batch import shape_batch
 from flexlink_shaper.fixed_filter import FixedFilter
 from flexlink_shaper.frequency_schedule import FrequencySchedule, symmetric_accelerations_mps2
-from flexlink_shaper.shapers import Shaper, design_multimode
+from flexlink_shaper.shapers import MAX_IMPULSES, Shaper, convolve, design_multimode, design_shaper
 from flexlink_shaper.shaping_stream import ShapingStream
 from scipy.signal import oaconvolve
 
@@ -196,6 +199,45 @@ def bench_toggles(n_samples: int, every: int) -> None:
           f'{1e3 * (toggled - fixed) / toggles:.2f} ms CPU per toggle')
 
 
+def bench_lengths(n_samples: int) -> None:
+    """Print the node stream's cost and a live change's against the shaper's impulse count.
+
+    ZV on 2, 4, ... 10 modes between 1.4 and 12 Hz (4 to 1024 impulses; those beyond
+    `MAX_IMPULSES` convolved directly, as `design_multimode` refuses them), 6 channels at
+    1 kHz, random samples. A third of the way in, the stream changes to the same modes 7 %
+    higher (`ShapingStream.change`, the node's live change): the CPU of that one sample (the
+    change is designed before, as the node does when it validates it), and the median over
+    the handover that follows, against the steady median before the change.
+    """
+    rng = np.random.default_rng(1)
+    samples = rng.normal(size=(n_samples, 6))
+    t = np.arange(n_samples) / RATE_HZ
+    change_at = n_samples // 3
+    base: tuple[float, float, float] | None = None
+    for n_modes in (2, 4, 6, 8, 10):
+        freqs = np.linspace(1.4, 12.0, n_modes)
+        old, new = (convolve([design_shaper('zv', float(f), DAMPING) for f in freqs * factor])
+                    for factor in (1.0, 1.07))
+        stream = ShapingStream(old, 6)
+        costs = np.empty(n_samples)
+        for k in range(n_samples):
+            start = time.process_time()
+            if k == change_at:
+                stream.change(new, None, float(t[k]))
+            stream.push(float(t[k]), samples[k])
+            stream.output(float(t[k]))
+            costs[k] = time.process_time() - start
+        handover = slice(change_at + 1, change_at + 1 + int(new.duration_s * RATE_HZ))
+        row = (float(np.median(costs[:change_at])), float(np.median(costs[handover])),
+               float(costs[change_at]))
+        base = base or row
+        refused = ' (refused: > MAX_IMPULSES)' if old.amplitudes.size > MAX_IMPULSES else ''
+        print(f'  {old.amplitudes.size:5d} impulses{refused}: steady {1e6 * row[0]:.0f} us/sample '
+              f'({row[0] / base[0]:.1f} x), during the handover {1e6 * row[1]:.0f} us/sample '
+              f'({row[1] / base[1]:.1f} x), the change itself {1e3 * row[2]:.1f} ms '
+              f'({row[2] / base[2]:.0f} x)')
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run both benchmarks; return 0 (the numbers are the result, not a pass/fail)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -208,7 +250,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--repeats', type=int, default=5, help='timing repeats (default 5)')
     parser.add_argument('--stream-only', action='store_true',
                         help='skip the batch benchmark (1.)')
+    parser.add_argument('--lengths', action='store_true',
+                        help='only the shaper-length benchmark (5.), --stream-samples long')
     args = parser.parse_args(argv)
+    if args.lengths:
+        if args.stream_samples < 3000:
+            parser.error(f'--lengths needs --stream-samples >= 3000 (a change a third of the '
+                         f'way in and its handover of up to 1.2 s at 1 kHz), got '
+                         f'{args.stream_samples}')
+        print(f'shaper length, {args.stream_samples} samples, a change at sample '
+              f'{args.stream_samples // 3}, MAX_IMPULSES {MAX_IMPULSES}:')
+        bench_lengths(args.stream_samples)
+        return 0
     shaper = design_multimode('ei2', MODES_HZ, [DAMPING], 0.05)
     print(f'shaper: ei2 x 2 modes at {MODES_HZ} Hz, damping {DAMPING}, '
           f'{shaper.amplitudes.size} impulses, {shaper.duration_s:.3f} s long')

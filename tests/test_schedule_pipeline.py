@@ -177,3 +177,11 @@ def test_the_shaper_benchmark_prints_the_scheduled_stream_cost():
     assert done.returncode == 0, done.stderr
     lines = [line for line in done.stdout.splitlines() if 'with the velocity trim' in line]
     assert len(lines) == 2 and all('x fixed' in line for line in lines), done.stdout
+
+
+def test_the_length_benchmark_refuses_a_stream_too_short_for_its_change():
+    done = run_script('bench_shaper_batch.py', '--lengths', '--stream-samples', '100')
+    assert done.returncode != 0 and 'Traceback' not in done.stderr
+    assert done.stderr.strip().splitlines()[-1].endswith(
+        '--lengths needs --stream-samples >= 3000 (a change a third of the way in and its '
+        'handover of up to 1.2 s at 1 kHz), got 100'), done.stderr

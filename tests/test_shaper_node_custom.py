@@ -1,5 +1,7 @@
 """shaper_node with ``shaper_type: custom``: a given impulse sequence, loaded as ros2 param load.
 
+Also the sequences too long to stream, given or designed: refused, the shaper in force goes on.
+
 ``ros2 param load NODE FILE`` is ``AsyncParameterClient.load_parameter_file(FILE,
 use_wildcard=True)``: one non-atomic SetParameters request of the file's entries, which the
 node validates as a whole (a sequence of a new length cannot pass one array at a time).
@@ -10,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 from flexlink_shaper.batch import shape_batch
-from flexlink_shaper.shapers import Shaper
+from flexlink_shaper.config import MAX_PARAMETER_ENTRIES
+from flexlink_shaper.shapers import MAX_IMPULSES, Shaper
 
 from tests.test_shaper_node import LOADED_MACHINE_ARGS, NS_PER_S, Link, _ramp_stream, _vector
 
@@ -124,6 +127,35 @@ def test_a_bad_custom_set_is_refused_and_the_old_one_keeps_shaping(start_in_proc
     assert link.ros.get_remote('shaper_node', ['custom_amplitudes', 'custom_times_s',
                                                'schedule']) == \
         [START_AMPLITUDES, START_TIMES_S, False]
+    assert _in_force(link, START_AMPLITUDES, START_TIMES_S)
+    _assert_shapes_with(link, Shaper.given(START_AMPLITUDES, START_TIMES_S))
+    assert link.proc.running()
+
+
+def test_a_shaper_too_long_to_stream_is_refused_and_the_old_one_keeps_shaping(
+        start_in_process, ros_node, tmp_path) -> None:
+    """24 ZV modes are 16.8 million impulses: refused from the count, as are long sequences."""
+    link = _start(start_in_process, ros_node, *START_ARGS)
+    link.wait_for(lambda: _in_force(link, START_AMPLITUDES, START_TIMES_S))
+    n = MAX_IMPULSES + 1
+    bad = [  # (file entries, the start of the refusal)
+        ({'shaper_type': 'zv', 'frequencies_hz': [1.0 + 0.5 * i for i in range(24)]},
+         'frequencies_hz: 24 modes of shaper_type zv make 16777216 impulses'),
+        ({'custom_amplitudes': [1.0 / n] * n, 'custom_times_s': [0.01 * i for i in range(n)]},
+         f'custom_amplitudes must have at most {MAX_IMPULSES} entries'),
+        ({'frequencies_hz': [1.46] * (MAX_PARAMETER_ENTRIES + 1)},
+         f'frequencies_hz must have at most {MAX_PARAMETER_ENTRIES} entries'),
+    ]
+    for i, (entries, refusal) in enumerate(bad):
+        results = _load(link, _params_file(tmp_path / f'long{i}.yaml', **entries))
+        assert len(results) == len(entries)
+        assert not any(r.successful for r in results), [r.reason for r in results]
+        assert all(r.reason.startswith(refusal) for r in results), (refusal, results[0].reason)
+        assert '\n' not in results[0].reason
+    link.wait_for(lambda: link.status[-1].rejected_parameter_changes == sum(
+        len(entries) for entries, _ in bad))
+    assert link.ros.get_remote('shaper_node', ['shaper_type', 'custom_amplitudes']) == \
+        ['custom', START_AMPLITUDES]
     assert _in_force(link, START_AMPLITUDES, START_TIMES_S)
     _assert_shapes_with(link, Shaper.given(START_AMPLITUDES, START_TIMES_S))
     assert link.proc.running()

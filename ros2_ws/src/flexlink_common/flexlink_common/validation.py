@@ -149,7 +149,8 @@ def checked(name: str, value: object, bounds: Bounds,
 
 
 def checked_sequence(name: str, values: object, bounds: Bounds,
-                     error: type[FlexlinkError] = ConfigError) -> tuple[float, ...]:
+                     error: type[FlexlinkError] = ConfigError,
+                     max_length: int | None = None) -> tuple[float, ...]:
     """Return a non-empty sequence of numbers as a tuple of floats, each within `bounds`.
 
     Parameters
@@ -162,17 +163,19 @@ def checked_sequence(name: str, values: object, bounds: Bounds,
         Allowed interval of every element.
     error : type of FlexlinkError, optional
         Exception class raised on failure; default `ConfigError`.
+    max_length : int, optional
+        Most entries allowed, checked before any entry is; default None: any number.
 
     Returns
     -------
     tuple of float
-        The values [``bounds.unit``], shape (n,), n >= 1.
+        The values [``bounds.unit``], shape (n,), 1 <= n <= `max_length`.
 
     Raises
     ------
     FlexlinkError
-        Of class `error`, if `values` is empty or not a sequence of numbers, or an element is
-        out of range.
+        Of class `error`, if `values` is empty, longer than `max_length` or not a sequence of
+        numbers, or an element is out of range.
     """
     if isinstance(values, str | bytes):
         msg = f'{name} must be a sequence of numbers [{bounds.unit}], got {values!r}'
@@ -185,6 +188,9 @@ def checked_sequence(name: str, values: object, bounds: Bounds,
     assert isinstance(values, Sequence)
     if len(values) == 0:
         msg = f'{name} must have at least one entry [{bounds.unit}], got {values!r}'
+        raise error(msg)
+    if max_length is not None and len(values) > max_length:
+        msg = f'{name} must have at most {max_length} entries, got {len(values)}'
         raise error(msg)
     return tuple(checked(f'{name}[{i}]', v, bounds, error) for i, v in enumerate(values))
 

@@ -56,6 +56,9 @@ def test_checks_raise_the_callers_error_naming_the_field() -> None:
         checked_sequence('f_hz', [0.5, 3.0], bounds)
     with pytest.raises(MyError, match=r'^x must be finite'):
         finite_float('x', math.nan, '-', MyError)
+    assert checked_sequence('f_hz', [0.5, 0.7], bounds, max_length=2) == (0.5, 0.7)
+    with pytest.raises(ConfigError, match=r'^f_hz must have at most 2 entries, got 3$'):
+        checked_sequence('f_hz', [7.0, 0.5, 0.5], bounds, max_length=2)  # before entry 0
     assert issubclass(MyError, FlexlinkError) and issubclass(MyError, ValueError)
 
 

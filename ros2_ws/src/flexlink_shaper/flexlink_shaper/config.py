@@ -52,6 +52,7 @@ from flexlink_shaper.frequency_schedule import (
 from flexlink_shaper.shapers import (
     DAMPING_RATIO_BOUNDS,
     FREQUENCY_BOUNDS_HZ,
+    MAX_IMPULSES,
     UNITY_GAIN_TOL,
     VIBRATION_TOLERANCE_BOUNDS,
     Shaper,
@@ -86,6 +87,10 @@ CUSTOM_AMPLITUDE_BOUNDS = Bounds(-math.inf, math.inf)
 #: joints; the filter's memory and its cost per message grow with the length, so one huge
 #: first array must not fix it.
 MAX_ARRAY_LENGTH = 1024
+#: Most entries an array parameter may have [entries]: a schedule table of 1024 rows validates
+#: in about 10 ms; a longer array is refused before its entries are checked one by one (and,
+#: as frequencies, designed one mode each).
+MAX_PARAMETER_ENTRIES = 1024
 
 #: The range of each bounded parameter (of every element of an array), as the core checks it.
 BOUNDS: Mapping[str, Bounds] = {
@@ -238,9 +243,10 @@ def import_design_libraries() -> None:
 def check_field(name: str, value: object) -> object:
     """Return one field's value normalised, checked on its own: type, finiteness, bounds.
 
-    What depends on other fields (array lengths, the schedule table's shape, the design and
-    its duration) is checked by `ShaperConfig` itself. A value this refuses is wrong whatever
-    the other parameters are; the node refuses it alone, also inside a larger request.
+    An array may have at most `MAX_PARAMETER_ENTRIES` entries. What depends on other fields
+    (array lengths against each other, the schedule table's shape, the design, its impulse
+    count and its duration) is checked by `ShaperConfig` itself. A value this refuses is wrong
+    whatever the other parameters are; the node refuses it alone, also inside a larger request.
 
     Raises
     ------
@@ -254,9 +260,9 @@ def check_field(name: str, value: object) -> object:
             raise ShaperConfigError(msg)
         return value
     if name == 'custom_amplitudes':
-        return checked_sequence(name, value, CUSTOM_AMPLITUDE_BOUNDS)
+        return checked_sequence(name, value, CUSTOM_AMPLITUDE_BOUNDS, MAX_PARAMETER_ENTRIES)
     if name in _SEQUENCES:
-        return checked_sequence(name, value, BOUNDS[name])
+        return checked_sequence(name, value, BOUNDS[name], MAX_PARAMETER_ENTRIES)
     if name in _BOOLS:
         if not isinstance(value, bool):
             msg = f'{name} must be a bool, got {value!r}'
@@ -444,7 +450,8 @@ def _row(name: str, description: str, read_only: bool = False, constraints: str 
     if bounds is None:
         return ParamSpec(name=name, default=default, description=description,
                          read_only=read_only, constraints=constraints)
-    rule = f'in {bounds}' + (' each' if isinstance(default, tuple) else '')
+    rule = f'in {bounds}' + (f' each, at most {MAX_PARAMETER_ENTRIES} entries'
+                             if isinstance(default, tuple) else '')
     return ParamSpec(name=name, default=default, description=description,
                      unit='' if bounds.unit == '-' else bounds.unit, min_value=bounds.low,
                      max_value=bounds.high if math.isfinite(bounds.high) else None,
@@ -458,7 +465,9 @@ _TYPES = ', '.join(SHAPER_TYPES)
 PARAMS: tuple[ParamSpec, ...] = (
     _row('shaper_type', 'Shaper kind, applied to every mode; custom: the impulse sequence '
          'custom_amplitudes at custom_times_s, as is.', constraints=f'one of {_TYPES}'),
-    _row('frequencies_hz', 'Natural frequency of each mode to cancel (not used by custom).'),
+    _row('frequencies_hz', 'Natural frequency of each mode to cancel (not used by custom).',
+         constraints=f"at most {MAX_IMPULSES} impulses in all: the product of each mode's "
+                     '(zv 2, zvd, mzv and ei 3, zvdd and ei2 4, ei3 5)'),
     _row('damping_ratios', 'Damping ratio of each mode, or one value for all (not used by '
          'custom).',
          constraints='1 or len(frequencies_hz) entries; EI family: see the shaper table'),
@@ -466,7 +475,7 @@ PARAMS: tuple[ParamSpec, ...] = (
     _row('custom_amplitudes', 'With shaper_type custom: the amplitude of each impulse '
          '(unity gain keeps the final value of a command).',
          constraints=f'finite, any sign, summing to 1 within {UNITY_GAIN_TOL:g}; as many as '
-                     'custom_times_s'),
+                     f'custom_times_s, at most {MAX_IMPULSES}'),
     _row('custom_times_s', 'With shaper_type custom: the time of each impulse.',
          constraints='from 0, strictly ascending, the last <= max_delay_s; schedule false'),
     _row('enabled', 'Shape commands; false passes them through (bumpless switch).'),

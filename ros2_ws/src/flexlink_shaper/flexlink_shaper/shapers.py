@@ -54,6 +54,14 @@ VIBRATION_TOLERANCE_BOUNDS = Bounds(0.0, 1.0, low_open=True, high_open=True)
 #: Impulses of a convolved shaper closer than this are merged into one [s]: 1 ns is far below
 #: any command sample period, and floating-point sums of equal delays differ by far less.
 MERGE_TOL_S = 1e-9
+#: Most impulses a shaper may have [-]: a multi-mode design's product of its factors' impulse
+#: counts (ZV x 8 modes, EI2 x 4, EI3 x 3), a given sequence's length. A stream's cost per
+#: sample grows with it, and a live change's handover with its square: at this bound a change
+#: costs about 0.1 s of CPU once and 0.15 ms per output while its handover lasts, at 1024
+#: impulses 1.2 s and 6.5 ms (more than a 1 kHz stream's period), and 24 ZV modes (16.8 million
+#: impulses) would take seconds to design and gigabytes to hold (figures and the command:
+#: docs/design/shaper_performance.md, "The longest shaper").
+MAX_IMPULSES = 256
 
 
 class ShaperType(enum.Enum):
@@ -170,7 +178,8 @@ class Shaper:
         Parameters
         ----------
         amplitudes : array_like, shape (n,)
-            Impulse amplitudes [-], any sign, summing to 1 within `UNITY_GAIN_TOL`.
+            Impulse amplitudes [-], any sign, summing to 1 within `UNITY_GAIN_TOL`;
+            n <= `MAX_IMPULSES`.
         times_s : array_like, shape (n,)
             Impulse times [s], ``times_s[0] == 0``, strictly ascending.
         names : (str, str), optional
@@ -179,10 +188,15 @@ class Shaper:
         Raises
         ------
         ShaperConfigError
-            As `checked_impulses`, or if the amplitudes do not sum to 1 within
-            `UNITY_GAIN_TOL`; the message starts with the name of the array at fault.
+            As `checked_impulses`, if there are more than `MAX_IMPULSES` impulses, or if the
+            amplitudes do not sum to 1 within `UNITY_GAIN_TOL`; the message starts with the
+            name of the array at fault.
         """
         amps, times = checked_impulses(amplitudes, times_s, names)
+        if amps.size > MAX_IMPULSES:
+            msg = (f'{names[0]} must have at most {MAX_IMPULSES} entries (impulses; the cost of '
+                   f'each output and of a live change grows with them), got {amps.size}')
+            raise ShaperConfigError(msg)
         total = float(np.sum(amps))
         if not abs(total - 1.0) <= UNITY_GAIN_TOL:
             msg = (f'{names[0]} must sum to 1 within {UNITY_GAIN_TOL:g} (unity gain keeps the '
@@ -505,8 +519,9 @@ def design_multimode(
     Raises
     ------
     ShaperConfigError
-        If a value is out of range or the lengths do not match; messages name the parameter
-        (``frequencies_hz[1]``, ``damping_ratios``, ``shaper_type``).
+        If a value is out of range, the lengths do not match, or the design would have more
+        than `MAX_IMPULSES` impulses; messages name the parameter (``frequencies_hz[1]``,
+        ``damping_ratios``, ``shaper_type``, ``frequencies_hz``).
     """
     freqs = checked_sequence('frequencies_hz', frequencies_hz, FREQUENCY_BOUNDS_HZ)
     zetas = broadcast('damping_ratios',
@@ -521,8 +536,16 @@ def design_multimode(
     v_tol = checked('vibration_tolerance', vibration_tolerance, VIBRATION_TOLERANCE_BOUNDS)
     for i, (kind, zeta) in enumerate(zip(kinds, zetas, strict=True)):
         _check_limits(kind, zeta, v_tol, f'damping_ratios[{i}]', 'vibration_tolerance')
-    return convolve([design_shaper(k, f, z, v_tol)
-                     for k, f, z in zip(kinds, freqs, zetas, strict=True)])
+    factors = [design_shaper(k, f, z, v_tol) for k, f, z in zip(kinds, freqs, zetas, strict=True)]
+    # the count before merging: convolve holds that many impulses before it merges any
+    count = math.prod(factor.amplitudes.size for factor in factors)
+    if count > MAX_IMPULSES:
+        msg = (f'frequencies_hz: {len(freqs)} modes of shaper_type '
+               f'{", ".join(sorted({k.value for k in kinds}))} make {count} impulses, more '
+               f'than the {MAX_IMPULSES} a shaper may have (the cost of each output and of a '
+               f'live change grows with them): shape fewer modes, or with a shorter type')
+        raise ShaperConfigError(msg)
+    return convolve(factors)
 
 
 def insensitivity_band_hz(

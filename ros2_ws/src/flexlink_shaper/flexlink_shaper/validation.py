@@ -34,9 +34,10 @@ def checked_int(name: str, value: object, bounds: Bounds) -> int:
     return validation.checked_int(name, value, bounds, ShaperConfigError)
 
 
-def checked_sequence(name: str, values: object, bounds: Bounds) -> tuple[float, ...]:
+def checked_sequence(name: str, values: object, bounds: Bounds,
+                     max_length: int | None = None) -> tuple[float, ...]:
     """Return a non-empty tuple of floats within `bounds`; see `flexlink_common.validation`."""
-    return validation.checked_sequence(name, values, bounds, ShaperConfigError)
+    return validation.checked_sequence(name, values, bounds, ShaperConfigError, max_length)
 
 
 def broadcast(name: str, values: Sequence[_T], ref_name: str, n: int) -> tuple[_T, ...]:

@@ -7,10 +7,12 @@ import math
 import pytest
 from flexlink_common.param_table import table_mismatches
 from flexlink_shaper.config import (
+    MAX_PARAMETER_ENTRIES,
     PARAMS,
     PARAMS_BY_NAME,
     ShaperConfig,
     build_shaper,
+    check_field,
     config_from_params,
 )
 from flexlink_shaper.errors import ShaperConfigError
@@ -99,6 +101,21 @@ def test_invalid_values_are_rejected_with_the_parameter_name(changes, match):
         dataclasses.replace(ShaperConfig(), **changes)
     with pytest.raises(ValueError, match=match):  # also a ValueError, for generic callers
         config_from_params(changes)
+
+
+@pytest.mark.parametrize('name', ['frequencies_hz', 'damping_ratios', 'custom_amplitudes',
+                                  'custom_times_s', 'schedule_accelerations_mps2',
+                                  'schedule_frequencies_hz'])
+def test_an_array_parameter_longer_than_the_bound_is_refused_before_its_entries(name):
+    """One line naming the length, not the first bad entry of a million (`check_field`)."""
+    check_field(name, [0.5] * MAX_PARAMETER_ENTRIES)
+    huge = ['not a number'] * (MAX_PARAMETER_ENTRIES + 1)
+    with pytest.raises(ShaperConfigError, match=(
+            rf'^{name} must have at most {MAX_PARAMETER_ENTRIES} entries, '
+            rf'got {MAX_PARAMETER_ENTRIES + 1}$')):
+        check_field(name, huge)
+    with pytest.raises(ShaperConfigError, match=rf'^{name} must have at most'):
+        config_from_params({name: [0.5] * 10**6})
 
 
 def test_changes_are_validated_together():

@@ -20,7 +20,7 @@ from flexlink_shaper.config import (
     design_text,
 )
 from flexlink_shaper.errors import ShaperConfigError
-from flexlink_shaper.shapers import UNITY_GAIN_TOL, Shaper, design_multimode
+from flexlink_shaper.shapers import MAX_IMPULSES, UNITY_GAIN_TOL, Shaper, design_multimode
 from flexlink_shaper.trajectory_config import TrajectoryShaperConfig, build_shaper_of
 from numpy.testing import assert_allclose, assert_array_equal
 
@@ -162,3 +162,9 @@ def test_shaper_given_checks_on_its_own():
     with pytest.raises(ShaperConfigError, match=r'^times_s must have as many entries'):
         Shaper.given([1.0], [0.0, 0.1])
     assert Shaper.given(np.array([1.0]), [0.0]) == Shaper.identity()
+    n = MAX_IMPULSES
+    assert Shaper.given(np.full(n, 1.0 / n), np.arange(n) * 0.01).amplitudes.size == n
+    with pytest.raises(ShaperConfigError, match=(
+            rf'^--amplitudes must have at most {n} entries \(impulses; .*\), got {n + 1}$')):
+        Shaper.given(np.full(n + 1, 1.0 / (n + 1)), np.arange(n + 1) * 0.01,
+                     ('--amplitudes', '--times-s'))

@@ -10,6 +10,7 @@ from flexlink_shaper.errors import ShaperConfigError
 from flexlink_shaper.sensitivity import insensitivity_range, residual_vibration, vibration_phasor
 from flexlink_shaper.shapers import (
     MAX_FREQUENCY_HZ,
+    MAX_IMPULSES,
     SHAPER_TABLE,
     Shaper,
     ShaperType,
@@ -281,6 +282,43 @@ def test_multimode_rejects_bad_values(kwargs, match):
             'vibration_tolerance': 0.05, **kwargs}
     with pytest.raises(ShaperConfigError, match=match):
         design_multimode(**args)
+
+
+@pytest.mark.parametrize(('kinds', 'count'), [
+    (['zv'] * 8, 256), (['ei3'] * 3, 125), (['ei2'] * 4, 256), (['ei3'] * 4, 625),
+    (['zvd', 'ei2', 'zvd', 'ei2', 'zv'], 288)])
+def test_multimode_designs_up_to_the_impulse_bound(kinds, count):
+    """A design has the product of its factors' impulses; more than MAX_IMPULSES is refused."""
+    freqs = [1.0 + 1.37 * i for i in range(len(kinds))]
+    if count <= MAX_IMPULSES:
+        assert design_multimode(kinds, freqs, [0.01]).amplitudes.size == count
+    else:
+        types = ', '.join(sorted(set(kinds)))
+        with pytest.raises(ShaperConfigError, match=(
+                rf'^frequencies_hz: {len(kinds)} modes of shaper_type {types} make {count} '
+                rf'impulses, more than the {MAX_IMPULSES} a shaper may have')):
+            design_multimode(kinds, freqs, [0.01])
+
+
+def test_multimode_refuses_a_design_beyond_the_bound_before_convolving_it(monkeypatch):
+    """24 ZV modes would be 16.8 million impulses: refused from the factors' counts alone."""
+    from flexlink_shaper import shapers
+
+    freqs = [1.0 + 0.5 * i for i in range(24)]
+
+    def never(factors):  # the convolution alone would take seconds and gigabytes
+        msg = f'convolved {len(factors)} factors'
+        raise AssertionError(msg)
+
+    monkeypatch.setattr(shapers, 'convolve', never)
+    with pytest.raises(ShaperConfigError, match=(
+            r'^frequencies_hz: 24 modes of shaper_type zv make 16777216 impulses, more than '
+            rf'the {MAX_IMPULSES}')):
+        design_multimode('zv', freqs, [0.01])
+    with pytest.raises(ShaperConfigError, match=rf'make {2 * MAX_IMPULSES} impulses'):
+        design_multimode('zv', freqs[:9], [0.01])
+    monkeypatch.undo()
+    assert design_multimode('none', freqs, [0.01]) == Shaper.identity()
 
 
 def test_shaper_normalises_and_validates():
