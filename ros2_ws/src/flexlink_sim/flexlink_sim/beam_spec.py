@@ -41,6 +41,8 @@ DEFAULT_DAMPING_RATIO = 0.01
 MAX_NUM_MODES = 20
 #: A damping ratio must stay below critical damping [-].
 MAX_DAMPING_RATIO = 0.99
+#: Most values a refusal of a wrong-length ratio list shows [-]: as many as a model has modes.
+_SHOWN_VALUES = MAX_NUM_MODES
 
 #: The range of each `BeamSpec` field checked on its own, in the order of the checks (the
 #: unit is the messages'); `payload_start_m` follows, held below the length under a payload.
@@ -186,10 +188,10 @@ class BeamSpec:
         """
         ratios = tuple(self.modal_damping_ratios)
         if len(ratios) not in (1, self.num_modes):
-            msg = (
-                f'modal_damping_ratios must hold 1 or num_modes = {self.num_modes} values, '
-                f'got {len(ratios)}: {ratios!r}'
-            )
+            # the values only while they fit a line: a parameter may hold a million of them
+            shown = f': {ratios!r}' if len(ratios) <= _SHOWN_VALUES else ''
+            msg = (f'modal_damping_ratios must hold 1 or num_modes = {self.num_modes} values, '
+                   f'got {len(ratios)}{shown}')
             raise BeamConfigError(msg)
         for ratio in ratios:
             checked('modal_damping_ratios', ratio, DAMPING_RATIO_BOUNDS, BeamConfigError)

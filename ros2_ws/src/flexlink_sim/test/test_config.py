@@ -138,6 +138,16 @@ def test_inconsistent_or_unknown_values_are_rejected(params, name):
         config_from_params(params)
 
 
+def test_a_wrong_ratio_count_shows_the_values_only_while_they_fit_a_line():
+    with pytest.raises(BeamConfigError, match=(
+            r'^modal_damping_ratios must hold 1 or num_modes = 2 values, got 3: '
+            r'\(0.1, 0.2, 0.3\)$')):
+        config_from_params({'modal_damping_ratios': (0.1, 0.2, 0.3)})
+    with pytest.raises(BeamConfigError, match=(
+            r'^modal_damping_ratios must hold 1 or num_modes = 2 values, got 100000$')):
+        config_from_params({'modal_damping_ratios': [0.01] * 100_000})
+
+
 def test_message_states_value_unit_and_range():
     with pytest.raises(BeamConfigError) as caught:
         config_from_params({'length_m': -1.0})
