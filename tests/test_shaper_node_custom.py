@@ -138,22 +138,25 @@ def test_a_shaper_too_long_to_stream_is_refused_and_the_old_one_keeps_shaping(
     link = _start(start_in_process, ros_node, *START_ARGS)
     link.wait_for(lambda: _in_force(link, START_AMPLITUDES, START_TIMES_S))
     n = MAX_IMPULSES + 1
-    bad = [  # (file entries, the start of the refusal)
+    bad = [  # (file entries, the start and the end of the refusal)
         ({'shaper_type': 'zv', 'frequencies_hz': [1.0 + 0.5 * i for i in range(24)]},
-         'frequencies_hz: 24 modes of shaper_type zv make 16777216 impulses'),
+         f'frequencies_hz must make at most {MAX_IMPULSES} impulses in all',
+         'got 24 modes of shaper_type zv: 16777216'),
         ({'custom_amplitudes': [1.0 / n] * n, 'custom_times_s': [0.01 * i for i in range(n)]},
-         f'custom_amplitudes must have at most {MAX_IMPULSES} entries'),
+         f'custom_amplitudes must have at most {MAX_IMPULSES} entries', f'got {n}'),
         ({'frequencies_hz': [1.46] * (MAX_PARAMETER_ENTRIES + 1)},
-         f'frequencies_hz must have at most {MAX_PARAMETER_ENTRIES} entries'),
+         f'frequencies_hz must have at most {MAX_PARAMETER_ENTRIES} entries',
+         f'got {MAX_PARAMETER_ENTRIES + 1}'),
     ]
-    for i, (entries, refusal) in enumerate(bad):
+    for i, (entries, start, end) in enumerate(bad):
         results = _load(link, _params_file(tmp_path / f'long{i}.yaml', **entries))
         assert len(results) == len(entries)
         assert not any(r.successful for r in results), [r.reason for r in results]
-        assert all(r.reason.startswith(refusal) for r in results), (refusal, results[0].reason)
-        assert '\n' not in results[0].reason
+        reason = results[0].reason
+        assert reason.startswith(start) and end in reason and '\n' not in reason, reason
+        assert all(r.reason.startswith(start) for r in results), [r.reason for r in results]
     link.wait_for(lambda: link.status[-1].rejected_parameter_changes == sum(
-        len(entries) for entries, _ in bad))
+        len(entries) for entries, _, _ in bad))
     assert link.ros.get_remote('shaper_node', ['shaper_type', 'custom_amplitudes']) == \
         ['custom', START_AMPLITUDES]
     assert _in_force(link, START_AMPLITUDES, START_TIMES_S)

@@ -540,10 +540,10 @@ def design_multimode(
     # the count before merging: convolve holds that many impulses before it merges any
     count = math.prod(factor.amplitudes.size for factor in factors)
     if count > MAX_IMPULSES:
-        msg = (f'frequencies_hz: {len(freqs)} modes of shaper_type '
-               f'{", ".join(sorted({k.value for k in kinds}))} make {count} impulses, more '
-               f'than the {MAX_IMPULSES} a shaper may have (the cost of each output and of a '
-               f'live change grows with them): shape fewer modes, or with a shorter type')
+        msg = (f"frequencies_hz must make at most {MAX_IMPULSES} impulses in all (the product of "
+               f"each mode's; the cost of each output and of a live change grows with them), "
+               f'got {len(freqs)} modes of shaper_type '
+               f'{", ".join(sorted({k.value for k in kinds}))}: {count}')
         raise ShaperConfigError(msg)
     return convolve(factors)
 

@@ -295,8 +295,8 @@ def test_multimode_designs_up_to_the_impulse_bound(kinds, count):
     else:
         types = ', '.join(sorted(set(kinds)))
         with pytest.raises(ShaperConfigError, match=(
-                rf'^frequencies_hz: {len(kinds)} modes of shaper_type {types} make {count} '
-                rf'impulses, more than the {MAX_IMPULSES} a shaper may have')):
+                rf'^frequencies_hz must make at most {MAX_IMPULSES} impulses in all .*, '
+                rf'got {len(kinds)} modes of shaper_type {types}: {count}$')):
             design_multimode(kinds, freqs, [0.01])
 
 
@@ -312,10 +312,11 @@ def test_multimode_refuses_a_design_beyond_the_bound_before_convolving_it(monkey
 
     monkeypatch.setattr(shapers, 'convolve', never)
     with pytest.raises(ShaperConfigError, match=(
-            r'^frequencies_hz: 24 modes of shaper_type zv make 16777216 impulses, more than '
-            rf'the {MAX_IMPULSES}')):
+            rf'^frequencies_hz must make at most {MAX_IMPULSES} impulses in all .*, got 24 '
+            r'modes of shaper_type zv: 16777216$')):
         design_multimode('zv', freqs, [0.01])
-    with pytest.raises(ShaperConfigError, match=rf'make {2 * MAX_IMPULSES} impulses'):
+    with pytest.raises(ShaperConfigError,
+                       match=rf'got 9 modes of shaper_type zv: {2 * MAX_IMPULSES}$'):
         design_multimode('zv', freqs[:9], [0.01])
     monkeypatch.undo()
     assert design_multimode('none', freqs, [0.01]) == Shaper.identity()
