@@ -186,6 +186,37 @@ def test_bad_trajectories_are_dropped_counted_and_the_node_goes_on(process_link)
     assert link.status[-1].rejected_inputs == len(BAD)
 
 
+def test_a_huge_or_broken_serialized_trajectory_is_dropped_before_it_is_built(link) -> None:
+    """A publisher of serialized bytes can claim any point count, or send any bytes.
+
+    rclpy would build every claimed point as an object before a check of ours (10 s of CPU
+    for a million): the node reads the count from the bytes first.
+    """
+    import struct
+
+    from flexlink_shaper.trajectory_shaping import MAX_INPUT_POINTS
+    from rclpy.serialization import serialize_message
+
+    empty = serialize_message(_msg([]))  # the points count is its last field
+    cases = [
+        (empty[:-4] + struct.pack('<I', 10**6),
+         rf'^dropped trajectory: points must hold at most {MAX_INPUT_POINTS} waypoints, got '
+         r'1000000 \(refused before the message was built\)$'),
+        (b'\x00\x01\x00\x00' + b'\xff' * 40,
+         r'^dropped trajectory: not a serialized JointTrajectory \(44 bytes: its header'),
+        (empty[:-4] + struct.pack('<I', 2) + b'\x01\x02\x03',  # the points cut short
+         r'^dropped trajectory: not a serialized JointTrajectory \(\d+ bytes\): '),
+    ]
+    for k, (data, match) in enumerate(cases, start=1):
+        link.send(data)
+        link.wait_for(lambda k=k: link.status[-1].rejected_inputs == k)
+        assert re.match(match, link.status[-1].last_rejection), link.status[-1].last_rejection
+    assert not link.shaped
+    link.send(_msg(_move()))  # still shaping
+    link.wait_for(lambda: len(link.shaped) == 1 and link.status[-1].accepted_inputs == 1)
+    assert link.proc.running()
+
+
 def test_a_parameter_change_applies_to_the_next_trajectory(link) -> None:
     from rclpy.parameter import Parameter
 

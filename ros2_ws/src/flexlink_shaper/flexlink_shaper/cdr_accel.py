@@ -20,7 +20,10 @@ big-endian, then 2 option bytes), then, aligned relative to the end of that head
 geometry_msgs/Twist: the 6 float64 right after the encapsulation header. std_msgs/
 Float64MultiArray: ``layout.dim`` (uint32 count, then per dimension a string ``label``, uint32
 ``size``, uint32 ``stride``), uint32 ``layout.data_offset``, uint32 count n of ``data``,
-padding to a multiple of 8, n float64.
+padding to a multiple of 8, n float64. trajectory_msgs/JointTrajectory (`trajectory_points`,
+which reads only how many points it has, so that a node can refuse a huge one before rclpy
+builds it): the header, ``joint_names`` (uint32 count, then each a string, aligned to 4),
+uint32 count of ``points``. A string is a uint32 length n, then n bytes ending in a NUL.
 """
 
 import struct
@@ -109,12 +112,10 @@ def parse_array(data: bytes) -> tuple[bytes, tuple[float, ...]] | None:
     back unchanged. None if ``data`` is not a serialized Float64MultiArray: every length in it
     is checked against the bytes there are, so no input raises.
     """
-    if data[:2] == b'\x00\x01':
-        uint, order = _UINT[0], '<'
-    elif data[:2] == b'\x00\x00':
-        uint, order = _UINT[1], '>'
-    else:
+    uint = _uint_of(data)
+    if uint is None:
         return None
+    order = uint.format[0]
     try:
         at = _HEADER_BYTES
         (n_dims,) = uint.unpack_from(data, at)
@@ -122,11 +123,10 @@ def parse_array(data: bytes) -> tuple[bytes, tuple[float, ...]] | None:
         if n_dims > len(data):
             return None
         for _ in range(n_dims):
-            (n,) = uint.unpack_from(data, at)  # label, with its NUL
-            end = at + 4 + n
-            if n < 1 or end > len(data) or data[end - 1] != 0:
+            end = _string_end(data, at, uint)  # label
+            if end is None:
                 return None
-            at = _HEADER_BYTES + _aligned4(at + 4 + n - _HEADER_BYTES) + 8  # size, stride
+            at = _HEADER_BYTES + _aligned4(end - _HEADER_BYTES) + 8  # size, stride
         at += 4  # data_offset
         prefix_end = at
         (n,) = uint.unpack_from(data, at)
@@ -138,8 +138,64 @@ def parse_array(data: bytes) -> tuple[bytes, tuple[float, ...]] | None:
         return None
 
 
+def _uint_of(data: bytes) -> struct.Struct | None:
+    """Return the uint32 of ``data``'s byte order (its encapsulation header), None if unknown."""
+    if data[:2] == b'\x00\x01':
+        return _UINT[0]
+    if data[:2] == b'\x00\x00':
+        return _UINT[1]
+    return None
+
+
 def _aligned4(offset: int) -> int:
     return (offset + 3) // 4 * 4
+
+
+def _string_end(data: bytes, at: int, uint: struct.Struct) -> int | None:
+    """Return the end of the string at ``at`` (its length field, 4-aligned), None if broken.
+
+    Broken: shorter than its NUL, longer than the bytes there are, or without its NUL.
+
+    Raises
+    ------
+    struct.error
+        If ``data`` ends before the length field.
+    """
+    (n,) = uint.unpack_from(data, at)
+    end: int = at + 4 + n
+    if n < 1 or end > len(data) or data[end - 1] != 0:
+        return None
+    return end
+
+
+def trajectory_points(data: bytes) -> int | None:
+    """Return how many points a serialized trajectory_msgs/JointTrajectory has.
+
+    Only the header and ``joint_names`` are read (every length checked against the bytes
+    there are, so no input raises): None if ``data`` is not a serialized JointTrajectory as
+    far as they go. The points themselves are left to rclpy.
+    """
+    uint = _uint_of(data)
+    if uint is None:
+        return None
+    try:
+        end = _string_end(data, _HEADER_BYTES + 8, uint)  # after the stamp: frame_id
+        if end is None:
+            return None
+        at = _HEADER_BYTES + _aligned4(end - _HEADER_BYTES)
+        (n_names,) = uint.unpack_from(data, at)
+        at += 4
+        if n_names > len(data):
+            return None
+        for _ in range(n_names):
+            end = _string_end(data, at, uint)
+            if end is None:
+                return None
+            at = _HEADER_BYTES + _aligned4(end - _HEADER_BYTES)
+        (n_points,) = uint.unpack_from(data, at)
+    except struct.error:
+        return None
+    return int(n_points)
 
 
 def serialize_array(prefix: bytes, values: list[float]) -> bytes:

@@ -17,12 +17,13 @@ trajectory that starts at rest.
 
 Bad input is refused whole: an empty trajectory, lengths that do not match ``joint_names``, a
 non-increasing ``time_from_start``, a non-finite value, values so large that their
-interpolation overflows, an output longer than 100,000 points, a ``shaped_joints`` name the
-trajectory lacks, a replacement with other joints. Each is logged in one line naming the
-field, counted in ``trajectory_shaper_status`` (flexlink_msgs/ShaperStatus:
-``rejected_inputs``, ``last_rejection``; ``accepted_inputs`` counts the shaped ones) and
-nothing is published from it. The effort field is not carried: a feed-forward effort belongs
-to the raw motion.
+interpolation overflows, more than 100,000 waypoints (counted in the serialized message, before
+rclpy builds it) or an output longer than 100,000 points, a message that is not a serialized
+JointTrajectory, a ``shaped_joints`` name the trajectory lacks, a replacement with other
+joints. Each is logged in one line naming the field, counted in ``trajectory_shaper_status``
+(flexlink_msgs/ShaperStatus: ``rejected_inputs``, ``last_rejection``; ``accepted_inputs``
+counts the shaped ones) and nothing is published from it. The effort field is not carried:
+a feed-forward effort belongs to the raw motion.
 """
 
 import array
@@ -37,8 +38,10 @@ from flexlink_common.ros_params import LiveParameters, declare_table
 from flexlink_msgs.msg import ShaperStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from flexlink_shaper.cdr_accel import trajectory_points
 from flexlink_shaper.config import (
     design_damping_ratios,
     design_frequencies_hz,
@@ -54,6 +57,7 @@ from flexlink_shaper.trajectory_config import (
     config_from_params,
 )
 from flexlink_shaper.trajectory_shaping import (
+    MAX_INPUT_POINTS,
     NS_PER_S,
     RawTrajectory,
     ShapedTrajectory,
@@ -80,8 +84,9 @@ class TrajectoryShaperNode(Node):
         self._pub = self.create_publisher(JointTrajectory, 'joint_trajectory', profile)
         self._status_pub = self.create_publisher(ShaperStatus, 'trajectory_shaper_status',
                                                  profile)
+        # serialized: the point count is checked before rclpy builds the message
         self._sub = self.create_subscription(JointTrajectory, 'joint_trajectory_raw',
-                                             self._on_trajectory, profile)
+                                             self._on_serialized, profile, raw=True)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._status_timer = self._make_status_timer()
         self._params = LiveParameters(self, PARAMS, self._config, _changed, check_field,
@@ -91,6 +96,24 @@ class TrajectoryShaperNode(Node):
     def _make_status_timer(self) -> Any:
         return self.create_timer(1.0 / self._config.status_rate_hz, self._publish_status,
                                  clock=self._steady)
+
+    def _on_serialized(self, data: bytes) -> None:
+        """Take a serialized trajectory: refuse a huge or broken one before building it."""
+        n_points = trajectory_points(data)
+        if n_points is None:
+            self._reject(f'not a serialized JointTrajectory ({len(data)} bytes: its header or '
+                         'joint_names is cut short or broken)')
+            return
+        if n_points > MAX_INPUT_POINTS:
+            self._reject(f'points must hold at most {MAX_INPUT_POINTS} waypoints, got '
+                         f'{n_points} (refused before the message was built)')
+            return
+        try:
+            msg = deserialize_message(data, JointTrajectory)
+        except RuntimeError as err:  # rclpy's RMWError: the points are broken
+            self._reject(f'not a serialized JointTrajectory ({len(data)} bytes): {err}')
+            return
+        self._on_trajectory(msg)
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         now_ns = self.get_clock().now().nanoseconds

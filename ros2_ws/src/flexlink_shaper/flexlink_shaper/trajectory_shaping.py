@@ -64,6 +64,11 @@ MAX_OUTPUT_POINTS = 100_000
 #: Most values (points x joints) each field of one shaped trajectory may have: that many points
 #: of 6 joints; a trajectory of thousands of joints must not multiply them.
 MAX_OUTPUT_VALUES = 6 * MAX_OUTPUT_POINTS
+#: Most waypoints a raw trajectory may have: as many as a shaped one. rclpy builds each of them
+#: as a message object too, before any check of ours can run (1.1 s of CPU for 100,000 of 6
+#: joints, 10.6 s for a million: docs/design/trajectory_shaping.md), so trajectory_shaper_node
+#: reads the count from the serialized message first (`flexlink_shaper.cdr_accel`).
+MAX_INPUT_POINTS = MAX_OUTPUT_POINTS
 
 
 def _rows(rows: Sequence[Sequence[float]], n: int) -> FloatArray:
@@ -129,14 +134,17 @@ class RawTrajectory:
         Raises
         ------
         TrajectoryError
-            One line naming the field: no waypoint, no or duplicate joint names, a length
-            that is not len(joint_names), a non-finite value, a negative or non-increasing
-            time_from_start, accelerations without velocities.
+            One line naming the field: no waypoint or more than `MAX_INPUT_POINTS`, no or
+            duplicate joint names, a length that is not len(joint_names), a non-finite value,
+            a negative or non-increasing time_from_start, accelerations without velocities.
         """
         names = tuple(str(n) for n in joint_names)
         n, m = len(names), len(points)
         if m == 0:
             msg = 'points must hold at least one waypoint, got an empty trajectory'
+            raise TrajectoryError(msg)
+        if m > MAX_INPUT_POINTS:
+            msg = f'points must hold at most {MAX_INPUT_POINTS} waypoints, got {m}'
             raise TrajectoryError(msg)
         arrays, present = {}, {}
         for i, field in enumerate(_FIELDS):
