@@ -8,6 +8,7 @@ from flexlink_shaper.errors import TrajectoryError
 from flexlink_shaper.shapers import ShaperType, design_multimode, design_shaper
 from flexlink_shaper.trajectory_interpolation import JointSpline
 from flexlink_shaper.trajectory_shaping import (
+    MAX_INPUT_POINTS,
     NS_PER_S,
     RawTrajectory,
     TrajectoryShaper,
@@ -265,6 +266,16 @@ def test_a_replacement_in_the_future_runs_the_old_motion_until_its_start():
 def test_bad_trajectories_are_refused_naming_the_field(points, names, match):
     with pytest.raises(TrajectoryError, match=match):
         RawTrajectory.from_points(names, START_NS, points)
+
+
+def test_more_waypoints_than_a_trajectory_may_have_are_refused():
+    points = [((0.0,), (), (), k * 10**6) for k in range(MAX_INPUT_POINTS + 1)]
+    assert RawTrajectory.from_points(('a',), START_NS, points[:-1]).times_from_start_ns.size == \
+        MAX_INPUT_POINTS
+    with pytest.raises(TrajectoryError, match=(
+            rf'^points must hold at most {MAX_INPUT_POINTS} waypoints, got '
+            rf'{MAX_INPUT_POINTS + 1}$')):
+        RawTrajectory.from_points(('a',), START_NS, points)
 
 
 def test_a_replacement_with_other_joints_is_refused_and_the_state_kept():
