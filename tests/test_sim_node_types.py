@@ -133,3 +133,33 @@ def test_joint_trajectory_accelerations_of_the_axis_joint(start_in_process, ros_
     assert ros_node.spin_until(lambda: "lacks axis_joint 'fork_axis'" in proc.log(),
                                TIMEOUT_S), proc.log()
     assert proc.running()
+
+
+def test_a_huge_or_broken_serialized_trajectory_is_dropped_before_it_is_built(
+        start_in_process, ros_node) -> None:
+    """Bytes claiming a million points, or no JointTrajectory at all: dropped, counted, on."""
+    import struct
+
+    from flexlink_common.cdr import MAX_TRAJECTORY_POINTS
+    from rclpy.serialization import serialize_message
+    from trajectory_msgs.msg import JointTrajectory
+
+    proc, pub, states = _start(start_in_process, ros_node, 'joint_trajectory', JointTrajectory,
+                               'joint_trajectory')
+    start_s = _stamp_ns(states[-1]) / NS_PER_S + LEAD_S
+    empty = serialize_message(_trajectory(0, []))  # the points count is its last field
+    bad = [empty[:-4] + struct.pack('<I', 10**6), b'\x00\x01\x00\x00' + b'\xff' * 40,
+           empty[:-4] + struct.pack('<I', 2) + b'\x01\x02\x03']  # the last: points cut short
+    for k, data in enumerate(bad, start=1):
+        pub.publish(data)
+        assert ros_node.spin_until(lambda k=k: proc.node._dropped == k, TIMEOUT_S), proc.log()
+    # the lines after the first fall within its warning's throttle
+    assert (f'dropped command (1 so far): points must hold at most {MAX_TRAJECTORY_POINTS} '
+            'waypoints, got 1000000 (refused before the message was built)') in proc.log()
+    first_s = COMMANDS[0][0]
+    base_ns = round((start_s + first_s) * NS_PER_S)
+    points = [(offset_s - first_s, accel) for offset_s, accel in COMMANDS]
+    pub.publish(_trajectory(base_ns, points))
+    commands = [(base_ns / NS_PER_S + at_s, accel) for at_s, accel in points]
+    _assert_matches_the_core(proc, ros_node, states, commands, start_s + END_OFFSET_S)
+    assert proc.running()

@@ -9,8 +9,12 @@ modules load without rclpy):
 - ``param_table``: `ParamSpec`, one row of a node's parameter table, and what derives from a
   table (defaults, bounds checks, parameter files, README tables, `config_from`).
 - ``executor_names``: the values of a node's ``executor`` parameter.
+- ``cdr``: serialized messages read without rclpy: byte order, strings, and the point count of
+  a JointTrajectory (`trajectory_points`, `MAX_TRAJECTORY_POINTS`).
 - ``ros_params`` (rclpy): declaring a table and `LiveParameters`, validated live changes.
 - ``ros_qos`` (rclpy): the QoS profiles and overrides of the nodes' topics.
 - ``ros_executor`` (rclpy): building an executor and the nodes' ``main()`` idiom.
 - ``ros_logging`` (rclpy): `node_logger`, a node's logger through a call mypy can check.
+- ``ros_trajectory`` (rclpy): `read_trajectory`, a serialized trajectory refused before rclpy
+  builds it if it is huge or broken.
 """

@@ -20,13 +20,13 @@ big-endian, then 2 option bytes), then, aligned relative to the end of that head
 geometry_msgs/Twist: the 6 float64 right after the encapsulation header. std_msgs/
 Float64MultiArray: ``layout.dim`` (uint32 count, then per dimension a string ``label``, uint32
 ``size``, uint32 ``stride``), uint32 ``layout.data_offset``, uint32 count n of ``data``,
-padding to a multiple of 8, n float64. trajectory_msgs/JointTrajectory (`trajectory_points`,
-which reads only how many points it has, so that a node can refuse a huge one before rclpy
-builds it): the header, ``joint_names`` (uint32 count, then each a string, aligned to 4),
-uint32 count of ``points``. A string is a uint32 length n, then n bytes ending in a NUL.
+padding to a multiple of 8, n float64. The strings and byte orders are read by
+`flexlink_common.cdr`, as are trajectory_msgs/JointTrajectory's point counts.
 """
 
 import struct
+
+from flexlink_common.cdr import HEADER_BYTES, aligned4, string_end, uint_of
 
 #: Encapsulation header of little-endian plain CDR; the option bytes are zero.
 CDR_LE = b'\x00\x01\x00\x00'
@@ -35,7 +35,7 @@ _BE = (struct.Struct('>iII'), struct.Struct('>6d'))
 _LENGTH = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
 _VALUES = struct.Struct('<6d')
-_HEADER_BYTES = 4  # encapsulation
+_HEADER_BYTES = HEADER_BYTES
 _FIXED_BYTES = 12  # sec, nanosec, frame_id length
 _DOUBLE_ALIGN = 8
 #: Latest stamp a header can carry [ns]: builtin_interfaces/Time's sec is an int32 and its
@@ -83,7 +83,6 @@ def serialize(sec: int, nanosec: int, frame_block: bytes, values: list[float]) -
 
 
 _TWIST = (struct.Struct('<6d'), struct.Struct('>6d'))
-_UINT = (struct.Struct('<I'), struct.Struct('>I'))
 _TWIST_BYTES = _HEADER_BYTES + 48
 
 
@@ -112,7 +111,7 @@ def parse_array(data: bytes) -> tuple[bytes, tuple[float, ...]] | None:
     back unchanged. None if ``data`` is not a serialized Float64MultiArray: every length in it
     is checked against the bytes there are, so no input raises.
     """
-    uint = _uint_of(data)
+    uint = uint_of(data)
     if uint is None:
         return None
     order = uint.format[0]
@@ -123,10 +122,10 @@ def parse_array(data: bytes) -> tuple[bytes, tuple[float, ...]] | None:
         if n_dims > len(data):
             return None
         for _ in range(n_dims):
-            end = _string_end(data, at, uint)  # label
+            end = string_end(data, at, uint)  # label
             if end is None:
                 return None
-            at = _HEADER_BYTES + _aligned4(end - _HEADER_BYTES) + 8  # size, stride
+            at = _HEADER_BYTES + aligned4(end - _HEADER_BYTES) + 8  # size, stride
         at += 4  # data_offset
         prefix_end = at
         (n,) = uint.unpack_from(data, at)
@@ -136,66 +135,6 @@ def parse_array(data: bytes) -> tuple[bytes, tuple[float, ...]] | None:
         return data[:prefix_end], struct.unpack_from(f'{order}{n}d', data, start)
     except struct.error:
         return None
-
-
-def _uint_of(data: bytes) -> struct.Struct | None:
-    """Return the uint32 of ``data``'s byte order (its encapsulation header), None if unknown."""
-    if data[:2] == b'\x00\x01':
-        return _UINT[0]
-    if data[:2] == b'\x00\x00':
-        return _UINT[1]
-    return None
-
-
-def _aligned4(offset: int) -> int:
-    return (offset + 3) // 4 * 4
-
-
-def _string_end(data: bytes, at: int, uint: struct.Struct) -> int | None:
-    """Return the end of the string at ``at`` (its length field, 4-aligned), None if broken.
-
-    Broken: shorter than its NUL, longer than the bytes there are, or without its NUL.
-
-    Raises
-    ------
-    struct.error
-        If ``data`` ends before the length field.
-    """
-    (n,) = uint.unpack_from(data, at)
-    end: int = at + 4 + n
-    if n < 1 or end > len(data) or data[end - 1] != 0:
-        return None
-    return end
-
-
-def trajectory_points(data: bytes) -> int | None:
-    """Return how many points a serialized trajectory_msgs/JointTrajectory has.
-
-    Only the header and ``joint_names`` are read (every length checked against the bytes
-    there are, so no input raises): None if ``data`` is not a serialized JointTrajectory as
-    far as they go. The points themselves are left to rclpy.
-    """
-    uint = _uint_of(data)
-    if uint is None:
-        return None
-    try:
-        end = _string_end(data, _HEADER_BYTES + 8, uint)  # after the stamp: frame_id
-        if end is None:
-            return None
-        at = _HEADER_BYTES + _aligned4(end - _HEADER_BYTES)
-        (n_names,) = uint.unpack_from(data, at)
-        at += 4
-        if n_names > len(data):
-            return None
-        for _ in range(n_names):
-            end = _string_end(data, at, uint)
-            if end is None:
-                return None
-            at = _HEADER_BYTES + _aligned4(end - _HEADER_BYTES)
-        (n_points,) = uint.unpack_from(data, at)
-    except struct.error:
-        return None
-    return int(n_points)
 
 
 def serialize_array(prefix: bytes, values: list[float]) -> bytes:

@@ -35,13 +35,12 @@ from flexlink_common import ros_qos as qos
 from flexlink_common.ros_executor import run_node
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import LiveParameters, declare_table
+from flexlink_common.ros_trajectory import read_trajectory
 from flexlink_msgs.msg import ShaperStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from flexlink_shaper.cdr_accel import trajectory_points
 from flexlink_shaper.config import (
     design_damping_ratios,
     design_frequencies_hz,
@@ -57,7 +56,6 @@ from flexlink_shaper.trajectory_config import (
     config_from_params,
 )
 from flexlink_shaper.trajectory_shaping import (
-    MAX_INPUT_POINTS,
     NS_PER_S,
     RawTrajectory,
     ShapedTrajectory,
@@ -99,19 +97,9 @@ class TrajectoryShaperNode(Node):
 
     def _on_serialized(self, data: bytes) -> None:
         """Take a serialized trajectory: refuse a huge or broken one before building it."""
-        n_points = trajectory_points(data)
-        if n_points is None:
-            self._reject(f'not a serialized JointTrajectory ({len(data)} bytes: its header or '
-                         'joint_names is cut short or broken)')
-            return
-        if n_points > MAX_INPUT_POINTS:
-            self._reject(f'points must hold at most {MAX_INPUT_POINTS} waypoints, got '
-                         f'{n_points} (refused before the message was built)')
-            return
-        try:
-            msg = deserialize_message(data, JointTrajectory)
-        except RuntimeError as err:  # rclpy's RMWError: the points are broken
-            self._reject(f'not a serialized JointTrajectory ({len(data)} bytes): {err}')
+        msg, reason = read_trajectory(data)
+        if msg is None:
+            self._reject(reason)
             return
         self._on_trajectory(msg)
 

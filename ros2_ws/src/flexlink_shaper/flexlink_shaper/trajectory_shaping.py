@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from flexlink_common.cdr import MAX_TRAJECTORY_POINTS
 
 from flexlink_shaper.errors import TrajectoryError
 from flexlink_shaper.shapers import Shaper
@@ -64,11 +65,10 @@ MAX_OUTPUT_POINTS = 100_000
 #: Most values (points x joints) each field of one shaped trajectory may have: that many points
 #: of 6 joints; a trajectory of thousands of joints must not multiply them.
 MAX_OUTPUT_VALUES = 6 * MAX_OUTPUT_POINTS
-#: Most waypoints a raw trajectory may have: as many as a shaped one. rclpy builds each of them
-#: as a message object too, before any check of ours can run (1.1 s of CPU for 100,000 of 6
-#: joints, 10.6 s for a million: docs/design/trajectory_shaping.md), so trajectory_shaper_node
-#: reads the count from the serialized message first (`flexlink_shaper.cdr_accel`).
-MAX_INPUT_POINTS = MAX_OUTPUT_POINTS
+#: Most waypoints a raw trajectory may have: `flexlink_common.cdr.MAX_TRAJECTORY_POINTS`, what
+#: any flexlink node takes. rclpy builds each of them as a message object before any check of
+#: ours can run, so trajectory_shaper_node reads the count from the serialized message first.
+MAX_INPUT_POINTS = MAX_TRAJECTORY_POINTS
 
 
 def _rows(rows: Sequence[Sequence[float]], n: int) -> FloatArray:

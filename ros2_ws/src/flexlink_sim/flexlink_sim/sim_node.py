@@ -21,7 +21,9 @@ The axial command comes as ``command_type`` says (read-only):
   the arrival time, as for joint_trajectory_controller. A trajectory supersedes the queued
   commands from its first point on; it is refused whole if a point lacks the joint's
   acceleration or one is not finite, too large or unstable, and only its header stamp is held
-  to ``stamp_tolerance_s`` (its points may run for longer).
+  to ``stamp_tolerance_s`` (its points may run for longer). It is taken serialized: one of
+  more than ``flexlink_common.cdr.MAX_TRAJECTORY_POINTS`` points, or bytes that are not a
+  JointTrajectory, is dropped before rclpy builds it (rclpy builds every point as an object).
 
 base_force (geometry_msgs/WrenchStamped, ``force.x``) is taken with every type.
 
@@ -56,6 +58,7 @@ from flexlink_common import ros_qos as qos
 from flexlink_common.ros_executor import run_node, take_pending
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import LiveParameters, declare_table
+from flexlink_common.ros_trajectory import read_trajectory
 from flexlink_msgs.msg import LinkState
 from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
@@ -125,10 +128,11 @@ class SimNode(Node):
         self._link_pub = self.create_publisher(LinkState, 'link_state', qos.STATE_QOS,
                                                qos_overriding_options=qos.overridable())
         depth = qos.command_qos()
-        msg_type, topic, callback = {
-            'accel_stamped': (AccelStamped, 'cmd_accel', self._on_accel),
-            'twist_stamped': (TwistStamped, 'cmd_vel', self._on_velocity),
-            'joint_trajectory': (JointTrajectory, 'joint_trajectory', self._on_trajectory),
+        # a trajectory is taken serialized: its point count is checked before rclpy builds it
+        msg_type, topic, callback, raw = {
+            'accel_stamped': (AccelStamped, 'cmd_accel', self._on_accel, False),
+            'twist_stamped': (TwistStamped, 'cmd_vel', self._on_velocity, False),
+            'joint_trajectory': (JointTrajectory, 'joint_trajectory', self._on_serialized, True),
         }[self._config.command_type]
         # the accepted (stamp [ns], velocity [m/s]), ascending: a late velocity supersedes from
         # the newest one before it (module docstring)
@@ -138,7 +142,8 @@ class SimNode(Node):
             (self.create_subscription(msg_type, topic, callback, depth,
                                       qos_overriding_options=qos.overridable(),
                                       event_callbacks=qos.lost_counter(
-                                          lambda n: self._on_lost(topic, n))), callback),
+                                          lambda n: self._on_lost(topic, n)), raw=raw),
+             callback),
             (self.create_subscription(WrenchStamped, 'base_force', self._on_force, depth,
                                       qos_overriding_options=qos.overridable(),
                                       event_callbacks=qos.lost_counter(
@@ -200,6 +205,14 @@ class SimNode(Node):
             if earlier is not self._velocities:
                 self._velocities = deque(earlier, maxlen=VELOCITY_HISTORY)
             self._velocities.append((stamp_ns, velocity))
+
+    def _on_serialized(self, data: bytes) -> None:
+        """Take a serialized trajectory: drop a huge or broken one before building it."""
+        msg, reason = read_trajectory(data)
+        if msg is None:
+            self._drop(reason)
+            return
+        self._on_trajectory(msg)
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         """Queue the axis joint's point accelerations (module docstring)."""
