@@ -178,7 +178,7 @@ def _checked_value(param: ParamSpec, value: object) -> ParamValue:
 
     Strings must be non-empty and one of the row's ``choices`` if it has some; numbers are
     held to the row's `ParamSpec.bounds` (`flexlink_common.validation.checked`), each
-    element of the double array too.
+    element of the double array too, which holds at most `MAX_NUM_MODES` (one per mode).
 
     Raises
     ------
@@ -204,8 +204,13 @@ def _checked_value(param: ParamSpec, value: object) -> ParamValue:
         if isinstance(value, str | bytes) or not isinstance(value, Iterable):
             msg = f'{name} must be a sequence of numbers, got {value!r}'
             raise BeamConfigError(msg)
+        values = tuple(value)
+        if len(values) > MAX_NUM_MODES:  # one per mode at most: refused before each is checked
+            msg = (f'{name} must hold at most {MAX_NUM_MODES} values (one per mode), '
+                   f'got {len(values)}')
+            raise BeamConfigError(msg)
         # every element under the parameter's own name, as the node reports it
-        items = tuple(checked(name, item, bounds, BeamConfigError) for item in value)
+        items = tuple(checked(name, item, bounds, BeamConfigError) for item in values)
         if not items:
             msg = f'{name} must hold at least one value, got {value!r}'
             raise BeamConfigError(msg)

@@ -145,7 +145,11 @@ def test_a_wrong_ratio_count_shows_the_values_only_while_they_fit_a_line():
         config_from_params({'modal_damping_ratios': (0.1, 0.2, 0.3)})
     with pytest.raises(BeamConfigError, match=(
             r'^modal_damping_ratios must hold 1 or num_modes = 2 values, got 100000$')):
-        config_from_params({'modal_damping_ratios': [0.01] * 100_000})
+        BeamSpec(modal_damping_ratios=(0.01,) * 100_000)
+    # more than any model has modes: refused before each value is checked
+    with pytest.raises(BeamConfigError, match=(
+            r'^modal_damping_ratios must hold at most 20 values \(one per mode\), got 100000$')):
+        config_from_params({'modal_damping_ratios': ['not a number'] * 100_000})
 
 
 def test_message_states_value_unit_and_range():
