@@ -4,6 +4,7 @@ The node is built in the test's own process and Context (conftest.py's ``start_i
 """
 
 import math
+import re
 import time
 
 import numpy as np
@@ -256,3 +257,19 @@ def test_a_first_array_longer_than_the_node_shapes_does_not_fix_the_length(start
     link.wait_for(lambda: link.status[-1].accepted_inputs == 1)
     link.wait_for(lambda: bool(link.shaped) and len(link.kind.values(link.shaped[-1]))
                   == MAX_ARRAY_LENGTH)
+
+
+def test_an_array_message_too_big_for_any_command_is_dropped_unread(start_in_process,
+                                                                    ros_node) -> None:
+    """A million values: refused by the message's size, before any value is read."""
+    from flexlink_shaper.config import MAX_ARRAY_BYTES
+
+    link = _start(start_in_process, ros_node, 'float64_multi_array')
+    huge = link.kind.make(0, [0.0] * 1_000_000)
+    link.pub.publish(huge)
+    link.wait_for(lambda: link.status[-1].rejected_inputs == 1)
+    assert re.search(rf'dropped command: \d+ bytes, more than the {MAX_ARRAY_BYTES} a '
+                     r'Float64MultiArray of at most 1024 entries may have',
+                     link.status[-1].last_rejection), link.status[-1].last_rejection
+    link.pub.publish(link.kind.make(0, [1.0, 2.0]))
+    link.wait_for(lambda: link.status[-1].accepted_inputs == 1)

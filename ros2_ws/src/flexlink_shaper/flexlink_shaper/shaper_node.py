@@ -12,9 +12,9 @@ cmd_vel), ``twist`` (geometry_msgs/Twist, cmd_vel_raw -> cmd_vel) or ``float64_m
 The unstamped ones are stamped on arrival with the node clock (the stamp the filter and the
 tail run on; it does not go out). An array's length is fixed by the first accepted one: an
 array of another length is dropped, counted, with the two lengths named; its layout goes out
-as it came. Input shaping is linear and time-invariant, so a velocity command is shaped by the
-same filter as an acceleration (the shaped velocity is the integral of the shaped
-acceleration).
+as it came. An array message of more than ``config.MAX_ARRAY_BYTES`` is dropped unread.
+Input shaping is linear and time-invariant, so a velocity command is shaped by the same filter
+as an acceleration (the shaped velocity is the integral of the shaped acceleration).
 
 The components ``shaped_channels`` names (every one by default) are shaped by the streaming
 scatter-form filter of :mod:`flexlink_shaper.fixed_filter`; the others go out in the same messages,
@@ -83,6 +83,7 @@ from std_msgs.msg import Float64MultiArray
 
 from flexlink_shaper import cdr_accel
 from flexlink_shaper.config import (
+    MAX_ARRAY_BYTES,
     MAX_ARRAY_LENGTH,
     PARAMS,
     VECTOR_CHANNELS,
@@ -287,6 +288,10 @@ class ShaperNode(Node):
 
     def _on_array(self, data: bytes) -> None:
         """Take a std_msgs/Float64MultiArray: stamped on arrival, its length the first's."""
+        if len(data) > MAX_ARRAY_BYTES:  # not read: its values alone would cost more
+            self._reject(f'dropped command: {len(data)} bytes, more than the {MAX_ARRAY_BYTES} '
+                         f'a Float64MultiArray of at most {MAX_ARRAY_LENGTH} entries may have')
+            return
         arrived = self._arrived(data, cdr_accel.parse_array, 'std_msgs/Float64MultiArray')
         if arrived is None:
             return
