@@ -134,14 +134,14 @@ def test_a_bad_custom_set_is_refused_and_the_old_one_keeps_shaping(start_in_proc
 
 def test_a_shaper_too_long_to_stream_is_refused_and_the_old_one_keeps_shaping(
         start_in_process, ros_node, tmp_path) -> None:
-    """24 ZV modes are 16.8 million impulses: refused from the count, as are long sequences."""
+    """24 ZV modes would be 16.8 million impulses: refused by the count, as long sequences are."""
     link = _start(start_in_process, ros_node, *START_ARGS)
     link.wait_for(lambda: _in_force(link, START_AMPLITUDES, START_TIMES_S))
     n = MAX_IMPULSES + 1
     bad = [  # (file entries, the start and the end of the refusal)
         ({'shaper_type': 'zv', 'frequencies_hz': [1.0 + 0.5 * i for i in range(24)]},
          f'frequencies_hz must make at most {MAX_IMPULSES} impulses in all',
-         'got 24 modes of shaper_type zv: 16777216'),
+         'got 24 modes of shaper_type zv, the first 9 of which make 512'),
         ({'custom_amplitudes': [1.0 / n] * n, 'custom_times_s': [0.01 * i for i in range(n)]},
          f'custom_amplitudes must have at most {MAX_IMPULSES} entries', f'got {n}'),
         ({'frequencies_hz': [1.46] * (MAX_PARAMETER_ENTRIES + 1)},

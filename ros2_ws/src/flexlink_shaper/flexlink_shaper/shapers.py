@@ -536,16 +536,20 @@ def design_multimode(
     v_tol = checked('vibration_tolerance', vibration_tolerance, VIBRATION_TOLERANCE_BOUNDS)
     for i, (kind, zeta) in enumerate(zip(kinds, zetas, strict=True)):
         _check_limits(kind, zeta, v_tol, f'damping_ratios[{i}]', 'vibration_tolerance')
-    factors = [design_shaper(k, f, z, v_tol) for k, f, z in zip(kinds, freqs, zetas, strict=True)]
-    # the count before merging: convolve holds that many impulses before it merges any
-    count = math.prod(factor.amplitudes.size for factor in factors)
-    if count > MAX_IMPULSES:
-        msg = (f"frequencies_hz must make at most {MAX_IMPULSES} impulses in all (the product of "
-               f"each mode's; the cost of each output and of a live change grows with them), "
-               f'got {len(freqs)} modes of shaper_type '
-               f'{", ".join(sorted({k.value for k in kinds}))}: {count}')
-        raise ShaperConfigError(msg)
-    return convolve(factors)
+    # the count before merging (convolve holds that many impulses before it merges any), from
+    # the cached normalised designs, up to the first mode that takes it past the bound
+    count = 1
+    for i, (kind, zeta) in enumerate(zip(kinds, zetas, strict=True)):
+        count *= _normalised(kind, zeta, v_tol).amplitudes.size
+        if count > MAX_IMPULSES:
+            msg = (f"frequencies_hz must make at most {MAX_IMPULSES} impulses in all (the "
+                   f"product of each mode's; the cost of each output and of a live change grows "
+                   f'with them), got {len(freqs)} modes of shaper_type '
+                   f'{", ".join(sorted({k.value for k in kinds}))}, the first {i + 1} of which '
+                   f'make {count}')
+            raise ShaperConfigError(msg)
+    return convolve([design_shaper(k, f, z, v_tol)
+                     for k, f, z in zip(kinds, freqs, zetas, strict=True)])
 
 
 def insensitivity_band_hz(

@@ -296,12 +296,13 @@ def test_multimode_designs_up_to_the_impulse_bound(kinds, count):
         types = ', '.join(sorted(set(kinds)))
         with pytest.raises(ShaperConfigError, match=(
                 rf'^frequencies_hz must make at most {MAX_IMPULSES} impulses in all .*, '
-                rf'got {len(kinds)} modes of shaper_type {types}: {count}$')):
+                rf'got {len(kinds)} modes of shaper_type {types}, the first {len(kinds)} of '
+                rf'which make {count}$')):
             design_multimode(kinds, freqs, [0.01])
 
 
 def test_multimode_refuses_a_design_beyond_the_bound_before_convolving_it(monkeypatch):
-    """24 ZV modes would be 16.8 million impulses: refused from the factors' counts alone."""
+    """24 ZV modes would be 16.8 million impulses: refused from the modes' counts alone."""
     from flexlink_shaper import shapers
 
     freqs = [1.0 + 0.5 * i for i in range(24)]
@@ -313,11 +314,12 @@ def test_multimode_refuses_a_design_beyond_the_bound_before_convolving_it(monkey
     monkeypatch.setattr(shapers, 'convolve', never)
     with pytest.raises(ShaperConfigError, match=(
             rf'^frequencies_hz must make at most {MAX_IMPULSES} impulses in all .*, got 24 '
-            r'modes of shaper_type zv: 16777216$')):
+            rf'modes of shaper_type zv, the first 9 of which make {2 * MAX_IMPULSES}$')):
         design_multimode('zv', freqs, [0.01])
-    with pytest.raises(ShaperConfigError,
-                       match=rf'got 9 modes of shaper_type zv: {2 * MAX_IMPULSES}$'):
-        design_multimode('zv', freqs[:9], [0.01])
+    # the count stops at the bound: 20,000 EI3 modes would make a number of 14,000 digits
+    with pytest.raises(ShaperConfigError, match=r'got 20000 modes of shaper_type ei3, the '
+                                                r'first 4 of which make 625$'):
+        design_multimode('ei3', [2.0] * 20_000, [0.01])
     monkeypatch.undo()
     assert design_multimode('none', freqs, [0.01]) == Shaper.identity()
 
