@@ -274,6 +274,9 @@ UNUSABLE_STATUSES = {
                               damping_ratios=[2.0], vibration_tolerance=-1.0),
     'unknown type': dict(shaper_type='bogus', design_frequencies=[1.0], damping_ratios=[0.0],
                          vibration_tolerance=0.05),
+    'more impulses than a shaper may have': dict(
+        shaper_type='ei3', design_frequencies=[2.0] * 20_000, damping_ratios=[0.01],
+        vibration_tolerance=0.05),
 }
 
 
