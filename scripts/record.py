@@ -22,8 +22,10 @@ from pathlib import Path
 from bag_recover import recover
 from cli_common import OneLineArgumentParser
 from flexlink_common.executor_names import EXECUTORS
+from flexlink_common.param_table import override_args
 from flexlink_tools.bag_reader import CLI_ERRORS
 from flexlink_tools.recorder_config import DEFAULT_TOPICS, PARAMS
+from flexlink_tools.topic_names import namespace_error
 from ros_run import run_foreground
 
 PROG = 'flexlink record'
@@ -59,13 +61,13 @@ def build_parser() -> OneLineArgumentParser:
 
 def ros_args(args: argparse.Namespace) -> list[str]:
     """Return the recorder's ``--ros-args`` for the parsed options."""
-    out = ['-p', f'output_dir:={args.output_dir}', '-p', f'topics:={" ".join(args.topics)}',
-           '-p', f'flush_period_s:={float(args.flush_period_s)!r}',
-           '-p', f'executor:={args.executor}']
+    out = override_args({'output_dir': str(args.output_dir), 'topics': ' '.join(args.topics),
+                         'flush_period_s': float(args.flush_period_s),
+                         'executor': args.executor})
     if args.namespace.strip('/'):
         out += ['-r', f'__ns:=/{args.namespace.strip("/")}']
     if args.use_sim_time:
-        out += ['-p', 'use_sim_time:=true']
+        out += override_args({'use_sim_time': True})
     return out
 
 
@@ -81,6 +83,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error('-o/--output-dir is required (or --recover BAG)')
     if args.in_place:
         parser.error('--in-place goes with --recover')
+    if error := namespace_error(args.namespace):
+        parser.error(f'--namespace: {error}')
     if args.output_dir.exists():
         msg = f'{PROG}: error: {args.output_dir} exists already; not overwriting it'
         raise SystemExit(msg)

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from cli_common import OneLineArgumentParser
+from flexlink_common.param_table import override_args
 from flexlink_tools.bag_reader import CLI_ERRORS, bag_topics
 from flexlink_tools.replay_config import PARAMS, ReplayConfig
 from ros_run import run_foreground
@@ -57,14 +58,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                               wait_for_subscribers_s=args.wait_s, clock_rate_hz=args.clock)
         found = bag_topics(args.bag, config.topic_names)
         print(f'{PROG}: {args.bag}: {", ".join(found)}', flush=True)
-        params = {'bag': str(args.bag), 'rate': repr(float(args.rate)), 'topics': topics,
+        params = {'bag': str(args.bag), 'rate': float(args.rate), 'topics': topics,
                   'target_namespace': args.namespace,
-                  'wait_for_subscribers_s': repr(float(args.wait_s)),
-                  'clock_rate_hz': repr(float(args.clock)) if args.clock else ''}
-        # An empty override does not parse: leave those at their default (empty) value.
-        ros_args = [a for name, value in params.items() if value
-                    for a in ('-p', f'{name}:={value}')]
-        return run_foreground('flexlink_tools', 'replay', ros_args)
+                  'wait_for_subscribers_s': float(args.wait_s),
+                  'clock_rate_hz': float(args.clock)}
+        return run_foreground('flexlink_tools', 'replay', override_args(params))
     except CLI_ERRORS as err:
         msg = f'{PROG}: error: {err}'
         raise SystemExit(msg) from None

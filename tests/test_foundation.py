@@ -44,6 +44,35 @@ def test_node_starts_spins_and_stops_on_sigint(package, executable, start_execut
     assert proc.stop() == 0, proc.log()
 
 
+# start-up arguments rclpy or rcl refuses, and the one line that says so (as ros2 run gives them)
+BAD_START_ARGS = {
+    'out of the declared range': (['-p', 'output_rate_hz:=-5.0'],
+                                  r'\[FATAL\] .*Parameter output_rate_hz out of range'),
+    'of the wrong type': (['-p', 'qos_depth:=2.5'],
+                          r"\[FATAL\] .*'qos_depth' to '2.5' of type 'DOUBLE', expecting type "
+                          r"'INTEGER'"),
+    'a remap rcl cannot parse': (['-r', '__node:=1x'],
+                                 r"^shaper_node: invalid --ros-args: .*'-r __node:=1x'"),
+    'an argument rcl does not know': (['-r', '__ns:=/bad', 'ns'],
+                                      r"^shaper_node: ROS arguments rcl does not know: \['ns'\]"),
+}
+
+
+@pytest.mark.parametrize('case', list(BAD_START_ARGS))
+def test_start_up_arguments_the_stock_libraries_refuse_are_one_line(case, ros_domain) -> None:
+    """Exit status 1 and one line naming what was wrong: no traceback."""
+    import re
+
+    args, line = BAD_START_ARGS[case]
+    exe = Path(get_package_prefix('flexlink_shaper')) / 'lib' / 'flexlink_shaper' / 'shaper_node'
+    done = subprocess.run([str(exe), '--ros-args', *args], capture_output=True, text=True,
+                          timeout=60, check=False)
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert 'Traceback' not in done.stderr + done.stdout, done.stderr
+    last = done.stderr.strip().splitlines()[-1]
+    assert re.search(line, last), done.stderr
+
+
 def test_sim_node_exchanges_link_state(start_executable, ros_node) -> None:
     from flexlink_msgs.msg import LinkState
     from geometry_msgs.msg import AccelStamped

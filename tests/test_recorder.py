@@ -187,6 +187,27 @@ def test_recorded_bag_reads_back_without_ros(tmp_path, ros_node) -> None:
                                                   [float(k) for k in range(n)]], reader
 
 
+def test_a_bag_folder_of_any_name_is_recorded(tmp_path, ros_node) -> None:
+    """The CLI passes the folder as a parameter override, which rcl reads as YAML.
+
+    Unquoted, a name like this one was a YAML mapping and the recorder died at start with
+    rcl's traceback; ``123`` or ``true`` would have been a number or a bool.
+    """
+    bag = tmp_path / "run: 1 {a} it's"
+    cli = RecordCli(tmp_path, '-o', str(bag), '--namespace', NS, '--topics', 'link_state',
+                    'cmd_accel')
+    try:
+        pubs = Publishers(ros_node)
+        pubs.wait_for_recorder(cli)
+        pubs.send(10)
+        pubs.wait_delivered(cli)
+    finally:
+        status = cli.interrupt()
+    assert status == 0, cli.log()
+    link = link_state_arrays(read_bag(bag)[f'{NS}/link_state'])
+    assert link['tip_deflection_m'].tolist() == [float(k) for k in range(10)]
+
+
 def test_sigkilled_recording_is_recovered(tmp_path, start_executable, ros_node) -> None:
     bag = tmp_path / 'killed'
     proc = start_recorder(start_executable, bag, '-p', 'flush_period_s:=0.5')

@@ -257,11 +257,22 @@ def markdown_table(table: Sequence[ParamSpec]) -> str:
     return '\n'.join(rows) + '\n'
 
 
+def override_args(values: Mapping[str, ParamValue]) -> list[str]:
+    """Return the ``--ros-args`` overrides ``-p name:=value`` that set ``values``.
+
+    rcl reads each value as YAML, so a string is quoted: one that reads as a number, a bool or
+    a mapping (``123``, ``true``, ``a: b``) stays the string it is, as in a parameter file.
+    """
+    return [arg for name, value in values.items()
+            for arg in ('-p', f'{name}:={_yaml_value(value)}')]
+
+
 def _yaml_value(value: ParamValue) -> str:
+    """Return ``value`` as a YAML scalar or flow list; a string single-quoted."""
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if isinstance(value, str):
-        return f"'{value}'"
+        return "'" + value.replace("'", "''") + "'"
     if isinstance(value, tuple):
         return '[' + ', '.join(repr(float(v)) for v in value) + ']'
     return repr(value)

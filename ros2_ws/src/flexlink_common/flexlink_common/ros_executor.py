@@ -11,6 +11,7 @@ an events relay.
 """
 
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -18,8 +19,10 @@ from types import FrameType
 from typing import Any, TypeVar
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError, UnknownROSArgsError
 from rclpy.context import Context
 from rclpy.duration import Duration
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.logging import get_logger
@@ -111,6 +114,12 @@ def spin(node: Node, name: str = 'single_threaded') -> None:
         executor.shutdown()
 
 
+def _one_line(err: BaseException) -> str:
+    """Return ``err``'s message in one line (rclpy's name errors add the name, then a caret)."""
+    lines = [line.strip() for line in str(err).splitlines()]
+    return ' '.join(line for line in lines if line and set(line) != {'^'})
+
+
 def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None = None,
              run: Callable[[NodeT], None] | None = None) -> None:
     """Run a node the Jazzy main() way, for every flexlink node in one place.
@@ -134,15 +143,25 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
     gets them again after the writer's next heartbeat (docs/design/node_tests.md has the times).
 
     On a FlexlinkError at start-up (an invalid parameter override) the node logs it fatally
-    and exits 1. An interrupt (KeyboardInterrupt), or an error raised once the context is
-    shut down from elsewhere, ends quietly.
+    and exits 1; so on rclpy's own refusal of an override (a value of the wrong type, or
+    outside the parameter's declared range) or of a name, and, written to stderr, on rcl's
+    refusal of the command line (a remap or override it cannot parse): one line each, no
+    traceback. An interrupt (KeyboardInterrupt), or an error raised once the context is shut
+    down from elsewhere, ends quietly.
 
     Raises
     ------
     SystemExit
-        With status 1 if building or running the node raised a FlexlinkError.
+        With status 1 if building or running the node raised a FlexlinkError, or rclpy or rcl
+        refused the start-up arguments.
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except (RCLError, UnknownROSArgsError) as err:
+        what = ('ROS arguments rcl does not know' if isinstance(err, UnknownROSArgsError)
+                else 'invalid --ros-args')
+        print(f'{name}: {what}: {_one_line(err)}', file=sys.stderr, flush=True)
+        raise SystemExit(1) from None
     # Kept until the process exits: a stop signal during the hand-over or the teardown (a
     # second Ctrl-C, launch's SIGTERM after its SIGINT) only asks again. Put back, Python's
     # own SIGINT handler raised KeyboardInterrupt in the teardown and the process died of
@@ -165,6 +184,11 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
         pass
     except FlexlinkError as err:
         get_logger(name).fatal(str(err))
+        raise SystemExit(1) from None
+    except (ParameterException, NameValidationException) as err:
+        if node is not None:  # a running node's own call: not an argument at start-up
+            raise
+        get_logger(name).fatal(_one_line(err))
         raise SystemExit(1) from None
     except Exception:
         # With the context shut down under it (rclpy.shutdown from elsewhere), rclpy raises

@@ -155,3 +155,14 @@ def test_name_lists_split_on_commas_and_spaces_and_name_each_once() -> None:
         checked_name_list('joints', 'a b a', 'joint', MyError)
     with pytest.raises(MyError, match=r'^joints must be a string of joint names, got'):
         checked_name_list('joints', ['a'], 'joint', MyError)
+
+
+def test_overrides_keep_every_string_a_string() -> None:
+    """rcl reads ``-p name:=value`` as YAML: a string that reads as a number stays a string."""
+    from flexlink_common.param_table import override_args
+
+    args = override_args({'output_dir': '123', 'topics': "a: b {x} it's", 'rate': 2.0,
+                          'moves': 3, 'on': True, 'freqs': (1.0, 2)})
+    assert args == ['-p', "output_dir:='123'", '-p', "topics:='a: b {x} it''s'",
+                    '-p', 'rate:=2.0', '-p', 'moves:=3', '-p', 'on:=true',
+                    '-p', 'freqs:=[1.0, 2.0]']

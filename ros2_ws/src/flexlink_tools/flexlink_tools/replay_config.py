@@ -7,7 +7,7 @@ import numpy.typing as npt
 from flexlink_common.param_table import ParamSpec, check_table, field_defaults
 
 from flexlink_tools.errors import ToolConfigError
-from flexlink_tools.topic_names import split_topic_list
+from flexlink_tools.topic_names import namespace_error, split_topic_list
 
 NS_PER_S = 1_000_000_000
 MAX_RATE = 1000.0  # fastest replay [-]: beyond it the schedule is only the message order
@@ -22,7 +22,8 @@ class ReplayConfig:
     Raises
     ------
     ToolConfigError
-        If a value is out of its `PARAMS` row's bounds (`check_table`), ``bag`` is blank, or
+        If a value is out of its `PARAMS` row's bounds (`check_table`), ``bag`` is blank,
+        ``target_namespace`` is not a ROS namespace (`topic_names.namespace_error`), or
         ``clock_rate_hz`` is neither 0 nor a /clock rate; the message starts with the name.
     """
 
@@ -38,6 +39,9 @@ class ReplayConfig:
             msg = 'bag must be set: the bag folder to replay'
             raise ToolConfigError(msg)
         check_table(PARAMS, self, ToolConfigError)
+        if error := namespace_error(self.target_namespace):
+            msg = f'target_namespace: {error}'
+            raise ToolConfigError(msg)
         low, high = CLOCK_RATE_BOUNDS_HZ
         if not (self.clock_rate_hz == 0.0 or low <= self.clock_rate_hz <= high):
             msg = (f'clock_rate_hz must be 0 (no /clock) or in [{low}, {high}] [Hz], got '

@@ -34,8 +34,10 @@ import time
 from collections.abc import Callable, Generator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import rclpy
+from flexlink_common.param_table import ParamValue, override_args
 from flexlink_common.ros_executor import make_executor
 from flexlink_msgs.msg import ShaperStatus
 from flexlink_sim.config import SimConfig
@@ -173,19 +175,9 @@ class Placement:
 
 
 def _param_args(params: Mapping[str, object]) -> list[str]:
-    """``-p name:=value`` arguments; lists in YAML flow style, floats keep their point."""
-    def value(v: object) -> str:
-        if isinstance(v, bool):
-            return 'true' if v else 'false'
-        if isinstance(v, list | tuple):
-            return '[' + ', '.join(value(x) for x in v) + ']'
-        if isinstance(v, float):
-            return repr(v)
-        return str(v)
-    args: list[str] = []
-    for name, v in params.items():
-        args += ['-p', f'{name}:={value(v)}']
-    return args
+    """``-p name:=value`` arguments (`flexlink_common.param_table.override_args`); lists too."""
+    values = {name: tuple(v) if isinstance(v, list) else v for name, v in params.items()}
+    return override_args(cast(Mapping[str, ParamValue], values))
 
 
 class _Graph:
