@@ -382,8 +382,19 @@ def _normalised(shaper_type: ShaperType, zeta: float, v_tol: float) -> Shaper:
 
 
 def _scaled(shaper: Shaper, freq_hz: float) -> Shaper:
-    """Return a normalised shaper with its times converted to seconds at `freq_hz`."""
-    return Shaper(shaper.amplitudes, shaper.times_s / (2.0 * math.pi * freq_hz))
+    """Return a normalised shaper with its times converted to seconds at `freq_hz`.
+
+    Raises
+    ------
+    ShaperConfigError
+        If `freq_hz` is so low (a subnormal number) that the times overflow.
+    """
+    with np.errstate(over='ignore'):
+        times = shaper.times_s / (2.0 * math.pi * freq_hz)
+    if not np.isfinite(times).all():
+        msg = f'frequency_hz = {freq_hz!r} Hz is too low: its impulse times overflow float64'
+        raise ShaperConfigError(msg)
+    return Shaper(shaper.amplitudes, times)
 
 
 def design_shaper(

@@ -324,6 +324,13 @@ def test_multimode_refuses_a_design_beyond_the_bound_before_convolving_it(monkey
     assert design_multimode('none', freqs, [0.01]) == Shaper.identity()
 
 
+def test_a_frequency_whose_impulse_times_overflow_is_refused_naming_it(recwarn):
+    with pytest.raises(ShaperConfigError, match=(
+            r'^frequency_hz = 1e-320 Hz is too low: its impulse times overflow float64$')):
+        design_multimode('ei2', [1.0, 1e-320], [0.01])
+    assert not recwarn.list  # no numpy overflow warning either
+
+
 def test_shaper_normalises_and_validates():
     shaper = Shaper(np.array([1.0, 3.0]), np.array([0.0, 0.5]))
     assert_allclose(shaper.amplitudes, [0.25, 0.75])
