@@ -3,7 +3,7 @@
 <package format="3">
   <name>flexlink_common</name>
   <version>0.1.0</version>
-  <description>What every flexlink package shares: the error root, parameter tables with one bounds type, and the rclpy parameter, QoS and executor helpers, and the serialized messages read without rclpy.</description>
+  <description>What every flexlink package shares: the error root, parameter tables with one bounds type, and the rclpy parameter, QoS and executor helpers; serialized messages read without rclpy.</description>
   <maintainer email="flexlink-dev@example.com">flexlink developers</maintainer>
   <license>Apache-2.0</license>
 

@@ -6,10 +6,10 @@ option bytes), then the fields in order, each aligned to its size relative to th
 header. A string is a uint32 length n, then n bytes ending in a NUL; a sequence is a uint32
 count, then its elements.
 
-A node that takes a message serialized reads what it needs of it here, every length checked
-against the bytes there are, so that no input raises. `trajectory_points` reads how many
-points a trajectory_msgs/JointTrajectory has (the header, ``joint_names``, then the count of
-``points``), so that a node refuses a huge one before rclpy builds it: rclpy builds every
+Everything here is read with every length checked against the bytes there are, so that no
+input raises; a node's own layouts are read on the same pieces. `trajectory_points` reads how
+many points a trajectory_msgs/JointTrajectory has (the header, ``joint_names``, then the count
+of ``points``), so that a node refuses a huge one before rclpy builds it: rclpy builds every
 point as a message object before a subscription's callback runs (1.1 s of CPU for 100,000
 points of 6 joints, 10.6 s for a million, the executor blocked meanwhile).
 """
