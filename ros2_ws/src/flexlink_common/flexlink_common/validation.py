@@ -272,6 +272,8 @@ def checked_int(name: str, value: object, bounds: Bounds | None = None,
 
 #: What separates the names of a name-list string parameter: commas or white space.
 _NAME_SEPARATORS = re.compile(r'[\s,]+')
+#: Most characters of a name a message shows [-]: a string parameter may hold a megabyte.
+_SHOWN_CHARS = 40
 
 
 def name_list(text: str) -> tuple[str, ...]:
@@ -312,9 +314,15 @@ def checked_name_list(name: str, value: object, what: str,
     if not isinstance(value, str):
         msg = f'{name} must be a string of {what} names, got {value!r}'
         raise error(msg)
-    names = name_list(value)
-    if len(set(names)) != len(names):
-        twice = next(n for n in names if names.count(n) > 1)
-        msg = f'{name} must name each {what} once, got {twice!r} twice'
-        raise error(msg)
+    seen: set[str] = set()
+    for entry in name_list(value):  # the first repeated one, in one pass
+        if entry in seen:
+            msg = f'{name} must name each {what} once, got {shown_name(entry)!r} twice'
+            raise error(msg)
+        seen.add(entry)
     return value
+
+
+def shown_name(text: str) -> str:
+    """Return a name as a message shows it: its first `_SHOWN_CHARS` characters, then '...'."""
+    return text if len(text) <= _SHOWN_CHARS else f'{text[:_SHOWN_CHARS]}...'

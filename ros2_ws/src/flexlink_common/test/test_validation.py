@@ -155,6 +155,14 @@ def test_name_lists_split_on_commas_and_spaces_and_name_each_once() -> None:
         checked_name_list('joints', 'a b a', 'joint', MyError)
     with pytest.raises(MyError, match=r'^joints must be a string of joint names, got'):
         checked_name_list('joints', ['a'], 'joint', MyError)
+    # the first repeated name of a long list, shown in its first 40 characters
+    long = 'x' * 100
+    names = ' '.join([*(f'a{i}' for i in range(50_000)), long, 'a7', long])
+    with pytest.raises(MyError, match=r"^joints must name each joint once, got 'a7' twice$"):
+        checked_name_list('joints', names, 'joint', MyError)
+    with pytest.raises(MyError, match=rf"^joints must name each joint once, got '{'x' * 40}"
+                                      r"\.\.\.' twice$"):
+        checked_name_list('joints', f'{long} b {long}', 'joint', MyError)
 
 
 def test_overrides_keep_every_string_a_string() -> None:

@@ -41,7 +41,7 @@ from typing import cast
 
 from flexlink_common.executor_names import EXECUTORS
 from flexlink_common.param_table import ParamSpec, ParamValue, to_yaml
-from flexlink_common.validation import checked_name_list, name_list
+from flexlink_common.validation import checked_name_list, name_list, shown_name
 
 from flexlink_shaper.errors import ShaperConfigError
 from flexlink_shaper.frequency_schedule import (
@@ -299,8 +299,9 @@ def channel_indices(command_type: str, text: str) -> tuple[int, ...] | None:
     """Return the channel indices ``text`` names, ascending; None if it is empty (every one).
 
     Channels of the Vector3 pair types are named as in `VECTOR_CHANNELS` ('linear.x'); those
-    of float64_multi_array by their index in ``data`` ('0', '3'); an index beyond the arrays
-    the node receives refuses every array (the node cannot know the length before the first).
+    of float64_multi_array by their index in ``data`` ('0', '3'), below `MAX_ARRAY_LENGTH`; an
+    index beyond the arrays the node receives refuses every array (the node cannot know the
+    length before the first).
 
     Raises
     ------
@@ -311,15 +312,19 @@ def channel_indices(command_type: str, text: str) -> tuple[int, ...] | None:
     if not names:
         return None
     if command_type == 'float64_multi_array':
-        bad = [n for n in names if not n.isdecimal()]
+        # an index no array can reach is refused here (and a number of thousands of digits is
+        # not converted: int() refuses those with a ValueError of its own)
+        bad = [n for n in names if not (n.isascii() and n.isdecimal())
+               or len(n) > len(str(MAX_ARRAY_LENGTH)) or int(n) >= MAX_ARRAY_LENGTH]
         if bad:
-            msg = ("shaped_channels of a float64_multi_array are indices into data ('0 2'), "
-                   f'got {bad[0]!r}')
+            msg = ('shaped_channels of a float64_multi_array are indices into data below '
+                   f"{MAX_ARRAY_LENGTH} ('0 2'), got {shown_name(bad[0])!r}")
             raise ShaperConfigError(msg)
         return tuple(sorted(int(n) for n in names))
     bad = [n for n in names if n not in VECTOR_CHANNELS]
     if bad:
-        msg = f'shaped_channels of a {command_type} are among {VECTOR_CHANNELS}, got {bad[0]!r}'
+        msg = (f'shaped_channels of a {command_type} are among {VECTOR_CHANNELS}, got '
+               f'{shown_name(bad[0])!r}')
         raise ShaperConfigError(msg)
     return tuple(sorted(VECTOR_CHANNELS.index(n) for n in names))
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from flexlink_common.validation import shown_name
 
 from flexlink_shaper.errors import TrajectoryError
 
@@ -78,8 +79,12 @@ class Waypoints:
             msg = 'joint_names must name at least one joint, got none'
             raise TrajectoryError(msg)
         if len(set(names)) != len(names):
-            dup = next(n for n in names if names.count(n) > 1)
-            msg = f'joint_names must be distinct, got {dup!r} twice'
+            seen: set[str] = set()
+            for dup in names:  # the first repeated one, in one pass
+                if dup in seen:
+                    break
+                seen.add(dup)
+            msg = f'joint_names must be distinct, got {shown_name(dup)!r} twice'
             raise TrajectoryError(msg)
         times = np.asarray(self.times_s, dtype=np.float64).reshape(-1)
         m, n = times.size, len(names)

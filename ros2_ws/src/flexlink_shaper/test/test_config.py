@@ -7,6 +7,7 @@ import math
 import pytest
 from flexlink_common.param_table import table_mismatches
 from flexlink_shaper.config import (
+    MAX_ARRAY_LENGTH,
     MAX_PARAMETER_ENTRIES,
     PARAMS,
     PARAMS_BY_NAME,
@@ -167,3 +168,19 @@ def test_ei_limits_stay_in_the_shaper_table():
     ShaperConfig(shaper_type='ei3', damping_ratios=(spec.max_damping_ratio,))
     with pytest.raises(ShaperConfigError):
         ShaperConfig(shaper_type='ei3', damping_ratios=(spec.max_damping_ratio + 0.01,))
+
+
+@pytest.mark.parametrize(('command_type', 'channels', 'match'), [
+    ('float64_multi_array', str(MAX_ARRAY_LENGTH), rf"below {MAX_ARRAY_LENGTH} .*got '1024'$"),
+    ('float64_multi_array', '9' * 5000, rf"below {MAX_ARRAY_LENGTH} .*got '{'9' * 40}\.\.\.'$"),
+    ('float64_multi_array', '٣', "got '٣'$"),  # a decimal digit that is not ASCII
+    ('accel_stamped', 'y' * 1000, rf"got '{'y' * 40}\.\.\.'$"),
+])
+def test_a_channel_no_command_can_have_is_refused_in_one_short_line(command_type, channels,
+                                                                     match):
+    """An index past the longest array, or thousands of digits (which int() itself refuses)."""
+    with pytest.raises(ShaperConfigError, match=f'^shaped_channels of a {command_type} .*{match}'):
+        ShaperConfig(command_type=command_type, shaped_channels=channels)
+    assert ShaperConfig(command_type='float64_multi_array',
+                        shaped_channels=f'0 {MAX_ARRAY_LENGTH - 1}').channels == (
+        0, MAX_ARRAY_LENGTH - 1)

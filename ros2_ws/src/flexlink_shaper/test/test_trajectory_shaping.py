@@ -261,6 +261,8 @@ def test_a_replacement_in_the_future_runs_the_old_motion_until_its_start():
     ([([1.0], [0.0], [math.nan], 0)], ('a',), r'^points\[0\]\.accelerations must be finite'),
     ([([1.0], [], [0.0], 0)], ('a',), r'^points\[0\]\.velocities must be given'),
     ([([1.0, 2.0], [], [], 0)], ('a', 'a'), '^joint_names must be distinct'),
+    ([([1.0, 2.0], [], [], 0)], ('x' * 100,) * 2,
+     r"^joint_names must be distinct, got 'x{40}\.\.\.' twice$"),
     ([([], [], [], 0)], (), '^joint_names must name at least one joint'),
 ])
 def test_bad_trajectories_are_refused_naming_the_field(points, names, match):
