@@ -274,6 +274,8 @@ def checked_int(name: str, value: object, bounds: Bounds | None = None,
 _NAME_SEPARATORS = re.compile(r'[\s,]+')
 #: Most characters of a name a message shows [-]: a string parameter may hold a megabyte.
 _SHOWN_CHARS = 40
+#: Most names a message lists [-]: a trajectory may have thousands of joints.
+_LISTED_NAMES = 8
 
 
 def name_list(text: str) -> tuple[str, ...]:
@@ -326,3 +328,10 @@ def checked_name_list(name: str, value: object, what: str,
 def shown_name(text: str) -> str:
     """Return a name as a message shows it: its first `_SHOWN_CHARS` characters, then '...'."""
     return text if len(text) <= _SHOWN_CHARS else f'{text[:_SHOWN_CHARS]}...'
+
+
+def listed_names(names: Sequence[str]) -> str:
+    """Return names as a message lists them: the first `_LISTED_NAMES`, each `shown_name`."""
+    shown = [shown_name(name) for name in names[:_LISTED_NAMES]]
+    more = len(names) - len(shown)
+    return f'{shown}' + (f' and {more} more' if more else '')

@@ -174,3 +174,12 @@ def test_overrides_keep_every_string_a_string() -> None:
     assert args == ['-p', "output_dir:='123'", '-p', "topics:='a: b {x} it''s'",
                     '-p', 'rate:=2.0', '-p', 'moves:=3', '-p', 'on:=true',
                     '-p', 'freqs:=[1.0, 2.0]']
+
+
+def test_a_message_lists_few_names_each_short() -> None:
+    from flexlink_common.validation import listed_names
+
+    assert listed_names(['a', 'b']) == "['a', 'b']"
+    names = [f'joint_{i}' for i in range(5000)]
+    assert listed_names(names) == f'{names[:8]} and 4992 more'
+    assert listed_names(['z' * 50]) == f"['{'z' * 40}...']"

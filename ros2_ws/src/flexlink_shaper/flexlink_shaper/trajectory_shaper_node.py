@@ -36,6 +36,7 @@ from flexlink_common.ros_executor import run_node
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import LiveParameters, declare_table
 from flexlink_common.ros_trajectory import read_trajectory
+from flexlink_common.validation import listed_names
 from flexlink_msgs.msg import ShaperStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -127,11 +128,11 @@ class TrajectoryShaperNode(Node):
         self._publish_status()
 
     def _shaped_mask(self, raw: RawTrajectory) -> np.ndarray:
-        wanted = self._config.joints
-        missing = [name for name in wanted if name not in raw.joint_names]
+        wanted, names = set(self._config.joints), set(raw.joint_names)
+        missing = [name for name in self._config.joints if name not in names]
         if missing:
-            msg = (f'shaped_joints names {missing}, which the trajectory does not have '
-                   f'(joint_names: {list(raw.joint_names)})')
+            msg = (f'shaped_joints names {listed_names(missing)}, which the trajectory does not '
+                   f'have (joint_names: {listed_names(raw.joint_names)})')
             raise TrajectoryError(msg)
         return np.array([not wanted or name in wanted for name in raw.joint_names])
 

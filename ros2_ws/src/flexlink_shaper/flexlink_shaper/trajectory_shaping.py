@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 from flexlink_common.cdr import MAX_TRAJECTORY_POINTS
+from flexlink_common.validation import listed_names
 
 from flexlink_shaper.errors import TrajectoryError
 from flexlink_shaper.shapers import Shaper
@@ -333,9 +334,10 @@ class TrajectoryShaper:
             assert self._spline is not None
             if sorted(names) != sorted(self._joints):
                 msg = (f'joint_names must be the joints of the running trajectory it replaces, '
-                       f'{sorted(self._joints)}, got {sorted(names)}')
+                       f'{listed_names(sorted(self._joints))}, got {listed_names(sorted(names))}')
                 raise TrajectoryError(msg)
-            order = [names.index(j) for j in self._joints]
+            column = {name: j for j, name in enumerate(names)}
+            order = [column[j] for j in self._joints]
             points = raw.waypoints(self._origin_ns, order)
             splice_ns = max(raw.start_ns, now_ns)
             spline = self._spline.splice((splice_ns - self._origin_ns) / NS_PER_S, points)
