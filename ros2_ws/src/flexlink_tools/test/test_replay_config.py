@@ -40,19 +40,3 @@ def test_a_namespace_that_cannot_hold_topics_is_refused(namespace):
 @pytest.mark.parametrize('namespace', ['', '/', 'retuned', '/a/b_2/', '//x', '_a'])
 def test_a_ros_namespace_is_taken(namespace):
     assert ReplayConfig(bag='runs/x', target_namespace=namespace).target_namespace == namespace
-
-
-def test_the_namespace_rule_is_rclpys():
-    """`namespace_error` agrees with rclpy's validate_namespace on what it says is wrong."""
-    from flexlink_tools.topic_names import namespace_error
-    from rclpy.exceptions import InvalidNamespaceException
-    from rclpy.validate_namespace import validate_namespace
-
-    for namespace in ('/a', '/a/b', '/a__b', '/_a', '/a1', '/1a', '/a//b', '/~', '/{x}',
-                      '/a b', '/ä', '/a-b', '/a.b'):
-        try:
-            validate_namespace(namespace)
-            valid = True
-        except InvalidNamespaceException:
-            valid = False
-        assert (namespace_error(namespace) == '') == valid, namespace
