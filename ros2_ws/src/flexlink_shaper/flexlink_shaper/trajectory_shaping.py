@@ -59,10 +59,11 @@ _FIELDS = ('positions', 'velocities', 'accelerations')
 #: A waypoint as messages hold it: positions, velocities, accelerations, time_from_start [ns].
 PointFields = tuple[Sequence[float], Sequence[float], Sequence[float], int]
 #: Most points one shaped trajectory may have: 1000 s at the node's default 10 ms (100 s at
-#: 1 kHz). The node builds and publishes every point as a message object (about 2 s of CPU and
-#: 250 MB at the peak for this many, 6 joints: docs/design/trajectory_shaping.md), so one
-#: message with a stamp or time_from_start mistake must not ask for more.
-MAX_OUTPUT_POINTS = 100_000
+#: 1 kHz), and what the nodes downstream take (`flexlink_common.cdr.MAX_TRAJECTORY_POINTS`).
+#: The node builds and publishes every point as a message object (about 2 s of CPU and 250 MB
+#: at the peak for this many, 6 joints: docs/design/trajectory_shaping.md), so one message with
+#: a stamp or time_from_start mistake must not ask for more.
+MAX_OUTPUT_POINTS = MAX_TRAJECTORY_POINTS
 #: Most values (points x joints) each field of one shaped trajectory may have: that many points
 #: of 6 joints; a trajectory of thousands of joints must not multiply them.
 MAX_OUTPUT_VALUES = 6 * MAX_OUTPUT_POINTS

@@ -2,8 +2,8 @@
 
 from dataclasses import dataclass
 
+from flexlink_common.cdr import MAX_TRAJECTORY_POINTS
 from flexlink_common.param_table import ParamSpec, check_table, field_defaults
-from flexlink_shaper.trajectory_shaping import MAX_OUTPUT_POINTS
 
 from flexlink_tools.errors import ToolConfigError
 from flexlink_tools.profiles import Profile, ProfileKind
@@ -18,8 +18,8 @@ class GeneratorConfig:
     ToolConfigError
         If a value is not what its `PARAMS` row allows (`check_table`), the profile refuses
         the combination (`Profile`), or a joint_trajectory would have more points than
-        `flexlink_shaper.trajectory_shaping.MAX_OUTPUT_POINTS`; the message starts with the
-        parameter name.
+        `flexlink_common.cdr.MAX_TRAJECTORY_POINTS`; the message starts with the parameter
+        name.
     """
 
     profile: str = ProfileKind.RAMP_HOLD.value
@@ -39,10 +39,10 @@ class GeneratorConfig:
         check_table(PARAMS, self, ToolConfigError)
         self.make_profile()  # the profile's own checks (moves of a trapezoid, no overlap)
         points = round(self.duration_s * self.rate_hz) + 1
-        if self.command_type == 'joint_trajectory' and points > MAX_OUTPUT_POINTS:
+        if self.command_type == 'joint_trajectory' and points > MAX_TRAJECTORY_POINTS:
             msg = (f'duration_s: a joint_trajectory of duration_s x rate_hz + 1 = {points} '
-                   f'points, more than the {MAX_OUTPUT_POINTS} a trajectory may have (the whole '
-                   f'motion is one message); shorten duration_s or lower rate_hz')
+                   f'points, more than the {MAX_TRAJECTORY_POINTS} a trajectory may have (the '
+                   f'whole motion is one message); shorten duration_s or lower rate_hz')
             raise ToolConfigError(msg)
 
     def make_profile(self) -> Profile:

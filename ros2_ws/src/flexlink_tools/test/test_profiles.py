@@ -81,14 +81,14 @@ def test_bad_repeats(kwargs: dict, field: str) -> None:
 
 def test_a_joint_trajectory_longer_than_a_trajectory_may_be_is_refused() -> None:
     """The whole motion is one message: as many points as trajectory_shaper_node shapes."""
-    from flexlink_shaper.trajectory_shaping import MAX_OUTPUT_POINTS
+    from flexlink_common.cdr import MAX_TRAJECTORY_POINTS
 
     rate_hz = 100.0
-    longest_s = (MAX_OUTPUT_POINTS - 1) / rate_hz
+    longest_s = (MAX_TRAJECTORY_POINTS - 1) / rate_hz
     GeneratorConfig(command_type='joint_trajectory', rate_hz=rate_hz, duration_s=longest_s)
     with pytest.raises(ToolConfigError, match=(
             rf'^duration_s: a joint_trajectory of duration_s x rate_hz \+ 1 = '
-            rf'{MAX_OUTPUT_POINTS + 1} points, more than the {MAX_OUTPUT_POINTS}')):
+            rf'{MAX_TRAJECTORY_POINTS + 1} points, more than the {MAX_TRAJECTORY_POINTS}')):
         GeneratorConfig(command_type='joint_trajectory', rate_hz=rate_hz,
                         duration_s=longest_s + 1.0 / rate_hz)
     # the other command types stream sample by sample: no such bound
