@@ -404,12 +404,13 @@ class ClosedLoopRun:
 
     def _check(self) -> None:
         for proc in self._procs:
-            if proc.name == 'flexlink_tools/command_generator' and proc.popen.poll() == 0:
-                continue  # its profile is done
-            if not proc.running():
-                tail = '\n'.join(proc.log().splitlines()[-15:])
-                msg = f'{proc.name} in {self.ns} exited with {proc.popen.returncode}:\n{tail}'
-                raise PipelineError(msg)
+            # one reading of the status: the generator may exit between two
+            code = proc.popen.poll()
+            if code is None or (proc.name == 'flexlink_tools/command_generator' and code == 0):
+                continue  # running, or the generator with its profile done
+            tail = '\n'.join(proc.log().splitlines()[-15:])
+            msg = f'{proc.name} in {self.ns} exited with {code}:\n{tail}'
+            raise PipelineError(msg)
 
     def finish(self, progress: Callable[[float], None] | None = None,
                during: Callable[[Node, float, float], None] | None = None) -> Path:
