@@ -312,21 +312,32 @@ def channel_indices(command_type: str, text: str) -> tuple[int, ...] | None:
     if not names:
         return None
     if command_type == 'float64_multi_array':
-        # an index no array can reach is refused here (and a number of thousands of digits is
-        # not converted: int() refuses those with a ValueError of its own)
-        bad = [n for n in names if not (n.isascii() and n.isdecimal())
-               or len(n) > len(str(MAX_ARRAY_LENGTH)) or int(n) >= MAX_ARRAY_LENGTH]
+        indices = [_array_index(n) for n in names]
+        bad = [n for n, index in zip(names, indices, strict=True) if index is None]
         if bad:
             msg = ('shaped_channels of a float64_multi_array are indices into data below '
                    f"{MAX_ARRAY_LENGTH} ('0 2'), got {shown_name(bad[0])!r}")
             raise ShaperConfigError(msg)
-        return tuple(sorted(int(n) for n in names))
+        return tuple(sorted(i for i in indices if i is not None))
     bad = [n for n in names if n not in VECTOR_CHANNELS]
     if bad:
         msg = (f'shaped_channels of a {command_type} are among {VECTOR_CHANNELS}, got '
                f'{shown_name(bad[0])!r}')
         raise ShaperConfigError(msg)
     return tuple(sorted(VECTOR_CHANNELS.index(n) for n in names))
+
+
+def _array_index(name: str) -> int | None:
+    """Return the index into ``data`` that ``name`` gives, or None if no array has it.
+
+    ASCII decimal digits below `MAX_ARRAY_LENGTH`; a number of more digits is not converted
+    (int() refuses one of thousands with a ValueError of its own).
+    """
+    digits = name.lstrip('0') or '0'
+    if not (name.isascii() and name.isdecimal()) or len(digits) > len(str(MAX_ARRAY_LENGTH)):
+        return None
+    index = int(digits)
+    return index if index < MAX_ARRAY_LENGTH else None
 
 
 @lru_cache(maxsize=16)

@@ -182,5 +182,5 @@ def test_a_channel_no_command_can_have_is_refused_in_one_short_line(command_type
     with pytest.raises(ShaperConfigError, match=f'^shaped_channels of a {command_type} .*{match}'):
         ShaperConfig(command_type=command_type, shaped_channels=channels)
     assert ShaperConfig(command_type='float64_multi_array',
-                        shaped_channels=f'0 {MAX_ARRAY_LENGTH - 1}').channels == (
-        0, MAX_ARRAY_LENGTH - 1)
+                        shaped_channels=f'{"0" * 5000} {MAX_ARRAY_LENGTH - 1} 0002').channels == (
+        0, 2, MAX_ARRAY_LENGTH - 1)
