@@ -208,6 +208,21 @@ def test_a_bag_folder_of_any_name_is_recorded(tmp_path, ros_node) -> None:
     assert link['tip_deflection_m'].tolist() == [float(k) for k in range(10)]
 
 
+def test_a_topic_name_rcl_refuses_ends_the_start_in_one_line(tmp_path, ros_domain) -> None:
+    from ament_index_python.packages import get_package_prefix
+
+    exe = Path(get_package_prefix('flexlink_tools')) / 'lib' / 'flexlink_tools' / 'recorder'
+    bag = tmp_path / 'never'
+    done = subprocess.run([str(exe), '--ros-args', '-p', f"output_dir:='{bag}'",
+                           '-p', "topics:='link_state bad!'"], capture_output=True, text=True,
+                          timeout=TIMEOUT_S, check=False)
+    assert done.returncode == 1, done.stderr
+    assert 'Traceback' not in done.stderr, done.stderr
+    assert re.search(r"\[FATAL\] .*topics: 'bad!' is not a topic name \(failed to resolve name: "
+                     r'topic name must not contain', done.stderr.strip().splitlines()[-1])
+    assert not bag.exists()
+
+
 def test_sigkilled_recording_is_recovered(tmp_path, start_executable, ros_node) -> None:
     bag = tmp_path / 'killed'
     proc = start_recorder(start_executable, bag, '-p', 'flush_period_s:=0.5')

@@ -41,6 +41,8 @@ from flexlink_common.param_table import config_from
 from flexlink_common.ros_executor import run_node, spin, take_pending
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import declare_table
+from flexlink_common.validation import shown_name
+from rclpy._rclpy_pybind11 import RCLError  # defined there only
 from rclpy.clock import Clock, ClockChange, ClockType, JumpThreshold, ROSClock, TimeJump
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
@@ -52,7 +54,7 @@ from rclpy.topic_endpoint_info import TopicEndpointInfo
 from flexlink_tools import bag_types
 from flexlink_tools.bag_check import RECOVER_HINT
 from flexlink_tools.bag_writer import BagWriter
-from flexlink_tools.errors import BagError, FlexlinkError
+from flexlink_tools.errors import BagError, FlexlinkError, ToolConfigError
 from flexlink_tools.log_clock import LogClock
 from flexlink_tools.loss_tally import LossTally
 from flexlink_tools.recorder_config import PARAMS, RecorderConfig
@@ -72,7 +74,7 @@ class Recorder(Node):
         super().__init__('recorder', **kwargs)
         # an invalid value raises here: the node does not start
         self._config = config_from(RecorderConfig, declare_table(self, PARAMS))
-        self._missing = [self.resolve_topic_name(name) for name in self._config.topic_names]
+        self._missing = [self._resolved(name) for name in self._config.topic_names]
         self._writer: BagWriter | None = BagWriter(self._config.output_dir,
                                                    flush_period_s=self._config.flush_period_s)
         self._pending: list[tuple[int, bytes]] = []  # received before the first clock reading
@@ -100,6 +102,21 @@ class Recorder(Node):
         node_logger(self).info(f'recording {", ".join(self._missing)} to '
                                f'{self._writer.folder} ({self._config.executor} executor)')
         self._discover()
+
+    def _resolved(self, name: str) -> str:
+        """Return ``name`` resolved in the node's namespace (rcl's rules).
+
+        Raises
+        ------
+        ToolConfigError
+            Naming the topic, if rcl refuses the name.
+        """
+        try:
+            return self.resolve_topic_name(name)
+        except RCLError as err:  # rcl's reason, without its source location
+            reason = str(err).split(', at ')[0]
+            msg = f'topics: {shown_name(name)!r} is not a topic name ({reason})'
+            raise ToolConfigError(msg) from None
 
     @property
     def executor_name(self) -> str:
