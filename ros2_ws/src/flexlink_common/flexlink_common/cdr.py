@@ -16,12 +16,12 @@ points of 6 joints, 10.6 s for a million, the executor blocked meanwhile).
 
 import struct
 
-#: Bytes of the encapsulation header.
+#: Length of the encapsulation header [bytes].
 HEADER_BYTES = 4
 #: uint32 little-endian and big-endian.
 _UINT32 = (struct.Struct('<I'), struct.Struct('>I'))
-#: Most points a JointTrajectory a flexlink node takes may have: 1000 s of waypoints 10 ms apart
-#: (trajectory_shaper_node's output; the cost per point: module docstring).
+#: Most points a JointTrajectory a flexlink node takes may have [points]: 1000 s of waypoints
+#: 10 ms apart (trajectory_shaper_node's output; the cost per point: module docstring).
 MAX_TRAJECTORY_POINTS = 100_000
 
 
@@ -35,8 +35,11 @@ def uint_of(data: bytes) -> struct.Struct | None:
 
 
 def aligned4(offset: int) -> int:
-    """Return ``offset`` (from the end of the encapsulation header) rounded up to 4."""
-    return (offset + 3) // 4 * 4
+    """Return the offset in the message at or after ``offset`` where a 4-byte field starts.
+
+    Fields align relative to the end of the encapsulation header (module docstring).
+    """
+    return HEADER_BYTES + (offset - HEADER_BYTES + 3) // 4 * 4
 
 
 def string_end(data: bytes, at: int, uint: struct.Struct) -> int | None:
@@ -70,7 +73,7 @@ def trajectory_points(data: bytes) -> int | None:
         end = string_end(data, HEADER_BYTES + 8, uint)  # after the stamp: frame_id
         if end is None:
             return None
-        at = HEADER_BYTES + aligned4(end - HEADER_BYTES)
+        at = aligned4(end)
         (n_names,) = uint.unpack_from(data, at)
         at += 4
         if n_names > len(data):
@@ -79,7 +82,7 @@ def trajectory_points(data: bytes) -> int | None:
             end = string_end(data, at, uint)
             if end is None:
                 return None
-            at = HEADER_BYTES + aligned4(end - HEADER_BYTES)
+            at = aligned4(end)
         (n_points,) = uint.unpack_from(data, at)
     except struct.error:
         return None

@@ -272,9 +272,9 @@ def checked_int(name: str, value: object, bounds: Bounds | None = None,
 
 #: What separates the names of a name-list string parameter: commas or white space.
 _NAME_SEPARATORS = re.compile(r'[\s,]+')
-#: Most characters of a name a message shows [-]: a string parameter may hold a megabyte.
+#: Most characters of a name a message shows [characters]: a string parameter may hold a megabyte.
 _SHOWN_CHARS = 40
-#: Most names a message lists [-]: a trajectory may have thousands of joints.
+#: Most names a message lists [names]: a trajectory may have thousands of joints.
 _LISTED_NAMES = 8
 
 

@@ -35,7 +35,6 @@ _BE = (struct.Struct('>iII'), struct.Struct('>6d'))
 _LENGTH = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
 _VALUES = struct.Struct('<6d')
-_HEADER_BYTES = HEADER_BYTES
 _FIXED_BYTES = 12  # sec, nanosec, frame_id length
 _DOUBLE_ALIGN = 8
 #: Latest stamp a header can carry [ns]: builtin_interfaces/Time's sec is an int32 and its
@@ -60,11 +59,11 @@ def parse(data: bytes) -> tuple[int, int, bytes, tuple[float, ...]] | None:
         fixed, values = _BE
     else:
         return None
-    if len(data) < _HEADER_BYTES + _FIXED_BYTES:
+    if len(data) < HEADER_BYTES + _FIXED_BYTES:
         return None
-    sec, nanosec, n = fixed.unpack_from(data, _HEADER_BYTES)
-    start = _HEADER_BYTES + _FIXED_BYTES
-    at = _HEADER_BYTES + _aligned(_FIXED_BYTES + n)
+    sec, nanosec, n = fixed.unpack_from(data, HEADER_BYTES)
+    start = HEADER_BYTES + _FIXED_BYTES
+    at = HEADER_BYTES + _aligned(_FIXED_BYTES + n)
     if n < 1 or len(data) < at + values.size or data[start + n - 1] != 0:
         return None
     return sec, nanosec, data[start:start + n - 1], values.unpack_from(data, at)
@@ -83,7 +82,7 @@ def serialize(sec: int, nanosec: int, frame_block: bytes, values: list[float]) -
 
 
 _TWIST = (struct.Struct('<6d'), struct.Struct('>6d'))
-_TWIST_BYTES = _HEADER_BYTES + 48
+_TWIST_BYTES = HEADER_BYTES + 48
 
 
 def parse_twist(data: bytes) -> tuple[float, ...] | None:
@@ -96,7 +95,7 @@ def parse_twist(data: bytes) -> tuple[float, ...] | None:
         return None
     if len(data) < _TWIST_BYTES:
         return None
-    return values.unpack_from(data, _HEADER_BYTES)
+    return values.unpack_from(data, HEADER_BYTES)
 
 
 def serialize_twist(values: list[float]) -> bytes:
@@ -116,7 +115,7 @@ def parse_array(data: bytes) -> tuple[bytes, tuple[float, ...]] | None:
         return None
     order = uint.format[0]
     try:
-        at = _HEADER_BYTES
+        at = HEADER_BYTES
         (n_dims,) = uint.unpack_from(data, at)
         at += 4
         if n_dims > len(data):
@@ -125,11 +124,11 @@ def parse_array(data: bytes) -> tuple[bytes, tuple[float, ...]] | None:
             end = string_end(data, at, uint)  # label
             if end is None:
                 return None
-            at = _HEADER_BYTES + aligned4(end - _HEADER_BYTES) + 8  # size, stride
+            at = aligned4(end) + 8  # size, stride
         at += 4  # data_offset
         prefix_end = at
         (n,) = uint.unpack_from(data, at)
-        start = _HEADER_BYTES + _aligned(at + 4 - _HEADER_BYTES)
+        start = HEADER_BYTES + _aligned(at + 4 - HEADER_BYTES)
         if len(data) < start + 8 * n:
             return None
         return data[:prefix_end], struct.unpack_from(f'{order}{n}d', data, start)
@@ -140,7 +139,7 @@ def parse_array(data: bytes) -> tuple[bytes, tuple[float, ...]] | None:
 def serialize_array(prefix: bytes, values: list[float]) -> bytes:
     """Return a serialized Float64MultiArray: ``prefix`` from `parse_array`, then ``values``."""
     order = '<' if prefix[:2] == b'\x00\x01' else '>'
-    at = len(prefix) - _HEADER_BYTES + 4
+    at = len(prefix) - HEADER_BYTES + 4
     pad = _aligned(at) - at
     n = len(values)
     return prefix + struct.pack(f'{order}I{pad}x{n}d', n, *values)

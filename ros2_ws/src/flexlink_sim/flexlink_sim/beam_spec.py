@@ -41,7 +41,7 @@ DEFAULT_DAMPING_RATIO = 0.01
 MAX_NUM_MODES = 20
 #: A damping ratio must stay below critical damping [-].
 MAX_DAMPING_RATIO = 0.99
-#: Most values a refusal of a wrong-length ratio list shows [-]: as many as a model has modes.
+#: Most values a refusal of a wrong-length ratio list shows [values]: as many as a model has modes.
 _SHOWN_VALUES = MAX_NUM_MODES
 
 #: The range of each `BeamSpec` field checked on its own, in the order of the checks (the
