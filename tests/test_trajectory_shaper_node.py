@@ -194,13 +194,13 @@ def test_a_huge_or_broken_serialized_trajectory_is_dropped_before_it_is_built(li
     """
     import struct
 
-    from flexlink_shaper.trajectory_shaping import MAX_INPUT_POINTS
+    from flexlink_common.cdr import MAX_TRAJECTORY_POINTS
     from rclpy.serialization import serialize_message
 
     empty = serialize_message(_msg([]))  # the points count is its last field
     cases = [
         (empty[:-4] + struct.pack('<I', 10**6),
-         rf'^dropped trajectory: points must hold at most {MAX_INPUT_POINTS} waypoints, got '
+         rf'^dropped trajectory: points must hold at most {MAX_TRAJECTORY_POINTS} waypoints, got '
          r'1000000 \(refused before the message was built\)$'),
         (b'\x00\x01\x00\x00' + b'\xff' * 40,
          r'^dropped trajectory: not a serialized JointTrajectory \(44 bytes: its header'),

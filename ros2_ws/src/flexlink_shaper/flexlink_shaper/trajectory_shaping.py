@@ -67,10 +67,6 @@ MAX_OUTPUT_POINTS = MAX_TRAJECTORY_POINTS
 #: Most values (points x joints) each field of one shaped trajectory may have: that many points
 #: of 6 joints; a trajectory of thousands of joints must not multiply them.
 MAX_OUTPUT_VALUES = 6 * MAX_OUTPUT_POINTS
-#: Most waypoints a raw trajectory may have: `flexlink_common.cdr.MAX_TRAJECTORY_POINTS`, what
-#: any flexlink node takes. rclpy builds each of them as a message object before any check of
-#: ours can run, so trajectory_shaper_node reads the count from the serialized message first.
-MAX_INPUT_POINTS = MAX_TRAJECTORY_POINTS
 
 
 def _rows(rows: Sequence[Sequence[float]], n: int) -> FloatArray:
@@ -136,7 +132,7 @@ class RawTrajectory:
         Raises
         ------
         TrajectoryError
-            One line naming the field: no waypoint or more than `MAX_INPUT_POINTS`, no or
+            One line naming the field: no waypoint or more than `MAX_TRAJECTORY_POINTS`, no or
             duplicate joint names, a length that is not len(joint_names), a non-finite value,
             a negative or non-increasing time_from_start, accelerations without velocities.
         """
@@ -145,8 +141,8 @@ class RawTrajectory:
         if m == 0:
             msg = 'points must hold at least one waypoint, got an empty trajectory'
             raise TrajectoryError(msg)
-        if m > MAX_INPUT_POINTS:
-            msg = f'points must hold at most {MAX_INPUT_POINTS} waypoints, got {m}'
+        if m > MAX_TRAJECTORY_POINTS:  # what any flexlink node takes
+            msg = f'points must hold at most {MAX_TRAJECTORY_POINTS} waypoints, got {m}'
             raise TrajectoryError(msg)
         arrays, present = {}, {}
         for i, field in enumerate(_FIELDS):

@@ -4,11 +4,11 @@ import math
 
 import numpy as np
 import pytest
+from flexlink_common.cdr import MAX_TRAJECTORY_POINTS
 from flexlink_shaper.errors import TrajectoryError
 from flexlink_shaper.shapers import ShaperType, design_multimode, design_shaper
 from flexlink_shaper.trajectory_interpolation import JointSpline
 from flexlink_shaper.trajectory_shaping import (
-    MAX_INPUT_POINTS,
     NS_PER_S,
     RawTrajectory,
     TrajectoryShaper,
@@ -271,12 +271,12 @@ def test_bad_trajectories_are_refused_naming_the_field(points, names, match):
 
 
 def test_more_waypoints_than_a_trajectory_may_have_are_refused():
-    points = [((0.0,), (), (), k * 10**6) for k in range(MAX_INPUT_POINTS + 1)]
+    points = [((0.0,), (), (), k * 10**6) for k in range(MAX_TRAJECTORY_POINTS + 1)]
     assert RawTrajectory.from_points(('a',), START_NS, points[:-1]).times_from_start_ns.size == \
-        MAX_INPUT_POINTS
+        MAX_TRAJECTORY_POINTS
     with pytest.raises(TrajectoryError, match=(
-            rf'^points must hold at most {MAX_INPUT_POINTS} waypoints, got '
-            rf'{MAX_INPUT_POINTS + 1}$')):
+            rf'^points must hold at most {MAX_TRAJECTORY_POINTS} waypoints, got '
+            rf'{MAX_TRAJECTORY_POINTS + 1}$')):
         RawTrajectory.from_points(('a',), START_NS, points)
 
 
