@@ -252,7 +252,8 @@ class RosTestNode:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        self.node = rclpy.create_node(name, context=ctx)
+        # No parameters to serve: six services fewer in the wait set every spin rebuilds.
+        self.node = rclpy.create_node(name, context=ctx, start_parameter_services=False)
         self.executor = SingleThreadedExecutor(context=ctx)
         self.executor.add_node(self.node)
 

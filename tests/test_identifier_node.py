@@ -11,10 +11,13 @@ import json
 import math
 import subprocess
 import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
+from flexlink_common.ros_executor import make_executor
 from flexlink_msgs.msg import LinkState, ModalEstimate, ShaperStatus
 from flexlink_tools import ros_retune_demo as demo
 from flexlink_tools.identifier_node import IdentifierNode
@@ -32,6 +35,8 @@ TIMEOUT_S = 60.0  # wall time for the node to answer [s]
 NOISE_M = 1e-5  # sensor noise on the synthetic tip deflection [m]
 ROOT = Path(__file__).resolve().parents[1]
 DEPTH = 10000  # queues deeper than any synthetic run: nothing is dropped on the way
+SPIN_POLL_S = 0.002  # longest wait of one spin while waiting for an answer [s]
+ESTIMATE_POLL = 100  # the test's node takes the estimates every this many samples [-]
 
 
 def stamp(t_s: float):
@@ -48,7 +53,16 @@ def decay(since_s: float, fork_hz: float = FORK_HZ) -> float:
 
 
 class Harness:
-    """The identifier, a stand-in shaper_node, and publishers, on one executor."""
+    """The identifier and a stand-in shaper_node on the identifier's executor; the publishers.
+
+    The executor is the one the identifier's executable spins it with (its ``executor``
+    parameter: the EventsExecutor by default), spun from the test's thread. Nodes of one Context
+    share one DDS participant, which hands a message to its readers inside ``publish``: each
+    message, service request and response is an event queued by the time the call that sent it
+    returns, and each ``spin_once(timeout_sec=0.0)`` handles one. :meth:`run` spins once more
+    per sample than it publishes, so the node handles the stream, and its requests to the
+    shaper, in the order they were sent, a sample behind the publisher at most.
+    """
 
     def __init__(self, ros_node, **params: object) -> None:
         ctx = ros_node.node.context
@@ -60,8 +74,9 @@ class Harness:
         self.shaper.declare_parameter('frequencies_hz', [DESIGN_HZ])
         self.shaper.declare_parameter('damping_ratios', [0.0])
         self.ros = ros_node
+        self.executor = make_executor(self.identifier.executor_name, context=ctx)
         for node in (self.identifier, self.shaper):
-            ros_node.executor.add_node(node)
+            self.executor.add_node(node)
         qos = QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         node = ros_node.node
         self.cmd = node.create_publisher(AccelStamped, 'cmd_accel', qos)
@@ -70,14 +85,29 @@ class Harness:
         self.status = node.create_publisher(ShaperStatus, 'shaper_status', 10)
         self.estimates: list[ModalEstimate] = []
         node.create_subscription(ModalEstimate, 'modal_estimate', self.estimates.append, 100)
-        assert ros_node.spin_until(lambda: self.cmd.get_subscription_count() >= 1
+        assert self.spin_until(lambda: self.cmd.get_subscription_count() >= 1
                                    and self.status.get_subscription_count() >= 1
                                    and self.identifier.count_publishers('modal_estimate') >= 1
                                    and node.count_publishers('modal_estimate') >= 1, TIMEOUT_S)
         self.status.publish(ShaperStatus(shaper_type='zv', enabled=True,
                                          design_frequencies=[DESIGN_HZ], damping_ratios=[0.0],
                                          vibration_tolerance=0.05))
-        assert ros_node.spin_until(lambda: self.identifier._design is not None, TIMEOUT_S)
+        assert self.spin_until(lambda: self.identifier._design is not None, TIMEOUT_S)
+
+    def spin_until(self, condition: Callable[[], bool], timeout_s: float) -> bool:
+        """Spin the nodes and the test's node until condition() holds or timeout_s passes."""
+        deadline = time.monotonic() + timeout_s
+        while not condition():
+            if time.monotonic() >= deadline:
+                return False
+            self.executor.spin_once(timeout_sec=SPIN_POLL_S)
+            self.ros.executor.spin_once(timeout_sec=0.0)
+        return True
+
+    def spin_sample(self, published: int) -> None:
+        """Handle the `published` messages of one sample, and a request or response of before."""
+        for _ in range(published + 1):
+            self.executor.spin_once(timeout_sec=0.0)
 
     def run(self, moves: int, signal=lambda k, t, y: y, command=lambda t, a: a,
             imu: bool = False, fork_hz: float = FORK_HZ) -> list[ModalEstimate]:
@@ -98,8 +128,10 @@ class Harness:
                 self.imu.publish(msg)
             elif y is not None:
                 self.link.publish(LinkState(header=_header(t_s), tip_deflection=y))
-            self.ros.executor.spin_once(timeout_sec=0.0)
-        assert self.ros.spin_until(lambda: len(self.estimates) >= moves, TIMEOUT_S), \
+            self.spin_sample(1 if y is None else 2)
+            if k % ESTIMATE_POLL == 0:
+                self.ros.executor.spin_once(timeout_sec=0.0)  # the estimates so far
+        assert self.spin_until(lambda: len(self.estimates) >= moves, TIMEOUT_S), \
             f'{len(self.estimates)} estimates for {moves} moves'
         return self.estimates
 
@@ -108,8 +140,9 @@ class Harness:
 
     def close(self) -> None:
         for node in (self.identifier, self.shaper):
-            self.ros.executor.remove_node(node)
+            self.executor.remove_node(node)
             node.destroy_node()
+        self.executor.shutdown()
 
 
 def _header(t_s: float):
@@ -147,7 +180,7 @@ def test_a_lasting_change_retunes_the_shaper_atomically_once(harness, imu):
         assert e.window_end.sec + e.window_end.nanosec * 1e-9 - (
             e.window_start.sec + e.window_start.nanosec * 1e-9) == pytest.approx(WINDOW_S)
     assert [e.retuned for e in estimates] == [False, True, False]
-    assert h.ros.spin_until(lambda: h.shaper_frequencies()[0] != DESIGN_HZ, TIMEOUT_S)
+    assert h.spin_until(lambda: h.shaper_frequencies()[0] != DESIGN_HZ, TIMEOUT_S)
     assert h.shaper_frequencies()[0] == pytest.approx(FORK_HZ, rel=1e-3)
     assert h.shaper.get_parameter('damping_ratios').value[0] == pytest.approx(ZETA, rel=0.05)
     assert estimates[-1].signal == ('imu.linear_acceleration.z' if imu else 'tip_deflection')
@@ -260,7 +293,7 @@ def test_inputs_stamped_where_ros_time_cannot_be_are_dropped_and_counted(harness
         h.cmd.publish(AccelStamped(header=header, accel=_accel(1.0 if k < 50 else 0.0)))
         h.link.publish(LinkState(header=header, tip_deflection=decay(k / RATE_HZ)))
         n_bad += 2
-        h.ros.executor.spin_once(timeout_sec=0.0)
+        h.spin_sample(2)
     estimates = h.run(2)
     assert all(e.accepted for e in estimates), [e.rejection for e in estimates]
     assert estimates[-1].bad_samples == n_bad
@@ -285,7 +318,7 @@ def test_a_status_the_policy_cannot_weigh_is_not_used(harness, case):
     """Anything may publish on shaper_status: a design no shaper can have weighs nothing."""
     h = harness()
     h.status.publish(ShaperStatus(enabled=True, **UNUSABLE_STATUSES[case]))
-    assert h.ros.spin_until(lambda: h.identifier._design is None, TIMEOUT_S)
+    assert h.spin_until(lambda: h.identifier._design is None, TIMEOUT_S)
     estimates = h.run(2)
     assert all(e.accepted and not e.retuned for e in estimates), [e.rejection for e in estimates]
     assert estimates[-1].retunes == 0
