@@ -10,7 +10,6 @@ from flexlink_shaper.fixed_filter import FixedFilter, apply, handover_impulses
 from flexlink_shaper.sensitivity import residual_vibration, vibration_phasor
 from flexlink_shaper.shapers import Shaper, design_multimode, design_shaper
 from numpy.testing import assert_allclose
-from scipy.integrate import trapezoid
 
 EI2_TWO_MODES = design_multimode('ei2', [1.46, 9.15], [0.02], 0.05)
 
@@ -141,6 +140,7 @@ def _stream_with_change(old, new, switch_s, handover_s=None):
 @pytest.mark.parametrize('switch_s', [0.905, 1.505])
 def test_mid_motion_change_keeps_velocity(switch_s):
     """ZV 1.0 Hz -> 1.6 Hz mid-motion: final accel and velocity exact with the handover."""
+    from scipy.integrate import trapezoid
     old, new = GRID_ALIGNED['zv1.0'], GRID_ALIGNED['zv1.6']
     y = _stream_with_change(old, new, switch_s)
     v_raw = trapezoid(MOTION_ACCEL, MOTION_STAMPS_S)  # the raw command is piecewise linear
@@ -178,6 +178,7 @@ def test_mid_motion_change_keeps_velocity(switch_s):
     ('ei2_1.6+zv2.0', 'mzv1.5'),  # type change
 ])
 def test_bypass_and_type_switch_are_bumpless_and_velocity_exact(old, new):
+    from scipy.integrate import trapezoid
     y = _stream_with_change(GRID_ALIGNED[old], GRID_ALIGNED[new], 1.2)
     # continuous: the raw command changes by at most 0.0025 per sample; a jump of the size
     # the step handover would make (x_s A_0 (A_0 - A_0,old) ~ 0.1) would stand out

@@ -20,7 +20,6 @@ from flexlink_shaper.shapers import (
     insensitivity_band_hz,
 )
 from numpy.testing import assert_allclose
-from scipy.optimize import minimize_scalar
 
 FREQ_HZ = 1.46
 ZETAS = (0.0, 0.05, 0.2)
@@ -71,6 +70,7 @@ def test_residual_at_design_frequency(kind, zeta, v_tol):
 
 def _extrema_in_band(shaper, zeta, v_tol):
     """Locate the residual's local maxima and minima inside the band numerically."""
+    from scipy.optimize import minimize_scalar
     low_hz, high_hz = insensitivity_range(shaper.amplitudes, shaper.times_s, FREQ_HZ, zeta,
                                           v_tol * (1 + 1e-6))
     # with heavy damping the residual may stay below V at all high frequencies (high_hz = inf)

@@ -15,7 +15,6 @@ from flexlink_shaper.trajectory_shaping import (
     shaped_motion,
 )
 from numpy.testing import assert_allclose
-from scipy.interpolate import BPoly, CubicHermiteSpline
 
 PERIOD_NS = 10_000_000  # the node's default sample period, 0.01 s
 START_NS = 1_700_000_000 * NS_PER_S  # a wall-clock stamp: seconds since 1970
@@ -47,6 +46,7 @@ def _raw(t, p, v, a, start_ns=START_NS, names=None):
 
 def _reference(t, p, v, a):
     """The controller's interpolation built with scipy alone: an independent reference."""
+    from scipy.interpolate import BPoly, CubicHermiteSpline
     if v is None:
         return lambda x: np.stack([np.interp(x, t, p[:, j]) for j in range(p.shape[1])], 1)
     if a is None:

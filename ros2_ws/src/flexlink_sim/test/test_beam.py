@@ -10,8 +10,6 @@ from flexlink_sim.beam import BeamModel, BeamSpec, ModalState
 from flexlink_sim.errors import BeamConfigError, InvalidInputError, UnstableLinkError
 from flexlink_sim.transition import propagate
 from numpy.testing import assert_allclose, assert_array_equal
-from scipy.integrate import solve_ivp
-from scipy.signal import find_peaks
 
 LITERATURE_BETA_L = (1.875104, 4.694091, 7.854757, 10.995541, 14.137168, 17.278760)
 # Greenhill's self-weight buckling of a uniform cantilever: q_cr L³ / EI = 7.837
@@ -174,6 +172,7 @@ def tip_oscillation(beam: BeamModel, accel_mps2: float, duration_s: float, dt_s:
 
 
 def test_larger_acceleration_step_gives_longer_period_larger_oscillation_and_sag():
+    from scipy.signal import find_peaks
     undamped = model(num_modes=2, modal_damping_ratios=(0.0,))
     damped = model(num_modes=2, modal_damping_ratios=(0.05,))
     periods, amplitudes, steady = [], [], []
@@ -194,6 +193,7 @@ def test_larger_acceleration_step_gives_longer_period_larger_oscillation_and_sag
 # ------------------------------------------------------------------ time integration
 def reference_trajectory(beam: BeamModel, state: ModalState, accels_mps2, dt_s: float):
     """solve_ivp (DOP853, rtol 1e-10) over each step with the acceleration held."""
+    from scipy.integrate import solve_ivp
     mats = beam.matrices
     size = beam.num_modes
     mass_inv = np.linalg.inv(mats.mass_kg)
