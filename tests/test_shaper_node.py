@@ -307,6 +307,49 @@ def test_use_sim_time_without_clock_is_reported_not_silent(link) -> None:
     link.wait_for(lambda: any(_ns(m) == 100 * NS_PER_S for m in link.shaped))
 
 
+@pytest.mark.parametrize('link', [('-p', 'use_sim_time:=true', '-p', 'stamp_tolerance_s:=1.0')],
+                         indirect=True)
+def test_no_tail_sample_is_stamped_after_the_clock_that_lagged_its_input(link) -> None:
+    """An input stamped ahead of the node's clock, then silence: the tail stays at the clock.
+
+    On simulated time a starved node can take a backlog of inputs before the /clock messages
+    queued with them: it reads a clock that lags their stamps (within stamp_tolerance_s). The
+    tail's stamps are the last input's plus the clock time since it arrived, counted from its
+    stamp then, not from the lagging clock, or the tail would run ahead of time by the lag
+    (seen: 1.2 s ahead at 4x, which sim_node refused or applied as the future's commands).
+    """
+    from rosgraph_msgs.msg import Clock
+
+    clock = link.ros.node.create_publisher(Clock, '/clock', 10)
+    tick = Clock()
+
+    def clock_at(t_ns: int):
+        tick.clock.sec, tick.clock.nanosec = divmod(t_ns, NS_PER_S)
+
+        def ticking() -> bool:
+            clock.publish(tick)
+            return link.status[-1].clock_waiting is False
+        return ticking
+
+    base_ns = 100 * NS_PER_S
+    link.wait_for(clock_at(base_ns))
+    ahead = base_ns + 500_000_000 + np.arange(5) * round(NS_PER_S / RATE_HZ)  # 0.5 s ahead
+    link.stream(ahead, [(1.0, 0, 0, 0, 0, 0)] * len(ahead))
+    link.wait_for(lambda: set(ahead) <= {_ns(m) for m in link.shaped})
+    caught_up_ns = int(ahead[-1]) + 60_000_000  # the clock passes the stamps: then silence
+    publish = clock_at(caught_up_ns)
+
+    def tail_came() -> bool:
+        publish()
+        return any(_ns(m) >= caught_up_ns for m in link.shaped)
+    link.wait_for(tail_came)  # the tail has gone up to the clock
+    # a tail that ran ahead goes out in the same burst: its samples after the clock would be
+    # here by now; wait a little for one all the same
+    link.ros.spin_until(lambda: any(_ns(m) > caught_up_ns for m in link.shaped), 0.5)
+    assert max(_ns(m) for m in link.shaped) == caught_up_ns
+    assert link.status[-1].rejected_inputs == 0
+
+
 def test_huge_inputs_are_dropped_and_nothing_non_finite_goes_out(link) -> None:
     t0 = link.now_ns()
     link.stream([t0, t0 + 10_000_000, t0 + 20_000_000],

@@ -18,20 +18,21 @@ as an acceleration (the shaped velocity is the integral of the shaped accelerati
 
 The components ``shaped_channels`` names (every one by default) are shaped by the streaming
 scatter-form filter of :mod:`flexlink_shaper.fixed_filter`; the others go out in the same messages,
-at the same stamps, with the newest accepted input's values: every output is stamped at or
-after the newest input, so that is the raw command held at the output stamp (at an input's
-answer, that input itself). Each input is answered at once with the
-shaped value at its stamp (same header). After the input stops or goes sparse, the shaped tail
-keeps coming at ``output_rate_hz``, stamped on the input's time base (last input stamp plus the
-clock time elapsed since it arrived), until the output is constant. The tail starts once no
-input has arrived for ``max_interp_gap_s`` (the gap beyond which the filter treats the input as
-a staircase): before that the next sample of a dense stream, or a backlog queued while the node
-was starved of CPU, may still come, and tail samples computed without it would be stale. The
-samples the tail then owes go out at once, so a sparse controller's staircase reaches the robot
-at most ``max_interp_gap_s`` late. Tail samples are provisional: if an input arrives after tail
-samples stamped later than it (the node was stalled longer than that), it is still answered at
-its own stamp and the tail restarts from it; a consumer that queues commands by stamp, such as
-sim_node, lets a command supersede the queued ones stamped at or after it.
+at the same stamps, with the newest accepted input's values: every output is stamped at or after
+the newest input, so that is the raw command held at the output stamp (at an input's answer, that
+input itself). Each input is answered at once with the shaped value at its stamp (same header).
+After the input stops or goes sparse, the shaped tail keeps coming at ``output_rate_hz``, stamped
+on the input's time base (last input stamp plus the clock time elapsed since it arrived, or since
+its stamp if the clock then read earlier: a node that lags its /clock never stamps the tail ahead
+of time), until the output is constant. The tail starts once no input has arrived for
+``max_interp_gap_s`` (the gap beyond which the filter treats the input as a staircase): before that
+the next sample of a dense stream, or a backlog queued while the node was starved of CPU, may still
+come, and tail samples computed without it would be stale. The samples the tail then owes go out at
+once, so a sparse controller's staircase reaches the robot at most ``max_interp_gap_s`` late. Tail
+samples are provisional: if an input arrives after tail samples stamped later than it (the node was
+stalled longer than that), it is still answered at its own stamp and the tail restarts from it; a
+consumer that queues commands by stamp, such as sim_node, lets a command supersede the queued ones
+stamped at or after it.
 
 Parameters (:data:`flexlink_shaper.config.PARAMS`) change live, with the semantics of the stock
 tools (:class:`flexlink_common.ros_params.LiveParameters`): a ``ros2 param load`` request is
@@ -349,7 +350,13 @@ class ShaperNode(Node):
         self._accepted += 1
         self._earlier = 0
         self._held = sample
-        self._input_ns, self._input_clock_ns = stream_ns, now_ns
+        self._input_ns = stream_ns
+        # When it arrived, on the clock: not before its stamp, where stamps are held to the
+        # clock. A starved node can take a backlog of inputs before the /clock messages that
+        # came with them (take_pending takes every queued input at once), reading a clock that
+        # lags their stamps; the silence, and the tail's stamps, counted from that clock would
+        # run ahead of time by the lag (the node's delay times the real-time factor).
+        self._input_clock_ns = max(now_ns, stamp_ns) if self._tolerance_ns else now_ns
         self._publish(stream_ns)
 
     def _odd_stamp(self, stamp_ns: int, now_ns: int) -> int | None:
