@@ -350,6 +350,40 @@ def test_no_tail_sample_is_stamped_after_the_clock_that_lagged_its_input(link) -
     assert link.status[-1].rejected_inputs == 0
 
 
+def test_the_periodic_look_times_the_inputs_on_the_newest_clock(ros_node) -> None:
+    """Inputs the executor left in the queue are timed on the /clock queued with them.
+
+    The node is built but not spun: a /clock message and a command wait in its queues, as when
+    its executor lags or leaves them there. Its periodic look takes the clock first, then the
+    command, which is answered at its stamp: on the stale clock (none yet) it was dropped.
+    """
+    from flexlink_shaper.shaper_node import ShaperNode
+    from geometry_msgs.msg import AccelStamped
+    from rosgraph_msgs.msg import Clock
+
+    node = ShaperNode(context=ros_node.node.context,
+                      parameter_overrides=[Parameter('use_sim_time', value=True)])
+    try:
+        shaped: list = []
+        ros_node.node.create_subscription(AccelStamped, 'cmd_accel', shaped.append, 10)
+        clock = ros_node.node.create_publisher(Clock, '/clock', 10)
+        raw = ros_node.node.create_publisher(AccelStamped, 'cmd_accel_raw', 10)
+        assert ros_node.spin_until(lambda: clock.get_subscription_count() >= 1
+                                   and raw.get_subscription_count() >= 1
+                                   and ros_node.node.count_publishers('cmd_accel') >= 1,
+                                   TIMEOUT_S)
+        tick = Clock()
+        tick.clock.sec = 100
+        clock.publish(tick)
+        raw.publish(_command(100 * NS_PER_S, (1.0, 0, 0, 0, 0, 0)))
+        node._take_stranded()
+        assert ros_node.spin_until(lambda: bool(shaped), TIMEOUT_S)
+        assert _ns(shaped[0]) == 100 * NS_PER_S
+        assert node.get_clock().now().nanoseconds == 100 * NS_PER_S
+    finally:
+        node.destroy_node()
+
+
 def test_huge_inputs_are_dropped_and_nothing_non_finite_goes_out(link) -> None:
     t0 = link.now_ns()
     link.stream([t0, t0 + 10_000_000, t0 + 20_000_000],

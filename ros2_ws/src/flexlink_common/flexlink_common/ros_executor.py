@@ -29,6 +29,7 @@ from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
+from rosgraph_msgs.msg import Clock
 
 from flexlink_common.errors import FlexlinkError
 from flexlink_common.ros_logging import warm_caller_lookup
@@ -87,6 +88,19 @@ def take_pending(subscription: Subscription, callback: Callable[[Any], None]) ->
             callback(got[0])
             taken += 1
 
+
+
+def take_pending_clock(node: Node) -> int:
+    """Hand the /clock messages waiting in ``node``'s queues to its callbacks; return how many.
+
+    On simulated time a node's clock is the newest /clock message its executor has handed to
+    rclpy's time source (a subscription of the node's, ``rosgraph_msgs/Clock``). A node that
+    takes its inputs ahead of the executor (:func:`take_pending`) takes these first: else it
+    times them on a clock that lags them by as long as the executor does, times the real-time
+    factor (seen: 632 inputs at 4x timed on a clock seconds behind their stamps).
+    """
+    return sum(take_pending(subscription, subscription.callback)
+               for subscription in node.subscriptions if subscription.msg_type is Clock)
 
 def spin(node: Node, name: str = 'single_threaded') -> None:
     """Spin ``node`` with the named executor until a stop is requested or the context shuts down.

@@ -70,7 +70,7 @@ from collections.abc import Callable, Mapping
 from typing import Any, TypeVar
 
 from flexlink_common import ros_qos as qos
-from flexlink_common.ros_executor import run_node, take_pending
+from flexlink_common.ros_executor import run_node, take_pending, take_pending_clock
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import LiveParameters, declare_table
 from flexlink_msgs.msg import ShaperStatus
@@ -396,7 +396,12 @@ class ShaperNode(Node):
         return stamp_ns
 
     def _take_stranded(self) -> None:
-        """Answer the inputs the executor left in the queue (`ros_executor.take_pending`)."""
+        """Answer the inputs the executor left in the queue (`ros_executor.take_pending`).
+
+        The /clock messages waiting first (`ros_executor.take_pending_clock`): the inputs are
+        timed on the newest clock.
+        """
+        take_pending_clock(self)
         taken = take_pending(self._sub, self._callback)
         if taken:
             self._stranded += taken
