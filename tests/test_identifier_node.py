@@ -86,9 +86,9 @@ class Harness:
         self.estimates: list[ModalEstimate] = []
         node.create_subscription(ModalEstimate, 'modal_estimate', self.estimates.append, 100)
         assert self.spin_until(lambda: self.cmd.get_subscription_count() >= 1
-                                   and self.status.get_subscription_count() >= 1
-                                   and self.identifier.count_publishers('modal_estimate') >= 1
-                                   and node.count_publishers('modal_estimate') >= 1, TIMEOUT_S)
+                               and self.status.get_subscription_count() >= 1
+                               and self.identifier.count_publishers('modal_estimate') >= 1
+                               and node.count_publishers('modal_estimate') >= 1, TIMEOUT_S)
         self.status.publish(ShaperStatus(shaper_type='zv', enabled=True,
                                          design_frequencies=[DESIGN_HZ], damping_ratios=[0.0],
                                          vibration_tolerance=0.05))

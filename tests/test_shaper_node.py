@@ -316,7 +316,7 @@ def test_no_tail_sample_is_stamped_after_the_clock_that_lagged_its_input(link) -
     queued with them: it reads a clock that lags their stamps (within stamp_tolerance_s). The
     tail's stamps are the last input's plus the clock time since it arrived, counted from its
     stamp then, not from the lagging clock, or the tail would run ahead of time by the lag
-    (seen: 1.2 s ahead at 4x, which sim_node refused or applied as the future's commands).
+    (docs/design/demo_interfaces.md).
     """
     from rosgraph_msgs.msg import Clock
 

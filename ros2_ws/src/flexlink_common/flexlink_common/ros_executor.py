@@ -89,7 +89,6 @@ def take_pending(subscription: Subscription, callback: Callable[[Any], None]) ->
             taken += 1
 
 
-
 def take_pending_clock(node: Node) -> int:
     """Hand the /clock messages waiting in ``node``'s queues to its callbacks; return how many.
 
@@ -97,10 +96,11 @@ def take_pending_clock(node: Node) -> int:
     rclpy's time source (a subscription of the node's, ``rosgraph_msgs/Clock``). A node that
     takes its inputs ahead of the executor (:func:`take_pending`) takes these first: else it
     times them on a clock that lags them by as long as the executor does, times the real-time
-    factor (seen: 632 inputs at 4x timed on a clock seconds behind their stamps).
+    factor (docs/design/demo_interfaces.md).
     """
     return sum(take_pending(subscription, subscription.callback)
                for subscription in node.subscriptions if subscription.msg_type is Clock)
+
 
 def spin(node: Node, name: str = 'single_threaded') -> None:
     """Spin ``node`` with the named executor until a stop is requested or the context shuts down.
