@@ -16,5 +16,6 @@ modules load without rclpy):
 - ``ros_executor`` (rclpy): building an executor and the nodes' ``main()`` idiom.
 - ``ros_logging`` (rclpy): `node_logger`, a node's logger through a call mypy can check.
 - ``ros_trajectory`` (rclpy): `read_trajectory`, a serialized trajectory refused before rclpy
-  builds it if it is huge or broken.
+  builds it if it is huge or broken, and `serialized_callback`, a raw subscription's callback
+  on it.
 """

@@ -35,7 +35,7 @@ from flexlink_common import ros_qos as qos
 from flexlink_common.ros_executor import run_node
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import LiveParameters, declare_table
-from flexlink_common.ros_trajectory import read_trajectory
+from flexlink_common.ros_trajectory import serialized_callback
 from flexlink_common.validation import listed_names
 from flexlink_msgs.msg import ShaperStatus
 from rclpy.clock import Clock, ClockType
@@ -84,8 +84,9 @@ class TrajectoryShaperNode(Node):
         self._status_pub = self.create_publisher(ShaperStatus, 'trajectory_shaper_status',
                                                  profile)
         # serialized: the point count is checked before rclpy builds the message
-        self._sub = self.create_subscription(JointTrajectory, 'joint_trajectory_raw',
-                                             self._on_serialized, profile, raw=True)
+        self._sub = self.create_subscription(
+            JointTrajectory, 'joint_trajectory_raw',
+            serialized_callback(self._on_trajectory, self._reject), profile, raw=True)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._status_timer = self._make_status_timer()
         self._params = LiveParameters(self, PARAMS, self._config, _changed, check_field,
@@ -95,14 +96,6 @@ class TrajectoryShaperNode(Node):
     def _make_status_timer(self) -> Any:
         return self.create_timer(1.0 / self._config.status_rate_hz, self._publish_status,
                                  clock=self._steady)
-
-    def _on_serialized(self, data: bytes) -> None:
-        """Take a serialized trajectory: refuse a huge or broken one before building it."""
-        msg, reason = read_trajectory(data)
-        if msg is None:
-            self._reject(reason)
-            return
-        self._on_trajectory(msg)
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         now_ns = self.get_clock().now().nanoseconds

@@ -58,7 +58,7 @@ from flexlink_common import ros_qos as qos
 from flexlink_common.ros_executor import run_node, take_pending
 from flexlink_common.ros_logging import node_logger
 from flexlink_common.ros_params import LiveParameters, declare_table
-from flexlink_common.ros_trajectory import read_trajectory
+from flexlink_common.ros_trajectory import serialized_callback
 from flexlink_msgs.msg import LinkState
 from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
@@ -132,7 +132,8 @@ class SimNode(Node):
         msg_type, topic, callback, raw = {
             'accel_stamped': (AccelStamped, 'cmd_accel', self._on_accel, False),
             'twist_stamped': (TwistStamped, 'cmd_vel', self._on_velocity, False),
-            'joint_trajectory': (JointTrajectory, 'joint_trajectory', self._on_serialized, True),
+            'joint_trajectory': (JointTrajectory, 'joint_trajectory',
+                                 serialized_callback(self._on_trajectory, self._drop), True),
         }[self._config.command_type]
         # the accepted (stamp [ns], velocity [m/s]), ascending: a late velocity supersedes from
         # the newest one before it (module docstring)
@@ -205,14 +206,6 @@ class SimNode(Node):
             if earlier is not self._velocities:
                 self._velocities = deque(earlier, maxlen=VELOCITY_HISTORY)
             self._velocities.append((stamp_ns, velocity))
-
-    def _on_serialized(self, data: bytes) -> None:
-        """Take a serialized trajectory: drop a huge or broken one before building it."""
-        msg, reason = read_trajectory(data)
-        if msg is None:
-            self._drop(reason)
-            return
-        self._on_trajectory(msg)
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         """Queue the axis joint's point accelerations (module docstring)."""
