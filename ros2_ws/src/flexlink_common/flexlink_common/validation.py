@@ -316,13 +316,24 @@ def checked_name_list(name: str, value: object, what: str,
     if not isinstance(value, str):
         msg = f'{name} must be a string of {what} names, got {value!r}'
         raise error(msg)
-    seen: set[str] = set()
-    for entry in name_list(value):  # the first repeated one, in one pass
-        if entry in seen:
-            msg = f'{name} must name each {what} once, got {shown_name(entry)!r} twice'
-            raise error(msg)
-        seen.add(entry)
+    twice = first_repeated(name_list(value))
+    if twice is not None:
+        msg = f'{name} must name each {what} once, got {shown_name(twice)!r} twice'
+        raise error(msg)
     return value
+
+
+def first_repeated(names: Sequence[str]) -> str | None:
+    """Return the first name of ``names`` that an earlier one repeats, None if none does.
+
+    One pass (``names.count`` per name is quadratic in the names).
+    """
+    seen: set[str] = set()
+    for entry in names:
+        if entry in seen:
+            return entry
+        seen.add(entry)
+    return None
 
 
 def shown_name(text: str) -> str:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from flexlink_common.validation import shown_name
+from flexlink_common.validation import first_repeated, shown_name
 
 from flexlink_shaper.errors import TrajectoryError
 
@@ -78,12 +78,8 @@ class Waypoints:
         if not names:
             msg = 'joint_names must name at least one joint, got none'
             raise TrajectoryError(msg)
-        if len(set(names)) != len(names):
-            seen: set[str] = set()
-            for dup in names:  # the first repeated one, in one pass
-                if dup in seen:
-                    break
-                seen.add(dup)
+        dup = first_repeated(names)
+        if dup is not None:
             msg = f'joint_names must be distinct, got {shown_name(dup)!r} twice'
             raise TrajectoryError(msg)
         times = np.asarray(self.times_s, dtype=np.float64).reshape(-1)
