@@ -10,8 +10,8 @@ Everything here is read with every length checked against the bytes there are, s
 input raises; a node's own layouts are read on the same pieces. `trajectory_points` reads how
 many points a trajectory_msgs/JointTrajectory has (the header, ``joint_names``, then the count
 of ``points``), so that a node refuses a huge one before rclpy builds it: rclpy builds every
-point as a message object before a subscription's callback runs (1.1 s of CPU for 100,000
-points of 6 joints, 10.6 s for a million, the executor blocked meanwhile).
+point as a message object before a subscription's callback runs, with the executor blocked
+meanwhile (docs/design/trajectory_shaping.md has the cost).
 """
 
 import struct
@@ -21,7 +21,7 @@ HEADER_BYTES = 4
 #: uint32 little-endian and big-endian.
 _UINT32 = (struct.Struct('<I'), struct.Struct('>I'))
 #: Most points a JointTrajectory a flexlink node takes may have [points]: 1000 s of waypoints
-#: 10 ms apart (trajectory_shaper_node's output; the cost per point: module docstring).
+#: 10 ms apart (trajectory_shaper_node's output; what a point costs: module docstring).
 MAX_TRAJECTORY_POINTS = 100_000
 
 

@@ -89,7 +89,8 @@ CUSTOM_AMPLITUDE_BOUNDS = Bounds(-math.inf, math.inf)
 MAX_ARRAY_LENGTH = 1024
 #: Most bytes a serialized float64_multi_array command may have [bytes]: its data is at most
 #: 8 KiB (`MAX_ARRAY_LENGTH` doubles), which leaves its layout 56 KiB. A longer message is
-#: refused before it is read: reading the values of an 88 MB one took 0.5 s and 350 MB.
+#: refused before it is read: reading the values of a huge one costs the node seconds and
+#: memory (docs/design/shaper_performance.md, "The other command types").
 MAX_ARRAY_BYTES = 65_536
 #: Most entries an array parameter may have [entries]: a schedule table of 1024 rows validates
 #: in about 10 ms; a longer array is refused before its entries are checked one by one (and,
