@@ -14,6 +14,8 @@ modules load without rclpy):
 - ``ros_params`` (rclpy): declaring a table and `LiveParameters`, validated live changes.
 - ``ros_qos`` (rclpy): the QoS profiles and overrides of the nodes' topics.
 - ``ros_executor`` (rclpy): building an executor and the nodes' ``main()`` idiom.
+- ``ros_node_thread`` (rclpy): `NodeThread`, a node run in a thread of this process the way
+  its executable runs it, with a child process's surface.
 - ``ros_logging`` (rclpy): `node_logger`, a node's logger through a call mypy can check.
 - ``ros_trajectory`` (rclpy): `read_trajectory`, a serialized trajectory refused before rclpy
   builds it if it is huge or broken, and `serialized_callback`, a raw subscription's callback

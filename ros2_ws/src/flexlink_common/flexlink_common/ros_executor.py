@@ -14,6 +14,7 @@ import signal
 import sys
 import threading
 import time
+import weakref
 from collections.abc import Callable
 from types import FrameType
 from typing import Any, TypeVar
@@ -44,15 +45,25 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 HANDOVER_TIMEOUT_S = 5.0
 
 _stop_requested = threading.Event()
+#: Contexts whose nodes are asked to stop (:func:`request_stop`): a node thread's stop signal.
+_stopping: 'weakref.WeakSet[Context]' = weakref.WeakSet()
 
 
 def running(context: Context | None = None) -> bool:
-    """Return True until a stop signal has come (:func:`run_node`) or ``context`` shut down.
+    """Return True until a stop is requested or ``context`` shut down.
 
-    The spin loops of the flexlink executables test this instead of ``rclpy.ok()``: the stop
-    signals leave the context valid, so that the node can still hand over what it published.
+    A stop is requested by a stop signal to the process (:func:`run_node`) or, for the nodes
+    of one context, by :func:`request_stop`. The spin loops of the flexlink nodes test this
+    instead of ``rclpy.ok()``: a stop request leaves the context valid, so that the node can
+    still hand over what it published.
     """
-    return not _stop_requested.is_set() and rclpy.ok(context=context)
+    return (not _stop_requested.is_set() and (context is None or context not in _stopping)
+            and rclpy.ok(context=context))
+
+
+def request_stop(context: Context) -> None:
+    """Ask the spin loops of ``context``'s nodes to return, as a stop signal asks a process's."""
+    _stopping.add(context)
 
 
 def _on_stop_signal(signum: int, frame: FrameType | None) -> None:
@@ -135,7 +146,7 @@ def _one_line(err: BaseException) -> str:
 
 
 def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None = None,
-             run: Callable[[NodeT], None] | None = None) -> None:
+             run: Callable[[NodeT], int | None] | None = None) -> None:
     """Run a node the Jazzy main() way, for every flexlink node in one place.
 
     ``rclpy.init`` without rclpy's signal handlers; build the node; spin it with the executor
@@ -144,7 +155,8 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
     before the hand-over, as the recorder's bag, finishes it there); hand over what it
     published; destroy the node (a node that must flush something does it in destroy_node);
     ``rclpy.try_shutdown``;
-    ignore the stop signals until the process exits. It is a process's main.
+    ignore the stop signals until the process exits. It is a process's main
+    (:class:`flexlink_common.ros_node_thread.NodeThread` runs a node the same way in a thread).
 
     The stop signals only request a stop (:func:`running`): rclpy's own handler shuts the
     context down at once, and a node's publishers can then neither publish (a callback under
@@ -160,14 +172,15 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
     and exits 1; so on rclpy's own refusal of an override (a value of the wrong type, or
     outside the parameter's declared range) or of a name, and, written to stderr, on rcl's
     refusal of the command line (a remap or override it cannot parse): one line each, no
-    traceback. An interrupt (KeyboardInterrupt), or an error raised once the context is shut
-    down from elsewhere, ends quietly.
+    traceback (:func:`exit_status_of`). An interrupt (KeyboardInterrupt), or an error raised
+    once the context is shut down from elsewhere, ends quietly. A ``run`` that returns a
+    non-zero status (the recorder's failed write) makes the process exit with it.
 
     Raises
     ------
     SystemExit
         With status 1 if building or running the node raised a FlexlinkError, or rclpy or rcl
-        refused the start-up arguments.
+        refused the start-up arguments; with the status ``run`` returned if not 0.
     """
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -183,34 +196,17 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
     for signum in STOP_SIGNALS:
         signal.signal(signum, _on_stop_signal)
     node = None
+    status = 0
     try:
         node = make_node()
-        warm_caller_lookup()  # not in the first warning's callback
-        if run is None:
-            spin(node, getattr(node, 'executor_name', 'single_threaded'))
-        else:
-            run(node)
-        if not hand_over(node, HANDOVER_TIMEOUT_S) and rclpy.ok():
-            get_logger(name).warning(
-                f'a reliable reader had not acknowledged everything after '
-                f'{HANDOVER_TIMEOUT_S} s: it may miss the last messages')
-    except (KeyboardInterrupt, ExternalShutdownException):
+        status = serve(node, name, run)
+    except KeyboardInterrupt:
         pass
-    except FlexlinkError as err:
-        get_logger(name).fatal(str(err))
-        raise SystemExit(1) from None
-    except (ParameterException, NameValidationException) as err:
-        if node is not None:  # a running node's own call: not an argument at start-up
+    except Exception as err:
+        ending = exit_status_of(err, name, built=node is not None)
+        if ending is None:
             raise
-        get_logger(name).fatal(_one_line(err))
-        raise SystemExit(1) from None
-    except Exception:
-        # With the context shut down under it (rclpy.shutdown from elsewhere), rclpy raises
-        # from whatever call was under way (e.g. RCLError "Failed to publish: publisher's
-        # context is invalid"): that is a shutdown too. With the context still up it is a
-        # failure.
-        if rclpy.ok():
-            raise
+        status = ending[0]
     finally:
         if node is not None:
             _destroy(node)
@@ -220,6 +216,57 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
         # Python puts SIG_DFL back for every signal it handles, ignored ones excepted.
         for signum in STOP_SIGNALS:
             signal.signal(signum, signal.SIG_IGN)
+    if status:
+        raise SystemExit(status)
+
+
+def serve(node: NodeT, name: str, run: Callable[[NodeT], int | None] | None = None) -> int:
+    """Run a built node until it stops, then hand over what it published; return its status.
+
+    What :func:`run_node` does between building the node and destroying it, in one place for
+    a process's main and a node thread: spin ``node`` with the executor its
+    ``executor_name`` names (default single-threaded) until a stop is requested
+    (:func:`running`), or hand it to ``run``; then wait for its reliable readers
+    (:func:`hand_over`, a warning naming ``name``'s logger if they are late). Returns what
+    ``run`` returned (None: 0), 0 after a spin.
+    """
+    warm_caller_lookup()  # not in the first warning's callback
+    if run is None:
+        spin(node, getattr(node, 'executor_name', 'single_threaded'))
+        status = None
+    else:
+        status = run(node)
+    if not hand_over(node, HANDOVER_TIMEOUT_S) and rclpy.ok(context=node.context):
+        get_logger(name).warning(
+            f'a reliable reader had not acknowledged everything after '
+            f'{HANDOVER_TIMEOUT_S} s: it may miss the last messages')
+    return status or 0
+
+
+def exit_status_of(err: Exception, name: str, built: bool,
+                   context: Context | None = None) -> tuple[int, str] | None:
+    """Return the exit status and the line an error ends a node with; None for a failure.
+
+    ``err`` came out of building (``built`` False) or running a node of ``context``: a
+    FlexlinkError (an invalid parameter override), or before the node was built rclpy's own
+    refusal of an override or a name, is logged fatally in one line and gives 1; an error once
+    the context is shut down from elsewhere (rclpy raises from whatever call was under way,
+    e.g. RCLError "Failed to publish: publisher's context is invalid") is a shutdown and gives
+    0 (no line). Anything else, with the context still up, is a failure: None, for the caller
+    to raise or report with its traceback.
+    """
+    if isinstance(err, ExternalShutdownException):
+        return 0, ''
+    if isinstance(err, FlexlinkError):
+        line = str(err)
+    elif isinstance(err, (ParameterException, NameValidationException)) and not built:
+        line = _one_line(err)
+    elif rclpy.ok(context=context):
+        return None
+    else:
+        return 0, ''
+    get_logger(name).fatal(line)
+    return 1, line
 
 
 def hand_over(node: Node, timeout_s: float) -> bool:

@@ -121,6 +121,14 @@ class RosProcess:
         """Return True while the process has not exited."""
         return self.popen.poll() is None
 
+    def poll(self) -> int | None:
+        """Return None while the process runs, then its exit status."""
+        return self.popen.poll()
+
+    def request_stop(self) -> None:
+        """Ask the node to stop: SIGINT to the group, its clean shutdown."""
+        self.signal(signal.SIGINT)
+
     def log(self) -> str:
         """Everything the process has written so far (also after it stopped)."""
         if not self._log.closed:

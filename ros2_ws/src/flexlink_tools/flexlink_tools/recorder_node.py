@@ -46,6 +46,7 @@ from rclpy._rclpy_pybind11 import RCLError  # defined there only
 from rclpy.clock import Clock, ClockChange, ClockType, JumpThreshold, ROSClock, TimeJump
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
+from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.subscription import Subscription
@@ -262,6 +263,21 @@ class Recorder(Node):
         self.close()
         super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy leaves it unannotated
 
+    def record(self) -> int:
+        """Spin until a stop is requested, then close the bag; return 1 if a write failed, else 0.
+
+        The node's run in :func:`flexlink_common.ros_executor.run_node`: the bag is complete
+        before the hand-over of what the node published (its parameter events and log, for up
+        to ``HANDOVER_TIMEOUT_S``), so a kill during that loses nothing.
+        """
+        try:
+            spin(self, self.executor_name)
+        except ExternalShutdownException:
+            if not self.failed:  # shut down from elsewhere; a failed write shuts down itself
+                raise
+        self.close()
+        return 1 if self.failed else 0
+
     def close(self) -> None:
         """Close the bag (summary, metadata.yaml) and log what it holds."""
         if self._writer is None:
@@ -292,18 +308,4 @@ def main(args: list[str] | None = None) -> None:
     SystemExit
         With status 1 on bad parameters or a failed write (a full disk).
     """
-    nodes: list[Recorder] = []
-
-    def make() -> Recorder:
-        nodes.append(Recorder())
-        return nodes[-1]
-
-    def record(node: Recorder) -> None:
-        # The bag is complete before the hand-over of what the node published (its parameter
-        # events and log, for up to HANDOVER_TIMEOUT_S): a kill during that loses nothing.
-        spin(node, node.executor_name)
-        node.close()
-
-    run_node(make, 'recorder', args, run=record)
-    if nodes and nodes[-1].failed:
-        raise SystemExit(1)
+    run_node(Recorder, 'recorder', args, run=Recorder.record)
