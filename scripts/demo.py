@@ -229,6 +229,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--auto-retune', action='store_true',
                         help='instead: a panel goes on the fork mid-run and identifier_node '
                              'retunes shaper_node (flexlink_tools.ros_retune_demo)')
+    parser.add_argument('--in-process', action='store_true',
+                        help="run each pipeline's nodes in threads of this process, not a "
+                             'process each: the same runs for less CPU, their log lines '
+                             'here (the two-hosts runs stay in their namespaces)')
     args = parser.parse_args(argv)
     if not args.real_time_factor > 0.0:
         parser.error(f'--real-time-factor must be > 0, got {args.real_time_factor}')
@@ -242,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.auto_retune:
         try:
             return retune_demo(out, args.real_time_factor,
-                               progress_bar('auto-retune run', 1, 1))
+                               progress_bar('auto-retune run', 1, 1), args.in_process)
         except FlexlinkError as err:
             msg = f'flexlink demo --auto-retune: {err}'
             raise SystemExit(msg) from None
@@ -268,7 +272,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f'  writing to {out}')
     out.mkdir(parents=True)
     try:
-        rows = _run_cases(demo, args.interface, args.real_time_factor, out, hosts)
+        rows = _run_cases(demo, args.interface, args.real_time_factor, out, hosts,
+                          args.in_process)
     except FlexlinkError as err:
         sys.stderr.write('\n')
         msg = f'flexlink demo: {err}'
@@ -284,8 +289,10 @@ def _pipeline_text(interface: str) -> str:
 
 
 def _run_cases(demo: Scenario, interface: str, real_time_factor: float, out: Path,
-               hosts: TwoHosts | None) -> list[Row]:
+               hosts: TwoHosts | None, in_process: bool = False) -> list[Row]:
     """Run every case (and across `hosts` if given), analysing in workers; return the rows.
+
+    ``in_process``: the one-host runs' nodes in threads of this process (`run_in_sequence`).
 
     Raises
     ------
@@ -302,7 +309,8 @@ def _run_cases(demo: Scenario, interface: str, real_time_factor: float, out: Pat
                         Future[PlotRun], Future[RunMetrics] | None]] = []
     specs = [run_spec(case, interface, demo.record_s, real_time_factor) for case in runs]
     # each run's processes start while the one before goes
-    bags = run_in_sequence(specs, out, lambda i: progress_bar(runs[i].label, i + 1, total))
+    bags = run_in_sequence(specs, out, lambda i: progress_bar(runs[i].label, i + 1, total),
+                           in_process)
     try:
         for i, (case, spec, bag) in enumerate(zip(runs, specs, bags, strict=True), 1):
             _end_bar()

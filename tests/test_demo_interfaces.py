@@ -1,7 +1,8 @@
 """The demo's interfaces agree: a velocity or a trajectory leaves the acceleration's residual.
 
-Each shaped case of the demo (ZV and two-hump EI on modes 1+2) runs through the installed
-nodes on the two other interfaces (``scripts/flexlink demo --interface``): twist
+Each shaped case of the demo (ZV and two-hump EI on modes 1+2) runs through the nodes, in
+threads of the test's process (``in_process``: ``tests/test_demo.py`` runs the installed
+executables), on the two other interfaces (``scripts/flexlink demo --interface``): twist
 (TwistStamped, differentiated by sim_node) and trajectory (one JointTrajectory through
 trajectory_shaper_node), with the demo's own run specifications and analysis. Input shaping is
 linear, so they carry the acceleration interface's shaped motion: each residual must agree
@@ -34,7 +35,7 @@ def _lost_link_states(bag: Path) -> int:
     return sum(n for topic, n in lost_by_topic(bag).items() if topic.endswith('/link_state'))
 
 
-@pytest.mark.long_running(24)  # its wall time on 2 cores [s]
+@pytest.mark.long_running(12)  # its wall time on 2 cores [s]
 @pytest.mark.timeout(RUN_TIMEOUT_S)
 @pytest.mark.parametrize('case_name', ['zv', 'ei2'])
 def test_twist_and_trajectory_leave_the_accel_residual(case_name: str, tmp_path: Path,
@@ -47,7 +48,7 @@ def test_twist_and_trajectory_leave_the_accel_residual(case_name: str, tmp_path:
     twin = None
     for interface in ('twist', 'trajectory'):
         spec = demo.run_spec(case, interface, scenario.record_s, REAL_TIME_FACTOR)
-        bag = run_closed_loop(spec, tmp_path / interface)
+        bag = run_closed_loop(spec, tmp_path / interface, in_process=True)
         assert _lost_link_states(bag) == 0, f'{interface}: the recorder lost link_state'
         if twin is None:  # the twin shapes the acceleration interface, whatever the bag's
             delay_s, live, twin = demo.analyse(bag, scenario.model, scenario.profile,

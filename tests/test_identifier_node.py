@@ -236,7 +236,7 @@ def test_invalid_override_stops_the_node(ros_node):
 def test_through_the_nodes_the_retune_brings_the_residual_back(tmp_path: Path, ros_domain):
     out = tmp_path / 'demo'
     done = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'demo.py'), '-o', str(out),
-                           '--auto-retune', '--real-time-factor', '3'],
+                           '--auto-retune', '--real-time-factor', '3', '--in-process'],
                           capture_output=True, text=True, timeout=900, check=False)
     assert done.returncode == 0, done.stdout + done.stderr
     summary = json.loads((out / 'summary.json').read_text())

@@ -16,8 +16,8 @@ class _Exiting:
     def _poll(self):
         return self._codes.pop(0) if len(self._codes) > 1 else self._codes[0]
 
-    def running(self) -> bool:
-        return self.popen.poll() is None
+    def poll(self):
+        return self.popen.poll()
 
     def log(self) -> str:
         return 'its last lines'

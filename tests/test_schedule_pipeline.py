@@ -61,7 +61,7 @@ def test_modes_writes_the_schedule_shaper_node_loads(tmp_path):
     assert params_of(out)['schedule_accelerations_mps2'] == (0.0, 5.0, 10.0)
 
 
-@pytest.mark.long_running(15)  # its wall time on 2 cores [s]
+@pytest.mark.long_running(10)  # its wall time on 2 cores [s]
 def test_nodes_on_the_schedule_reproduce_simulate_and_tune_fits_the_run(tmp_path):
     model = beam_model_from_config(SimConfig())
     schedule = model_schedule(model)
@@ -77,7 +77,8 @@ def test_nodes_on_the_schedule_reproduce_simulate_and_tune_fits_the_run(tmp_path
     profile = GeneratorConfig().make_profile()  # the paper's Fig. 7 ramp
     record_s = (profile.end_s + longest_delay_s(shaper, schedule) + RESIDUAL_WINDOW_S
                 + MARGIN_S)
-    bag = run_closed_loop(RunSpec('scheduled', shaper=params, record_s=record_s), tmp_path)
+    bag = run_closed_loop(RunSpec('scheduled', shaper=params, record_s=record_s), tmp_path,
+                          in_process=True)
     done = run_script('analyze.py', str(bag), '--json')
     assert done.returncode == 0, done.stderr
     nodes = json.loads(done.stdout)

@@ -20,10 +20,16 @@ side by side (:func:`run_in_sequence` starts the next while one goes).
 
 Each process can run elsewhere (:class:`Placement`: a command prefix and environment);
 :func:`run_across_hosts` puts shaper_node on one network namespace and the rest on another,
-two "hosts" joined by a veth pair (:mod:`flexlink_tools.netns`).
+two "hosts" joined by a veth pair (:mod:`flexlink_tools.netns`). Or every node of the run can
+run in this process instead (``in_process``): each in a thread and a Context of its own
+(:class:`flexlink_common.ros_node_thread.NodeThread`), built from the same arguments its
+executable would get, talking to the others over DDS all the same, at a fraction of the CPU
+(no process per node to start and to wake for each message; docs/design/test_suite.md has the
+figures).
 """
 
 import dataclasses
+import importlib
 import json
 import math
 import os
@@ -34,11 +40,12 @@ import time
 from collections.abc import Callable, Generator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import cast
+from typing import Protocol, cast
 
 import rclpy
 from flexlink_common.param_table import ParamValue, override_args
 from flexlink_common.ros_executor import make_executor
+from flexlink_common.ros_node_thread import NodeThread
 from flexlink_msgs.msg import ShaperStatus
 from flexlink_sim.config import SimConfig
 from geometry_msgs.msg import AccelStamped, TwistStamped
@@ -180,6 +187,50 @@ def _param_args(params: Mapping[str, object]) -> list[str]:
     return override_args(cast(Mapping[str, ParamValue], values))
 
 
+#: The node class of each executable a run can start, for a run in this process: module,
+#: class, and the method its main() hands to run_node (None: run_node spins it).
+NODE_CLASSES: dict[str, tuple[str, str, str | None]] = {
+    'recorder': ('flexlink_tools.recorder_node', 'Recorder', 'record'),
+    'shaper_node': ('flexlink_shaper.shaper_node', 'ShaperNode', None),
+    'trajectory_shaper_node': ('flexlink_shaper.trajectory_shaper_node', 'TrajectoryShaperNode',
+                               None),
+    'sim_node': ('flexlink_sim.sim_node', 'SimNode', None),
+    'command_generator': ('flexlink_tools.command_generator_node', 'CommandGenerator', 'run'),
+    'identifier_node': ('flexlink_tools.identifier_node', 'IdentifierNode', None),
+}
+
+
+class _RunNode(Protocol):
+    """A node of a run, in a process (`RosProcess`) or a thread (`NodeThread`)."""
+
+    name: str
+
+    def poll(self) -> int | None: ...
+    def log(self) -> str: ...
+    def request_stop(self) -> None: ...
+    def stop(self) -> int: ...
+
+
+def node_thread(package: str, executable: str, ros_args: Sequence[str]) -> NodeThread[Node]:
+    """Start ``executable``'s node in a thread of this process with its ``--ros-args``.
+
+    Raises
+    ------
+    PipelineError
+        If the executable has no entry in `NODE_CLASSES`.
+    """
+    if executable not in NODE_CLASSES:
+        msg = (f'{package}/{executable} cannot run in this process (it runs: '
+               f'{", ".join(sorted(NODE_CLASSES))})')
+        raise PipelineError(msg)
+    module, class_name, run_name = NODE_CLASSES[executable]
+    node_class = getattr(importlib.import_module(module), class_name)
+    run = None if run_name is None else getattr(node_class, run_name)
+    cli_args = ['--ros-args', *ros_args]
+    return NodeThread(f'{package}/{executable}',
+                      lambda context: node_class(context=context, cli_args=cli_args), run)
+
+
 class _Graph:
     """A private node that watches the graph and the clock.
 
@@ -295,13 +346,14 @@ def queue_depth(spec: RunSpec, rate_hz: float) -> int:
 def run_closed_loop(spec: RunSpec, run_dir: Path,
                     progress: Callable[[float], None] | None = None,
                     placement: Mapping[str, Placement] | None = None,
-                    during: Callable[[Node, float, float], None] | None = None) -> Path:
+                    during: Callable[[Node, float, float], None] | None = None,
+                    in_process: bool = False) -> Path:
     """Run ``spec`` and return its bag folder ``run_dir / spec.name``.
 
-    ``ClosedLoopRun(spec, run_dir, placement).finish(progress, during)``: see
+    ``ClosedLoopRun(spec, run_dir, placement, in_process).finish(progress, during)``: see
     :class:`ClosedLoopRun` for the parameters and errors.
     """
-    return ClosedLoopRun(spec, run_dir, placement).finish(progress, during)
+    return ClosedLoopRun(spec, run_dir, placement, in_process).finish(progress, during)
 
 
 class ClosedLoopRun:
@@ -323,24 +375,34 @@ class ClosedLoopRun:
         ``trajectory_shaper_node``, ``sim_node``, ``command_generator``); default: here,
         with this process's environment. This process must reach all of them over DDS (it
         watches the graph and the clock).
+    in_process : bool, optional
+        Run every node in a thread of this process instead of a process of its own
+        (:func:`node_thread`; not with ``placement``). The node's log lines then go to this
+        process's stderr, and a failure's message ends with the node's last line or traceback.
 
     Raises
     ------
     PipelineError
         If the spec cannot run (a lockstep lead too short for the controller, an unknown
-        interface); :meth:`finish` raises it if a process dies, the graph does not connect,
-        or the run does not finish in time, with a message that names the process and ends
-        with the tail of its log.
+        interface, a placement in this process); :meth:`finish` raises it if a process dies,
+        the graph does not connect, or the run does not finish in time, with a message that
+        names the process and ends with the tail of its log.
     """
 
     def __init__(self, spec: RunSpec, run_dir: Path,
-                 placement: Mapping[str, Placement] | None = None) -> None:
+                 placement: Mapping[str, Placement] | None = None,
+                 in_process: bool = False) -> None:
         self.spec = spec
         self.ns = ns = f'/{spec.name}'
         self.bag = run_dir / spec.name
         self._logs = run_dir / 'logs'
         self._placement = placement or {}
-        self._procs: list[RosProcess] = []
+        self._in_process = in_process
+        self._procs: list[_RunNode] = []
+        if in_process and self._placement:
+            msg = (f'{ns}: a run in this process has no placement, got one for '
+                   f'{sorted(self._placement)}')
+            raise PipelineError(msg)
         rate_hz = float(spec.generator.get('rate_hz', 100.0))  # type: ignore[arg-type]
         self._lead_s = float(spec.sim.get('input_delay_s',  # type: ignore[arg-type]
                                           SIM_INPUT_DELAY_S))
@@ -366,9 +428,13 @@ class ClosedLoopRun:
 
     def _start(self, package: str, exe: str, params: Mapping[str, object],
                extra: list[str]) -> None:
-        where = self._placement.get(exe, Placement())
         remap = ['-r', f'__ns:={self.ns}', '-r', f'/clock:={self.ns}/clock']
-        self._procs.append(RosProcess(package, exe, [*remap, *extra, *_param_args(params)],
+        ros_args = [*remap, *extra, *_param_args(params)]
+        if self._in_process:
+            self._procs.append(node_thread(package, exe, ros_args))
+            return
+        where = self._placement.get(exe, Placement())
+        self._procs.append(RosProcess(package, exe, ros_args,
                                       self._logs / f'{self.spec.name}-{exe}.log',
                                       env=_process_env(where.env), prefix=where.prefix))
 
@@ -405,7 +471,7 @@ class ClosedLoopRun:
     def _check(self) -> None:
         for proc in self._procs:
             # one reading of the status: the generator may exit between two
-            code = proc.popen.poll()
+            code = proc.poll()
             if code is None or (proc.name == 'flexlink_tools/command_generator' and code == 0):
                 continue  # running, or the generator with its profile done
             tail = '\n'.join(proc.log().splitlines()[-15:])
@@ -502,7 +568,7 @@ class ClosedLoopRun:
         procs = self._procs
         writers = procs[:0:-1]
         for proc in writers:
-            proc.signal(signal.SIGINT)
+            proc.request_stop()
         for proc in writers:
             proc.stop()
         return procs[0].stop() if procs else 0
@@ -514,13 +580,14 @@ class ClosedLoopRun:
 
 def run_in_sequence(specs: Sequence[RunSpec], run_dir: Path,
                     progress: Callable[[int], Callable[[float], None] | None] | None = None,
-                    ) -> Generator[Path, None, None]:
+                    in_process: bool = False) -> Generator[Path, None, None]:
     """Run ``specs`` one after the other, each started while the one before goes.
 
     Yields each run's bag folder as soon as it is finished, so that the caller can work on it
     while the next one goes; ``progress(i)`` gives run i's progress callback. A run that
     fails raises :class:`PipelineError` and stops the run started behind it; so does closing
     the generator early. Two runs side by side need names of their own (their namespaces).
+    ``in_process``: every node in this process (:class:`ClosedLoopRun`).
     """
     names = [spec.name for spec in specs]
     if len(set(names)) != len(names):
@@ -529,10 +596,10 @@ def run_in_sequence(specs: Sequence[RunSpec], run_dir: Path,
     started: ClosedLoopRun | None = None
     try:
         for i, spec in enumerate(specs):
-            current = started or ClosedLoopRun(spec, run_dir)
+            current = started or ClosedLoopRun(spec, run_dir, in_process=in_process)
             started = None
             if i + 1 < len(specs):
-                started = ClosedLoopRun(specs[i + 1], run_dir)
+                started = ClosedLoopRun(specs[i + 1], run_dir, in_process=in_process)
             yield current.finish(None if progress is None else progress(i))
     finally:
         if started is not None:

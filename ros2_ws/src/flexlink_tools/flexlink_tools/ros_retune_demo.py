@@ -115,8 +115,11 @@ def change_at_s() -> float:
 
 
 def run(out: Path, auto_retune: bool = True, real_time_factor: float = 3.0,
-        progress: Callable[[float], None] | None = None, name: str = 'retune') -> RetuneRun:
+        progress: Callable[[float], None] | None = None, name: str = 'retune',
+        in_process: bool = False) -> RetuneRun:
     """Run the scenario into `out`; return the per-move table.
+
+    ``in_process``: the run's nodes in threads of this process (`run_closed_loop`).
 
     Raises
     ------
@@ -135,7 +138,7 @@ def run(out: Path, auto_retune: bool = True, real_time_factor: float = 3.0,
             state['at_s'] = physics_s
 
     bag = run_closed_loop(spec(name, auto_retune, real_time_factor), out, progress,
-                          during=during)
+                          during=during, in_process=in_process)
     future = state.get('future')
     result = future.result() if future is not None and future.done() else None  # type: ignore[attr-defined]
     if result is None or not all(r.successful for r in result.results):
@@ -240,14 +243,14 @@ def claims(result: RetuneRun) -> list[tuple[str, bool]]:
 
 
 def demo(out: Path, real_time_factor: float,
-         progress: Callable[[float], None] | None = None) -> int:
+         progress: Callable[[float], None] | None = None, in_process: bool = False) -> int:
     """``scripts/flexlink demo --auto-retune``: run, print and write the table; exit status."""
     print(f'flexlink demo --auto-retune: {MOVES} moves {MOVE_PERIOD_S:g} s apart (trapezoid '
           f'to {ACCEL_MPS2} m/s^2); a {PAYLOAD_KG} kg panel goes on the fork after move '
           f'{CHANGE_AFTER_MOVE}; identifier_node retunes shaper_node (ZV)')
     print(f'  writing to {out}')
     out.mkdir(parents=True)
-    result = run(out, True, real_time_factor, progress)
+    result = run(out, True, real_time_factor, progress, in_process=in_process)
     held = claims(result)
     text = '\n'.join([format_table(result), '']
                      + [f'  [{"ok" if ok else "FAILED"}] {claim}' for claim, ok in held])
