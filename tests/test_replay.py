@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT_S = 30.0
 TOPICS = 'link_state cmd_accel_raw'
 RATE = 2.0
+SLOPE_POINTS = 200  # receive times the rate's slope is fitted to, per topic [-]
 MIN_MESSAGES = 1000  # per topic in the first recording: 5 s of the 200 Hz commands
 CLOCK_HZ = 50.0  # /clock rate of the replay [Hz]
 
@@ -63,6 +64,8 @@ def run_cli_spinning(ros_node, script: str, *args: str) -> tuple[int, str]:
 
 @pytest.mark.long_running(17)  # its wall time on 2 cores [s]
 def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_node) -> None:
+    from scipy.stats import theilslopes
+
     first, again = tmp_path / 'first', tmp_path / 'again'
     rec1 = recorder(start_executable, '/rec1', first)
     # Real publishers: sim_node (link_state, 500 Hz, custom type) and command_generator.
@@ -108,13 +111,16 @@ def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_no
         assert len(got) == len(sent), name
         # Raw subscriptions and publish(bytes) forward the CDR unchanged, padding included.
         assert [m.data for m in got] == [m.data for m in sent], name
-        # Receive times jitter by milliseconds; the span shows the rate was applied. It starts
-        # a quarter into the run: a reliable reader that matched the writer late gets the
-        # first messages in a burst, on a heartbeat (up to a few 100 ms).
-        first_k = len(sent) // 4
-        span_sent_s = (sent[-1].log_time_ns - sent[first_k].log_time_ns) / 1e9
-        span_got_s = (got[-1].log_time_ns - got[first_k].log_time_ns) / 1e9
-        np.testing.assert_allclose(span_got_s, span_sent_s / RATE, rtol=0.1, err_msg=name)
+        # The slope of the replayed receive times against the recorded ones is 1 / RATE:
+        # the rate was applied. Receive times jitter by milliseconds, and a recorder starved
+        # of CPU takes a run of messages late, so the slope is Theil-Sen's (the median of the
+        # pairwise slopes, robust to up to 29 % of outliers), not the two ends' span. It
+        # starts a quarter into the run: a reliable reader that matched the writer late gets
+        # the first messages in a burst, on a heartbeat (up to a few 100 ms).
+        picked = np.unique(np.linspace(len(sent) // 4, len(sent) - 1, SLOPE_POINTS).astype(int))
+        slope = theilslopes([got[k].log_time_ns for k in picked],
+                            [sent[k].log_time_ns for k in picked]).slope
+        assert slope == pytest.approx(1.0 / RATE, rel=0.1), name
     # /clock: the recorded time the replay reached, every 1 / CLOCK_HZ of wall time
     first_ns = min(m.log_time_ns for m in recorded.messages)
     last_ns = max(m.log_time_ns for m in recorded.messages)
