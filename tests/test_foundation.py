@@ -246,8 +246,8 @@ def test_the_suite_runs_in_workers_unless_the_arguments_say_otherwise(monkeypatc
     flexlink = _load_flexlink(monkeypatch, Path(sys.prefix))
     extra = flexlink.parallel_args(args)
     assert bool(extra) == added
-    if added:  # two workers per CPU this process may use
-        assert extra == ['-n', str(2 * len(os.sched_getaffinity(0))), '--dist', 'worksteal']
+    if added:  # three workers per CPU this process may use
+        assert extra == ['-n', str(3 * len(os.sched_getaffinity(0))), '--dist', 'worksteal']
 
 
 # A node whose context is shut down from elsewhere while it is still being built: rclpy raises
