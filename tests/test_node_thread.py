@@ -10,6 +10,7 @@ tests/test_schedule_pipeline.py, the auto-retune run of tests/test_identifier_no
 import time
 
 import pytest
+from flexlink_common.ros_node_thread import NodeThread
 
 WAIT_S = 30.0  # wall time a node thread gets to start or end on a loaded machine [s]
 
@@ -24,7 +25,6 @@ def _wait(condition, timeout_s: float = WAIT_S) -> bool:
 
 
 def _shaper_thread(namespace: str, *ros_args: str):
-    from flexlink_common.ros_node_thread import NodeThread
     from flexlink_shaper.shaper_node import ShaperNode
 
     cli_args = ['--ros-args', '-r', f'__ns:={namespace}', *ros_args]
@@ -64,7 +64,6 @@ def test_an_invalid_override_ends_the_thread_with_1_and_one_line(ros_domain) -> 
 
 
 def test_a_failure_of_the_run_is_1_with_its_traceback_and_a_status_is_kept(ros_domain) -> None:
-    from flexlink_common.ros_node_thread import NodeThread
     from rclpy.node import Node
 
     def fail(node: Node) -> None:
@@ -84,7 +83,6 @@ def test_a_failure_of_the_run_is_1_with_its_traceback_and_a_status_is_kept(ros_d
 
 def test_a_node_that_ignores_the_stop_is_shut_down_under_it(ros_domain) -> None:
     import rclpy
-    from flexlink_common.ros_node_thread import NodeThread
     from rclpy.node import Node
 
     def deaf(node: Node) -> int:

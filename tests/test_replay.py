@@ -18,7 +18,11 @@ TIMEOUT_S = 30.0
 TOPICS = 'link_state cmd_accel_raw'
 RATE = 2.0
 SLOPE_POINTS = 200  # receive times the rate's slope is fitted to, per topic [-]
-MIN_MESSAGES = 1000  # per topic in the first recording: 5 s of the 200 Hz commands
+# Both streams at 100 Hz, 200 Hz each replayed at RATE: a recorder starved of CPU by other
+# work keeps up with that, where at link_state's 500 Hz and 200 Hz commands (1.4 kHz replayed)
+# it took the replay in late, at 0.8 of its rate, with six test workers on two cores.
+STREAM_HZ = 100.0  # [Hz]
+MIN_MESSAGES = 500  # per topic in the first recording: 5 s of either stream
 CLOCK_HZ = 50.0  # /clock rate of the replay [Hz]
 
 
@@ -68,10 +72,11 @@ def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_no
 
     first, again = tmp_path / 'first', tmp_path / 'again'
     rec1 = recorder(start_executable, '/rec1', first)
-    # Real publishers: sim_node (link_state, 500 Hz, custom type) and command_generator.
-    sim = start_executable('flexlink_sim', 'sim_node', '-r', '__ns:=/rec1')
+    # Real publishers: sim_node (link_state, custom type) and command_generator.
+    sim = start_executable('flexlink_sim', 'sim_node', '-r', '__ns:=/rec1',
+                           '-p', f'publish_rate_hz:={STREAM_HZ}')
     gen = start_executable('flexlink_tools', 'command_generator', '-r', '__ns:=/rec1',
-                           '-p', 'rate_hz:=200.0', '-p', 'start_delay_s:=0.0',
+                           '-p', f'rate_hz:={STREAM_HZ}', '-p', 'start_delay_s:=0.0',
                            '-p', 'duration_s:=30.0', '-p', 'ramp_s:=0.5',
                            '-p', 'accel_mps2:=2.0')
 
@@ -120,7 +125,7 @@ def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_no
         picked = np.unique(np.linspace(len(sent) // 4, len(sent) - 1, SLOPE_POINTS).astype(int))
         slope = theilslopes([got[k].log_time_ns for k in picked],
                             [sent[k].log_time_ns for k in picked]).slope
-        assert slope == pytest.approx(1.0 / RATE, rel=0.1), name
+        assert slope == pytest.approx(1.0 / RATE, rel=0.1), (name, output)
     # /clock: the recorded time the replay reached, every 1 / CLOCK_HZ of wall time
     first_ns = min(m.log_time_ns for m in recorded.messages)
     last_ns = max(m.log_time_ns for m in recorded.messages)
