@@ -55,6 +55,23 @@ def test_a_node_thread_serves_until_its_own_stop_and_ends_with_0(ros_node) -> No
         first.stop()
 
 
+def test_the_processs_own_ros_arguments_are_not_the_nodes(ros_domain, monkeypatch) -> None:
+    """rclpy.init reads sys.argv when given no arguments: the host's remaps are not the node's."""
+    from rclpy.node import Node
+
+    monkeypatch.setattr('sys.argv', ['host', '--ros-args', '-r', '__ns:=/host'])
+    names: list[str] = []
+
+    def make(context):
+        node = Node('guest', context=context)
+        names.append(node.get_fully_qualified_name())
+        return node
+
+    thread = NodeThread('guest', make, lambda node: 0)
+    assert _wait(lambda: thread.poll() is not None)
+    assert thread.poll() == 0 and names == ['/guest']
+
+
 def test_an_invalid_override_ends_the_thread_with_1_and_one_line(ros_domain) -> None:
     thread = _shaper_thread('/bad', '-p', 'frequencies_hz:=[-1.0]')
     assert _wait(lambda: thread.poll() is not None), 'the node did not end'

@@ -55,7 +55,9 @@ class NodeThread(Generic[NodeT]):
                  run: Callable[[NodeT], int | None] | None = None) -> None:
         self.name = name
         self.context = Context()
-        rclpy.init(context=self.context)
+        # No arguments: rclpy would read this process's sys.argv, whose --ros-args are not
+        # the node's (its own come with it, as cli_args).
+        rclpy.init(args=[], context=self.context)
         self._make_node = make_node
         self._run = run
         self._status: int | None = None
