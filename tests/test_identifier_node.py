@@ -2,9 +2,10 @@
 
 In-process: synthetic moves (cmd_accel) and free decays (link_state, or a tip Imu) go to the
 node; a stand-in shaper_node holds the parameters it may set. Bad input of every kind is named
-in the estimate, counted, and retunes nothing. Through real processes (the demo's scenario):
-after a panel goes on the fork, the residual is back within 2x of a shaper tuned on the true
-frequency within 3 moves, and nothing changes while the fork does not.
+in the estimate, counted, and retunes nothing. Through the whole closed loop (the demo's
+scenario, ``flexlink demo --auto-retune --in-process``: every node in a thread of the demo's
+process, over DDS): after a panel goes on the fork, the residual is back within 2x of a shaper
+tuned on the true frequency within 3 moves, and nothing changes while the fork does not.
 """
 
 import json

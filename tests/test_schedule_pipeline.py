@@ -1,6 +1,7 @@
 """Frequency-scheduled shaping through the nodes (sim_node + shaper_node over DDS) and the CLIs.
 
-One closed-loop run of the paper's Fig. 7 with shaper_node on the fork's schedule: its residual
+One closed-loop run of the paper's Fig. 7 with shaper_node on the fork's schedule (its nodes in
+threads of the test's process, ``ros_pipeline``'s ``in_process``): its residual
 must be simulate's within 2 %, and ``tune --schedule`` on its bag must fit the fork's
 schedule back. The ``modes --schedule-yaml`` file must be what shaper_node loads.
 """
