@@ -1,4 +1,11 @@
-"""The main demo, end to end through real processes, as ``scripts/flexlink demo`` runs it."""
+"""The main demo end to end, as ``scripts/flexlink demo --in-process`` runs it.
+
+The same three runs and analysis as ``scripts/flexlink demo``, with every node of each run in
+a thread of the demo's process (``ros_pipeline``'s ``in_process``) instead of a process each,
+for a third of the CPU. The closed loop through the installed executables as processes is
+``tests/test_two_hosts.py``'s (``run_across_hosts``: the same ``ClosedLoopRun``, each node a
+process on one of two network namespaces), and each executable has its own tests.
+"""
 
 import json
 import subprocess
@@ -12,10 +19,11 @@ AGREEMENT = 0.02  # ROS pipeline vs pure-core simulate on the same scenario [-]
 WINDOW_TOL_S = 1e-6  # the window start is found from the commands' stamps: float noise [s]
 
 
-@pytest.mark.long_running(22)  # its wall time on 2 cores [s]
+@pytest.mark.long_running(12)  # its wall time on 2 cores [s]
 def test_demo_reproduces_the_papers_claims(tmp_path: Path, script_module) -> None:
     out = tmp_path / 'demo'
-    done = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'demo.py'), '-o', str(out)],
+    done = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'demo.py'), '-o', str(out),
+                           '--in-process'],
                           capture_output=True, text=True, timeout=600, check=False)
     assert done.returncode == 0, done.stdout + done.stderr
     summary = json.loads((out / 'summary.json').read_text())

@@ -1,13 +1,13 @@
 """The demo's interfaces agree: a velocity or a trajectory leaves the acceleration's residual.
 
 Each shaped case of the demo (ZV and two-hump EI on modes 1+2) runs through the nodes, in
-threads of the test's process (``in_process``: ``tests/test_demo.py`` runs the installed
-executables), on the two other interfaces (``scripts/flexlink demo --interface``): twist
-(TwistStamped, differentiated by sim_node) and trajectory (one JointTrajectory through
-trajectory_shaper_node), with the demo's own run specifications and analysis. Input shaping is
-linear, so they carry the acceleration interface's shaped motion: each residual must agree
-within 2 % with the pure-core twin of the acceleration pipeline (what ``tests/test_demo.py``
-holds the demo's acceleration runs to, at the same 2 %).
+threads of the test's process (``in_process``; ``tests/test_two_hosts.py`` runs the closed
+loop through the installed executables), on the two other interfaces (``scripts/flexlink demo
+--interface``): twist (TwistStamped, differentiated by sim_node) and trajectory (one
+JointTrajectory through trajectory_shaper_node), with the demo's own run specifications and
+analysis. Input shaping is linear, so they carry the acceleration interface's shaped motion:
+each residual must agree within 2 % with the pure-core twin of the acceleration pipeline (what
+``tests/test_demo.py`` holds the demo's acceleration runs to, at the same 2 %).
 """
 
 import subprocess
