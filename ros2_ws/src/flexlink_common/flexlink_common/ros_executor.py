@@ -57,8 +57,8 @@ def running(context: Context | None = None) -> bool:
     instead of ``rclpy.ok()``: a stop request leaves the context valid, so that the node can
     still hand over what it published.
     """
-    return (not _stop_requested.is_set() and (context is None or context not in _stopping)
-            and rclpy.ok(context=context))
+    # (None, rclpy's default context, is never in the set: a WeakSet holds no None)
+    return not _stop_requested.is_set() and context not in _stopping and rclpy.ok(context=context)
 
 
 def request_stop(context: Context) -> None:

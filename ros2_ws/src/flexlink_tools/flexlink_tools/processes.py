@@ -149,7 +149,7 @@ class RosProcess:
             The exit status (negative: killed by that signal).
         """
         if self.running():
-            self.signal(signal.SIGINT)
+            self.request_stop()
             try:
                 self.popen.wait(timeout=timeout_s)
             except subprocess.TimeoutExpired:
