@@ -38,6 +38,9 @@ import pytest
 from tests import suite_order
 
 ROOT = Path(__file__).resolve().parent
+#: Wall time after which a parameter get without an answer is sent again [s]: the whole of a
+#: test of tests/test_params_files.py takes 0.4-0.6 s here; a dropped response never comes.
+GET_RETRY_S = 5.0
 ROS_FIXTURE = 'ros_domain'
 ROS_PACKAGES = frozenset({'rclpy', 'ament_index_python', 'launch', 'launch_ros',
                           'launch_testing', 'rosidl_runtime_py', 'rosbag2_py',
@@ -290,11 +293,23 @@ class RosTestNode:
         return list(self.call(client.set_parameters(params), timeout_s).results)
 
     def get_remote(self, node_name: str, names: list[str], timeout_s: float = 20.0) -> list:
-        """Get parameter values of another node as Python values."""
+        """Get parameter values of another node as Python values.
+
+        A request without an answer after `GET_RETRY_S` is sent again (a get changes nothing):
+        a node just started may have matched the request but not yet the client's response
+        reader, and then drops the response ("failed to send response (timeout)", rmw_fastrtps).
+        """
         from rclpy.parameter import parameter_value_to_python
 
+        deadline = time.monotonic() + timeout_s
         client = self.parameter_client(node_name, timeout_s)
-        values = self.call(client.get_parameters(names), timeout_s).values
+        while True:
+            future = client.get_parameters(names)
+            left_s = deadline - time.monotonic()
+            if self.spin_until(future.done, min(GET_RETRY_S, max(0.0, left_s))) \
+                    or left_s <= GET_RETRY_S:
+                break
+        values = self.call(future, max(0.0, deadline - time.monotonic())).values
         return [parameter_value_to_python(v) for v in values]
 
     def close(self) -> None:
