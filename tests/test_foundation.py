@@ -306,7 +306,12 @@ def test_a_stop_signal_while_the_process_exits_leaves_the_exit_clean(ros_domain,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert proc.stdout is not None
-        assert proc.stdout.readline() == 'finalising\n', proc.stderr.read() if proc.stderr else ''
+        # Fast DDS logs on stdout too (e.g. a shared-memory port it could not lock, and then
+        # takes another): the lines before the finaliser's are the middleware's.
+        before: list[str] = []
+        while (line := proc.stdout.readline()) not in ('finalising\n', ''):
+            before.append(line)
+        assert line == 'finalising\n', (before, proc.stderr.read() if proc.stderr else '')
         proc.send_signal(stop_signal)
         _, err = proc.communicate(timeout=60)
     finally:
