@@ -418,6 +418,7 @@ def test_a_time_base_that_jumps_back_is_taken_over_bumplessly(link) -> None:
 
 
 BEST_EFFORT_INPUT = ('-p', 'qos_overrides./cmd_accel_raw.subscription.reliability:=best_effort')
+MAX_BURSTS = 10  # bursts of 2000 32 kB commands sent before the loss must be counted [-]
 
 
 @pytest.mark.parametrize('process_link', [BEST_EFFORT_INPUT], indirect=True)
@@ -438,15 +439,22 @@ def test_inputs_the_middleware_loses_are_counted(process_link) -> None:
     msg = _command(0, (0.5, 0, 0, 0, 0, 0))
     msg.header.frame_id = 'f' * 32000  # 32 kB: fragments, overflows the middleware's buffers
     sent, last_ns = 0, 0
-    for _ in range(3):  # bursts: Fast DDS reports the gaps it sees between them
+
+    def counted() -> bool:
+        return bool(link.status) and link.status[-1].lost_inputs > 0 \
+            and link.status[-1].accepted_inputs > 0
+
+    # Bursts, until a status counts a loss: Fast DDS reports the gaps it sees between them, and
+    # a node that keeps up with one burst (a machine that gives it a core) loses nothing of it.
+    for _ in range(MAX_BURSTS):
         for _ in range(2000):
             last_ns = max(link.now_ns(), last_ns + 1)
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(last_ns, NS_PER_S)
             pub.publish(msg)
             sent += 1
-        link.ros.spin_until(lambda: False, 0.3)
-    link.wait_for(lambda: link.status[-1].lost_inputs > 0
-                  and link.status[-1].accepted_inputs > 0)
+        if link.ros.spin_until(counted, 0.3):
+            break
+    link.wait_for(counted)
     last = link.status[-1]
     print(f'sent {sent}, accepted {last.accepted_inputs}, reported lost {last.lost_inputs}')
     assert last.accepted_inputs + last.rejected_inputs + last.lost_inputs <= sent
