@@ -33,6 +33,7 @@ FORK_HZ, ZETA = 0.9, 0.03  # the synthetic fork after the change [Hz], [-]
 DESIGN_HZ = 1.46  # the stand-in shaper's design frequency [Hz]
 MOVE_S, PERIOD_S, WINDOW_S = 1.0, 8.0, 5.0  # synthetic moves [s]
 TIMEOUT_S = 60.0  # wall time for the node to answer [s]
+GIVE_UP_S = 0.5  # the identifier's retune_timeout_s in the test of an unanswered request [s]
 NOISE_M = 1e-5  # sensor noise on the synthetic tip deflection [m]
 ROOT = Path(__file__).resolve().parents[1]
 DEPTH = 10000  # queues deeper than any synthetic run: nothing is dropped on the way
@@ -65,7 +66,7 @@ class Harness:
     shaper, in the order they were sent, a sample behind the publisher at most.
     """
 
-    def __init__(self, ros_node, **params: object) -> None:
+    def __init__(self, ros_node, *, answering: bool = True, **params: object) -> None:
         ctx = ros_node.node.context
         overrides = {'auto_retune': True, 'window_s': WINDOW_S, 'min_window_s': 3.0,
                      'queue_depth': DEPTH, **params}
@@ -76,8 +77,10 @@ class Harness:
         self.shaper.declare_parameter('damping_ratios', [0.0])
         self.ros = ros_node
         self.executor = make_executor(self.identifier.executor_name, context=ctx)
-        for node in (self.identifier, self.shaper):
-            self.executor.add_node(node)
+        self.executor.add_node(self.identifier)
+        self.answering = False
+        if answering:
+            self.answer()
         qos = QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         node = ros_node.node
         self.cmd = node.create_publisher(AccelStamped, 'cmd_accel', qos)
@@ -95,6 +98,11 @@ class Harness:
                                          vibration_tolerance=0.05))
         assert self.spin_until(lambda: self.identifier._design is not None, TIMEOUT_S)
 
+    def answer(self) -> None:
+        """Spin the stand-in shaper from now on (without it, its services answer nothing)."""
+        self.executor.add_node(self.shaper)
+        self.answering = True
+
     def spin_until(self, condition: Callable[[], bool], timeout_s: float) -> bool:
         """Spin the nodes and the test's node until condition() holds or timeout_s passes."""
         deadline = time.monotonic() + timeout_s
@@ -111,13 +119,18 @@ class Harness:
             self.executor.spin_once(timeout_sec=0.0)
 
     def run(self, moves: int, signal=lambda k, t, y: y, command=lambda t, a: a,
-            imu: bool = False, fork_hz: float = FORK_HZ) -> list[ModalEstimate]:
-        """Publish `moves` moves and their decays; return the estimates of their windows."""
+            imu: bool = False, fork_hz: float = FORK_HZ,
+            before=lambda t: None) -> list[ModalEstimate]:
+        """Publish `moves` moves and their decays; return the estimates of their windows.
+
+        ``before(t)`` is called before the sample of time t [s] is published.
+        """
         per_period, per_move = round(PERIOD_S * RATE_HZ), round(MOVE_S * RATE_HZ)
         rng = np.random.default_rng(1)
         for k in range(round((moves * PERIOD_S + WINDOW_S) * RATE_HZ)):
             t_s, phase = k / RATE_HZ, k % per_period  # integer phase: exact move edges
             moving = phase < per_move and k < moves * per_period
+            before(t_s)
             self.cmd.publish(AccelStamped(header=_header(t_s),
                                           accel=_accel(command(t_s, 1.0 if moving else 0.0))))
             since = (phase - per_move) / RATE_HZ
@@ -141,7 +154,8 @@ class Harness:
 
     def close(self) -> None:
         for node in (self.identifier, self.shaper):
-            self.executor.remove_node(node)
+            if node is self.identifier or self.answering:
+                self.executor.remove_node(node)
             node.destroy_node()
         self.executor.shutdown()
 
@@ -162,8 +176,8 @@ def _accel(a: float):
 def harness(ros_node):
     made: list[Harness] = []
 
-    def make(**params: object) -> Harness:
-        made.append(Harness(ros_node, **params))
+    def make(answering: bool = True, **params: object) -> Harness:
+        made.append(Harness(ros_node, answering=answering, **params))
         return made[-1]
     yield make
     for h in made:
@@ -185,6 +199,39 @@ def test_a_lasting_change_retunes_the_shaper_atomically_once(harness, imu):
     assert h.shaper_frequencies()[0] == pytest.approx(FORK_HZ, rel=1e-3)
     assert h.shaper.get_parameter('damping_ratios').value[0] == pytest.approx(ZETA, rel=0.05)
     assert estimates[-1].signal == ('imu.linear_acceleration.z' if imu else 'tip_deflection')
+
+
+def test_an_unanswered_retune_is_given_up_and_the_next_estimate_retunes(harness, ros_node):
+    """The middleware can lose a service's answer: the retunes must not wait for it forever.
+
+    The stand-in shaper answers nothing until the request of the second move's estimate has
+    been given up (a warning, after ``retune_timeout_s``); the policy then needs its two
+    agreeing moves again, so the fourth move's estimate sends another, which is answered and
+    taken.
+    """
+    from rcl_interfaces.msg import Log
+    lines: list[str] = []
+    ros_node.node.create_subscription(Log, '/rosout', lambda m: lines.append(m.msg), 1000)
+    h = harness(answering=False, retune_timeout_s=GIVE_UP_S)
+
+    def given_up() -> bool:
+        return any('given up: no answer in' in line for line in lines)
+
+    def between_moves_2_and_3(t_s: float) -> None:
+        if t_s == 2 * PERIOD_S - 1.0:  # move 2's window is reported, move 3 not begun
+            assert h.spin_until(lambda: len(h.estimates) >= 2, TIMEOUT_S)
+            assert len(h.estimates) == 2 and h.estimates[1].retuned
+            assert h.spin_until(given_up, TIMEOUT_S), lines
+            h.answer()  # it answers the request given up too: that answer is dropped
+
+    estimates = h.run(4, before=between_moves_2_and_3)
+    assert h.answering, 'the hook never ran'
+    assert [e.retuned for e in estimates] == [False, True, False, True]
+    assert h.spin_until(lambda: any('retuned shaper_node' in line for line in lines), TIMEOUT_S)
+    assert h.shaper_frequencies()[0] == pytest.approx(FORK_HZ, rel=1e-3)
+    assert sum('given up' in line for line in lines) == 1
+    assert sum('retuned shaper_node' in line for line in lines) == 1
+    assert not any('refused' in line for line in lines), lines
 
 
 def test_no_change_no_retune(harness):

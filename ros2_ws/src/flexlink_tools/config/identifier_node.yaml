@@ -34,6 +34,8 @@
     band_tolerance: 0.05
     # Largest damping ratio set on the shaper.
     max_damping_ratio: 0.3
+    # A retune request unanswered this long (steady time) is given up: the next estimate may send another, and shaper_status is weighed again. [s]
+    # retune_timeout_s: 10.0  (read-only: set at start-up)
     # Subscription queue depth of the signal and command topics. [messages]
     # queue_depth: 1000  (read-only: set at start-up)
     # rclpy executor that spins the node.

@@ -45,6 +45,10 @@ class IdentifierConfig:
     consistent_moves: int = 2
     band_tolerance: float = 0.05  # the customary 5 % (Singer & Seering 1990)
     max_damping_ratio: float = 0.3
+    # a parameter service answers on the loopback in milliseconds; the middleware can drop an
+    # answer (rmw_fastrtps does when the client's reader is not matched yet), so a request
+    # still unanswered after this is given up rather than waited for forever
+    retune_timeout_s: float = 10.0
     queue_depth: int = 1000  # 2 s of a 500 Hz link_state: a slow callback loses nothing
     executor: str = 'events'  # less dispatch overhead per message than single_threaded
 
@@ -139,6 +143,10 @@ PARAMS: tuple[ParamSpec, ...] = (
               'Residual vibration level that defines the insensitivity band.', '', 0.001, 0.5),
     ParamSpec('max_damping_ratio', _DEFAULTS['max_damping_ratio'],
               'Largest damping ratio set on the shaper.', '', 0.0, 0.9),
+    ParamSpec('retune_timeout_s', _DEFAULTS['retune_timeout_s'],
+              'A retune request unanswered this long (steady time) is given up: the next '
+              'estimate may send another, and shaper_status is weighed again.', 's', 0.1,
+              3600.0, read_only=True),
     ParamSpec('queue_depth', _DEFAULTS['queue_depth'],
               'Subscription queue depth of the signal and command topics.', 'messages', 1,
               100000, read_only=True),

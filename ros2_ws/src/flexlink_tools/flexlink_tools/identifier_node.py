@@ -6,7 +6,9 @@ tip deflection, or one axis of a ``sensor_msgs/Imu`` on ``imu_topic``) and ``sha
 identified (:mod:`flexlink_tools.window_fit`) and reported on ``modal_estimate``, accepted or
 with the reason it was not. With ``auto_retune``, trusted estimates go through the hysteresis
 of :mod:`flexlink_tools.retune_policy`; a retune sets ``frequencies_hz`` and ``damping_ratios``
-of ``shaper_node`` in one ``set_parameters_atomically`` request, never while one is pending.
+of ``shaper_node`` in one ``set_parameters_atomically`` request, never while one is pending;
+one unanswered for ``retune_timeout_s`` (steady time: the middleware can lose an answer) is
+given up with a warning, so a lost answer never stops the retunes.
 """
 
 from typing import Any
@@ -19,9 +21,11 @@ from flexlink_common.ros_params import LiveParameters, declare_table
 from flexlink_msgs.msg import LinkState, ModalEstimate, ShaperStatus
 from flexlink_shaper import cdr_accel
 from geometry_msgs.msg import AccelStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy.task import Future
 from rclpy.time import Time
 from sensor_msgs.msg import Imu
 
@@ -56,7 +60,7 @@ class IdentifierNode(Node):
         self._windows = MoveWindows(config.window)
         self._design: ShaperDesign | None = None
         self._history: History = ()
-        self._pending = False
+        self._pending: Future | None = None  # the retune request in flight
         self._counts = {'windows': 0, 'rejected': 0, 'lost': 0, 'retunes': 0}
         self._pub = self.create_publisher(ModalEstimate, 'modal_estimate', qos.command_qos())
         depth = qos.command_qos(config.queue_depth)
@@ -76,6 +80,11 @@ class IdentifierNode(Node):
                                      lambda n: self._on_lost('cmd_accel', n)), raw=True)
         self.create_subscription(ShaperStatus, 'shaper_status', self._on_status, 10)
         self._client = AsyncParameterClient(self, config.shaper_node)
+        # started with each request, stopped by its answer: steady time, since how long an
+        # answer takes has nothing to do with the ROS time of the inputs
+        self._answer_watch = self.create_timer(
+            config.retune_timeout_s, self._give_up, clock=Clock(clock_type=ClockType.STEADY_TIME),
+            autostart=False)
         self._params = LiveParameters(self, PARAMS, config, changed, check_field,
                                       lambda old, new: None)
 
@@ -146,7 +155,7 @@ class IdentifierNode(Node):
             self._windows.note_lost(new)
 
     def _on_status(self, msg: ShaperStatus) -> None:
-        if self._pending:
+        if self._pending is not None:
             return  # the reply of the request in flight says what is in force
         design = ShaperDesign(msg.shaper_type, tuple(msg.design_frequencies),
                               tuple(msg.damping_ratios), msg.vibration_tolerance,
@@ -206,7 +215,7 @@ class IdentifierNode(Node):
         decision, self._history = decide(self._history, self._design, freqs, dampings,
                                          self.config.policy)
         node_logger(self).info(f'estimate {freqs} Hz, zeta {dampings}: {decision.reason}')
-        if not (decision.retune and self.config.auto_retune) or self._pending:
+        if not (decision.retune and self.config.auto_retune) or self._pending is not None:
             return decision.moves_used, False
         if not self._client.services_are_ready():
             node_logger(self).warning(f'retune skipped: the parameter services of '
@@ -214,15 +223,34 @@ class IdentifierNode(Node):
             return decision.moves_used, False
         new = ShaperDesign(self._design.shaper_type, decision.frequencies_hz,
                            decision.damping_ratios, self._design.vibration_tolerance)
-        self._pending = True
-        self._client.set_parameters_atomically(
+        self._pending = self._client.set_parameters_atomically(
             [Parameter('frequencies_hz', Parameter.Type.DOUBLE_ARRAY, list(new.frequencies_hz)),
              Parameter('damping_ratios', Parameter.Type.DOUBLE_ARRAY, list(new.damping_ratios))],
             callback=lambda future: self._retuned(future, new))
+        self._answer_watch.reset()
         return decision.moves_used, True
 
-    def _retuned(self, future: Any, new: ShaperDesign) -> None:
-        self._pending = False
+    def _give_up(self) -> None:
+        """Cancel the request in flight: no answer came within ``retune_timeout_s``.
+
+        Cancelling runs its done callbacks at once: the client forgets the request (an answer
+        that still comes is dropped) and `_retuned` reports it.
+        """
+        self._answer_watch.cancel()
+        if self._pending is not None:
+            self._pending.cancel()
+
+    def _retuned(self, future: Future, new: ShaperDesign) -> None:
+        if future is not self._pending:
+            return  # never: an answer is dropped once its request is given up
+        self._pending = None
+        self._answer_watch.cancel()
+        if future.cancelled():
+            node_logger(self).warning(
+                f'retune of {self.config.shaper_node} given up: no answer in '
+                f'{self.config.retune_timeout_s:g} s; shaper_status is weighed again and the '
+                f'next estimate may retune')
+            return
         result = future.result()
         if result is not None and result.result.successful:
             self._counts['retunes'] += 1
