@@ -21,6 +21,7 @@ under a ZV shaper at its true first frequency and damping, cut the same way.
 import dataclasses
 import json
 import math
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +32,7 @@ from flexlink_sim.config import SimConfig, beam_model_from_config
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy.task import Future
 
 from flexlink_tools.bag_reader import TopicSeries, accel_arrays, link_state_arrays, read_bag
 from flexlink_tools.errors import BagError
@@ -50,6 +52,9 @@ WINDOW_S = 6.0  # free vibration per move, for the identifier and the residual [
 SIM_RATE_HZ = 200.0  # sim_node's step and link_state rate: the identifier keeps up [Hz]
 RATE_HZ = 100.0  # command rate [Hz]
 CHANGE_DELAY_S = 2.0  # the panel goes on this long after the window of its move [s]
+#: payload_kg unanswered this long is sent again (the same value, so the same effect) [s]; a
+#: parameter service answers on the loopback in milliseconds
+RESEND_S = 2.0
 RETURN_FACTOR = 2.0  # back within this factor of the tuned shaper's residual [-]
 RETURN_MOVES = 3  # ... within this many moves after the change [-]
 TOPICS = 'cmd_accel_raw cmd_accel link_state shaper_status modal_estimate'
@@ -128,23 +133,48 @@ def run(out: Path, auto_retune: bool = True, real_time_factor: float = 3.0,
     BagError
         If the bag lacks a topic of the run.
     """
-    state: dict[str, object] = {}
+    change = _PayloadChange(f'/{name}/sim_node')
 
     def during(node: Node, physics_s: float, motion_start_s: float) -> None:
-        if 'future' not in state and physics_s >= motion_start_s + change_at_s():
-            client = AsyncParameterClient(node, f'/{name}/sim_node')
-            state['future'] = client.set_parameters(
-                [Parameter('payload_kg', Parameter.Type.DOUBLE, PAYLOAD_KG)])
-            state['at_s'] = physics_s
+        change.step(node, physics_s, physics_s >= motion_start_s + change_at_s())
 
     bag = run_closed_loop(spec(name, auto_retune, real_time_factor), out, progress,
                           during=during, in_process=in_process)
-    future = state.get('future')
-    result = future.result() if future is not None and future.done() else None  # type: ignore[attr-defined]
+    result = change.future.result() if change.future is not None and change.future.done() \
+        else None
     if result is None or not all(r.successful for r in result.results):
         msg = f'{name}: sim_node did not take payload_kg = {PAYLOAD_KG} kg: {result}'
         raise PipelineError(msg)
-    return table(bag, float(state['at_s']))  # type: ignore[arg-type]
+    return table(bag, change.at_s)
+
+
+class _PayloadChange:
+    """Set sim_node's ``payload_kg`` once it is due; again while it goes unanswered.
+
+    The client exists from the first step on, long before its call: a server that has not
+    matched a new client's response reader yet drops its answer (rmw_fastrtps). A request
+    unanswered after `RESEND_S` is sent again: the same value, so the same effect.
+    """
+
+    def __init__(self, sim_node: str) -> None:
+        self._sim_node = sim_node
+        self._client: AsyncParameterClient | None = None
+        self.future: Future | None = None  # the newest request
+        self._sent_s = -math.inf  # steady time of the newest request [s]
+        self.at_s = math.nan  # physics time of the first request [s]
+
+    def step(self, node: Node, physics_s: float, due: bool) -> None:
+        """Make the client, send the change when `due`, or send it again."""
+        if self._client is None:
+            self._client = AsyncParameterClient(node, self._sim_node)
+        if not due or (self.future is not None and (
+                self.future.done() or time.monotonic() < self._sent_s + RESEND_S)):
+            return
+        if self.future is None:
+            self.at_s = physics_s  # the first request sets it, if only its answer is lost
+        self.future = self._client.set_parameters(
+            [Parameter('payload_kg', Parameter.Type.DOUBLE, PAYLOAD_KG)])
+        self._sent_s = time.monotonic()
 
 
 def cut(command_t: np.ndarray, command: np.ndarray, sample_t: np.ndarray,
