@@ -254,6 +254,23 @@ def test_a_change_during_silence_sends_no_stale_command(link) -> None:
     assert _vector(link.shaped[-1])[0] == pytest.approx(1.0, abs=1e-12)
 
 
+def test_an_idle_node_runs_no_tail_or_change_timer_and_an_input_wakes_it(link) -> None:
+    """Each timer call wakes the process: once the tail is out, neither timer runs."""
+    node = link.proc.node
+    for level in (1.0, 2.0):  # the second step comes to a node whose tail timer was stopped
+        link.stream([link.now_ns()], [(level, 0, 0, 0, 0, 0)])
+        link.wait_for(lambda level=level: bool(link.shaped)
+                      and link.shaped[-1].accel.linear.x == level)
+        link.wait_for(node._tail_timer.is_canceled)
+        assert node._change_timer.is_canceled()
+    assert link.ros.set_remote('shaper_node', [Parameter('frequencies_hz', value=[1.2])])[0] \
+        .successful
+    link.wait_for(lambda: link.status[-1].design_frequencies[0] == 1.2)
+    link.wait_for(node._tail_timer.is_canceled)  # the handover's tail, then idle again
+    assert node._change_timer.is_canceled()
+    assert _vector(link.shaped[-1])[0] == pytest.approx(2.0, abs=1e-12)
+
+
 def test_far_stamps_are_dropped_without_locking_the_stream_out(link) -> None:
     hour_ns = 3600 * NS_PER_S
     for stamp_ns in (link.now_ns() + hour_ns, (2**31 - 1) * NS_PER_S, link.now_ns() - hour_ns):

@@ -166,9 +166,11 @@ class ShaperNode(Node):
         self._status_pub = self.create_publisher(ShaperStatus, 'shaper_status',
                                                  qos.command_qos())
         self._pub, self._sub = self._make_topics()
+        self._tail_idle = False  # the tail's timer is cancelled: nothing owed (`_on_tail`)
         self._tail_timer, self._status_timer = self._make_timers()
+        # runs only while a deferred change waits (`_commit`, `_on_change_due`)
         self._change_timer = self.create_timer(CHANGE_SPACING_S / 5.0, self._on_change_due,
-                                               clock=self._steady)
+                                               clock=self._steady, autostart=False)
         self._stranded = 0  # inputs _take_stranded found in the queue before the executor
         self._drain_timer = self.create_timer(DRAIN_PERIOD_S, self._take_stranded,
                                               clock=self._steady)
@@ -218,6 +220,8 @@ class ShaperNode(Node):
 
     def _make_timers(self) -> tuple[Timer, Timer]:
         """Create the tail's timer (``output_rate_hz``) and the status timer (steady clock)."""
+        self._tail_period_ns = round(NS_PER_S / self._config.output_rate_hz)
+        self._tail_idle = False
         return (self.create_timer(1.0 / self._config.output_rate_hz, self._on_tail),
                 self.create_timer(1.0 / self._config.status_rate_hz, self._publish_status,
                                   clock=self._steady))
@@ -351,6 +355,8 @@ class ShaperNode(Node):
         self._earlier = 0
         self._held = sample
         self._input_ns = stream_ns
+        if self._tail_idle:
+            self._wake_tail()
         # When it arrived, on the clock: not before its stamp, where stamps are held to the
         # clock. A starved node can take a backlog of inputs before the /clock messages that
         # came with them (take_pending takes every queued input at once), reading a clock that
@@ -459,16 +465,58 @@ class ShaperNode(Node):
         return self._input_ns + silent_ns
 
     def _on_tail(self) -> None:
+        """Publish the tail samples owed; time the next call by what can be owed next.
+
+        Every call costs a wake-up of the process, which costs more CPU than shaping a
+        command (docs/design/shaper_performance.md), so the timer does not run at
+        ``output_rate_hz`` when nothing can be owed: while the input streams, it next fires when the input would
+        fall silent (``max_interp_gap_s`` after the newest one); once the tail is out and the
+        output constant, or before any input, it is cancelled until an input or a shaper
+        change wakes it (`_wake_tail`). The samples owed and their stamps do not depend on
+        when the timer fires.
+        """
         now_ns = self._silent_now_ns()
+        period_ns = self._tail_period_ns
         if now_ns is None:
+            if self._input_ns is None:
+                self._sleep_tail()
+            else:  # streaming: nothing is owed before the input falls silent
+                self._time_tail(self._input_clock_ns
+                                + round(self._config.max_interp_gap_s * NS_PER_S)
+                                - self._now().nanoseconds)
             return
-        period_ns = round(NS_PER_S / self._config.output_rate_hz)
-        end_ns = min(self._origin_ns + self._filter.tail_end_s * NS_PER_S + period_ns,
-                     cdr_accel.MAX_STAMP_NS + self._offset_ns)
+        end_ns = self._tail_end_ns(period_ns)
         next_ns = self._output_ns + period_ns
         while next_ns <= now_ns and next_ns <= end_ns:
             self._publish(next_ns)
             next_ns += period_ns
+        if next_ns > self._tail_end_ns(period_ns):  # the last output was the tail's end
+            self._sleep_tail()
+        else:
+            self._time_tail(period_ns)
+
+    def _tail_end_ns(self, period_ns: int) -> float:
+        """Return the stream time of the tail's last sample [ns] (one period past its end)."""
+        return min(self._origin_ns + self._filter.tail_end_s * NS_PER_S + period_ns,
+                   cdr_accel.MAX_STAMP_NS + self._offset_ns)
+
+    def _time_tail(self, wait_ns: float) -> None:
+        """Have the tail's timer fire next in `wait_ns` [ns], at least a tail period."""
+        period_ns = max(self._tail_period_ns, int(wait_ns))
+        if self._tail_timer.timer_period_ns != period_ns:
+            self._tail_timer.timer_period_ns = period_ns
+            self._tail_timer.reset()  # a new period counts from now
+
+    def _sleep_tail(self) -> None:
+        """Cancel the tail's timer: nothing is owed until an input or a change."""
+        self._tail_timer.cancel()
+        self._tail_idle = True
+
+    def _wake_tail(self) -> None:
+        """Run the tail's timer at ``output_rate_hz`` from now (an input, a change)."""
+        self._tail_idle = False
+        self._tail_timer.timer_period_ns = self._tail_period_ns
+        self._tail_timer.reset()
 
     def _publish(self, stream_ns: int) -> None:
         # on a schedule this advances the phase clock
@@ -533,15 +581,23 @@ class ShaperNode(Node):
             self._restart_timers()
         if _same_shaper(new, self._shaping):
             self._shaping = new
+            self._change_timer.cancel()  # a deferred change was undone
         elif self._steady.now().nanoseconds >= self._change_due_ns:
             self._change_shaper(new)
+            self._change_timer.cancel()
+        elif self._change_timer.is_canceled():
+            self._change_timer.reset()  # deferred: `_on_change_due` puts it in
+        self._wake_tail()  # the gap, the rate or the shaper may have changed what is owed
         self._publish_status()
 
     def _on_change_due(self) -> None:
         """Put in the shaper of the newest configuration once the spacing has passed."""
-        if (not _same_shaper(self._config, self._shaping)
-                and self._steady.now().nanoseconds >= self._change_due_ns):
+        if _same_shaper(self._config, self._shaping):
+            self._change_timer.cancel()
+        elif self._steady.now().nanoseconds >= self._change_due_ns:
             self._change_shaper(self._config)
+            self._change_timer.cancel()
+            self._wake_tail()  # the handover's tail
             self._publish_status()
 
     def _change_shaper(self, new: ShaperConfig) -> None:
