@@ -2,7 +2,7 @@
 
 Examples
 --------
-    scripts/flexlink bench-shaper                          # 1 and 4 kHz, 10 s each, sweep
+    scripts/flexlink bench-shaper                          # 1 and 4 kHz, 10 s, 3 runs, sweep
     scripts/flexlink bench-shaper --duration-s 5 --sweep-hz 2000 4000 --skip-batch
 
 1. Latency and loss, three processes per run, none of them this one: a publisher sends
@@ -14,7 +14,9 @@ Examples
    one by their stamps (shaper_node answers each input with its header; its shaped tail has
    other stamps and is left out). Loss = inputs sent that never came back; latency = receive
    time - stamp. Each run gets its own ROS domain (domain_coordinator) and keeps discovery on
-   the loopback. Ratios are against the relay measured in the same run of this script.
+   the loopback. Ratios are against the relay measured in the same run of this script: the
+   two nodes run alternately, ``--repeats`` times each, and the row ``all`` pools each node's
+   runs (one pair of runs differs by more than the ratios it is read for).
 2. A sweep of the input rate, ascending, until each node first loses a message: the highest
    rate with 0 loss is its limit (publisher and receiver cap what can be seen: a limit equal
    to the sweep's top is a lower bound).
@@ -53,7 +55,9 @@ SETTLE_S = 0.5  # after the warm-up, before the stream [s]
 WARMUP_PERIOD_S = 0.05  # one warm-up message per this, until one comes back [s]
 DRAIN_S = 1.0  # after the last input, for the stragglers [s]
 STOP_TIMEOUT_S = 10.0
-WRITER_DEPTH = 1000  # publisher and receiver queues: only the node under test may lose [msgs]
+#: Publisher and receiver queues: only the node under test may lose (2.5 s at 4 kHz; a stall
+#: of one of them for 0.33 s was seen on the 2-core machine) [messages]
+WRITER_DEPTH = 10000
 #: Fastest rate the Python publisher paces: one publish took 25 to 80 us on the loaded
 #: 2-core machine (docs/design/shaper_performance.md), and the sleep between them more [Hz]
 MAX_RATE_HZ = 10000.0
@@ -164,18 +168,52 @@ def run_receiver(out: str) -> None:
 
 @dataclass(frozen=True)
 class Result:
-    """One stream through one node."""
+    """One stream through one node, or several pooled (`pooled`)."""
 
     sent: int
-    matched: int
-    p50_us: float
-    p99_us: float
+    latency_us: np.ndarray  # of every input that came back [us]
     send_rate_hz: float
+    node_cpu_s: float  # the node's CPU time while the stream ran [s]
+
+    @property
+    def cpu_us(self) -> float:
+        """The node's CPU time per input [us]."""
+        return 1e6 * self.node_cpu_s / self.sent if self.sent else float('nan')
+
+    @property
+    def matched(self) -> int:
+        """Inputs that came back [-]."""
+        return int(self.latency_us.size)
 
     @property
     def lost(self) -> int:
         """Inputs that never came back [-]."""
         return self.sent - self.matched
+
+    @property
+    def p50_us(self) -> float:
+        """Median latency [us] (NaN if nothing came back)."""
+        return float(np.percentile(self.latency_us, 50)) if self.matched else float('nan')
+
+    @property
+    def p99_us(self) -> float:
+        """99th percentile of the latency [us] (NaN if nothing came back)."""
+        return float(np.percentile(self.latency_us, 99)) if self.matched else float('nan')
+
+
+def pooled(results: Sequence[Result]) -> Result:
+    """Return the runs as one: inputs and latencies of all of them, the slowest send rate."""
+    return Result(sum(r.sent for r in results),
+                  np.concatenate([r.latency_us for r in results]),
+                  min(r.send_rate_hz for r in results), sum(r.node_cpu_s for r in results))
+
+
+def cpu_time_s(pid: int) -> float:
+    """Return the user + system CPU time of process `pid` so far [s] (/proc/<pid>/stat)."""
+    # fields 14 and 15 (utime, stime) in clock ticks; the command name (field 2) may hold
+    # spaces, so count from its closing parenthesis
+    fields = Path(f'/proc/{pid}/stat').read_text().rpartition(')')[2].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 @contextlib.contextmanager
@@ -215,21 +253,22 @@ def ready(receiver: subprocess.Popen[Any]) -> bool:
     return bool(readable) and receiver.stdout.readline().strip() == 'ready'
 
 
-def node_command(target: str) -> list[str]:
-    """Return the command line of the node under test."""
+def node_command(target: str, params: Sequence[str] = ()) -> list[str]:
+    """Return the node's command line; `params` (``NAME:=VALUE``) go to shaper_node."""
     if target == RELAY:
         return [sys.executable, str(SCRIPT), '--child', 'relay']
     from ament_index_python.packages import get_package_prefix
 
+    ros_args = [arg for param in params for arg in ('-p', param)]
     return [str(Path(get_package_prefix('flexlink_shaper')) / 'lib' / 'flexlink_shaper'
-                 / 'shaper_node')]
+                 / 'shaper_node'), *(['--ros-args', *ros_args] if ros_args else [])]
 
 
-def measure(target: str, rate_hz: float, duration_s: float) -> Result:
+def measure(target: str, rate_hz: float, duration_s: float, params: Sequence[str] = ()) -> Result:
     """Run publisher -> node -> receiver once, each in its own process; match the stamps."""
     with ros_environment() as env, tempfile.TemporaryDirectory() as tmp:
         sent_file, got_file = str(Path(tmp) / 'sent.npy'), str(Path(tmp) / 'got.npy')
-        procs = [start(node_command(target), env, stdout=subprocess.DEVNULL)]
+        procs = [start(node_command(target, params), env, stdout=subprocess.DEVNULL)]
         try:
             receiver = start([sys.executable, str(SCRIPT), '--child', 'receive', got_file],
                              env, stdout=subprocess.PIPE, text=True)
@@ -237,11 +276,13 @@ def measure(target: str, rate_hz: float, duration_s: float) -> Result:
             if not ready(receiver):
                 msg = f"{target}: the receiver never saw the node's cmd_accel"
                 raise SystemExit(msg)
+            cpu_before_s = cpu_time_s(procs[0].pid)
             publisher = start([sys.executable, str(SCRIPT), '--child', 'publish', str(rate_hz),
                                str(duration_s), sent_file], env, stdout=subprocess.DEVNULL)
             procs.append(publisher)
             publisher.wait(timeout=DISCOVERY_TIMEOUT_S + 2.0 * duration_s + 30.0)
             time.sleep(DRAIN_S)
+            node_cpu_s = cpu_time_s(procs[0].pid) - cpu_before_s
         finally:
             for proc in reversed(procs):
                 stop(proc)
@@ -250,34 +291,51 @@ def measure(target: str, rate_hz: float, duration_s: float) -> Result:
     received = dict(zip(got[:, 0].tolist(), got[:, 1].tolist(), strict=True))
     latency_us = np.array([received[s] - s for s in sent.tolist() if s in received]) / 1e3
     span_s = (sent[-1] - sent[0]) / NS_PER_S if sent.size > 1 else float('nan')
-    return Result(int(sent.size), int(latency_us.size),
-                  float(np.percentile(latency_us, 50)) if latency_us.size else float('nan'),
-                  float(np.percentile(latency_us, 99)) if latency_us.size else float('nan'),
-                  (sent.size - 1) / span_s)
+    return Result(int(sent.size), latency_us, (sent.size - 1) / span_s, node_cpu_s)
 
 
-def print_rates(rates_hz: Sequence[float], duration_s: float) -> None:
-    """Both nodes at each rate: loss, p50, p99 and their ratios to the relay of this run."""
-    print(f'# latency and loss: {duration_s:g} s per run, publisher -> node -> receiver, '
-          'three processes')
-    print(f'{"node":<24}{"rate [Hz]":>10}{"sent":>8}{"lost":>7}{"p50 [us]":>10}'
-          f'{"p99 [us]":>10}{"p50/relay":>11}{"p99/relay":>11}')
+def print_rates(rates_hz: Sequence[float], duration_s: float, repeats: int,
+                params: Sequence[str] = ()) -> None:
+    """Both nodes at each rate: loss, p50, p99 and their ratios to the relay.
+
+    The two nodes run alternately, `repeats` times each: each run's row has the ratios to the
+    relay run just before it; the row ``all`` pools every run of the node (all inputs, all
+    latencies) against the relay's pooled runs. The machine's state drifts between runs: the
+    relay's own p99 varied by a quarter from one run to the next on the 2-core machine, more
+    than the 1.1 x the node is judged by, so one pair of runs cannot show it.
+    """
+    print(f'# latency and loss: {duration_s:g} s per run, relay and shaper_node alternately, '
+          f'{repeats} runs each; publisher -> node -> receiver, three processes')
+    if params:
+        print(f'# shaper_node runs with -p {" -p ".join(params)}, not its defaults')
+    print(f'{"node":<24}{"run":>5}{"rate [Hz]":>10}{"sent":>8}{"lost":>7}{"p50 [us]":>10}'
+          f'{"p99 [us]":>10}{"p50/relay":>11}{"p99/relay":>11}{"CPU/input [us]":>16}')
+
+    def row(target: str, run: str, rate: float, r: Result, relay: Result) -> None:
+        print(f'{target:<24}{run:>5}{rate:>10.0f}{r.sent:>8}{r.lost:>7}{r.p50_us:>10.0f}'
+              f'{r.p99_us:>10.0f}{r.p50_us / relay.p50_us:>11.2f}'
+              f'{r.p99_us / relay.p99_us:>11.2f}{r.cpu_us:>16.0f}', flush=True)
+
     for rate in rates_hz:
-        relay = measure(RELAY, rate, duration_s)
-        for target, r in ((RELAY, relay), (SHAPER, measure(SHAPER, rate, duration_s))):
-            print(f'{target:<24}{rate:>10.0f}{r.sent:>8}{r.lost:>7}{r.p50_us:>10.0f}'
-                  f'{r.p99_us:>10.0f}{r.p50_us / relay.p50_us:>11.2f}'
-                  f'{r.p99_us / relay.p99_us:>11.2f}', flush=True)
+        runs: dict[str, list[Result]] = {RELAY: [], SHAPER: []}
+        for k in range(repeats):
+            for target in (RELAY, SHAPER):
+                runs[target].append(measure(target, rate, duration_s, params))
+                row(target, str(k + 1), rate, runs[target][-1], runs[RELAY][-1])
+        relay = pooled(runs[RELAY])
+        for target in (RELAY, SHAPER):
+            row(target, 'all', rate, pooled(runs[target]), relay)
 
 
-def print_sweep(rates_hz: Sequence[float], duration_s: float) -> None:
+def print_sweep(rates_hz: Sequence[float], duration_s: float,
+                params: Sequence[str] = ()) -> None:
     """Raise the rate until each node loses a message; print its 0-loss limit."""
     print(f'# 0-loss limit: {duration_s:g} s per rate, ascending until the first loss')
     limits = {}
     for target in (RELAY, SHAPER):
         limit = 0.0
         for rate in sorted(rates_hz):
-            r = measure(target, rate, duration_s)
+            r = measure(target, rate, duration_s, params)
             print(f'{target:<24}{rate:>10.0f} Hz: lost {r.lost} of {r.sent} (sent at '
                   f'{r.send_rate_hz:.0f} Hz), p99 {r.p99_us:.0f} us', flush=True)
             if r.lost:
@@ -318,11 +376,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='input rates of the latency table [Hz] (default 1000 4000)')
     parser.add_argument('--duration-s', type=float, default=10.0,
                         help='stream length of each latency run [s] (default 10)')
+    parser.add_argument('--repeats', type=int, default=3,
+                        help='runs of each node per rate of the latency table, alternately '
+                             '(default 3)')
     parser.add_argument('--sweep-hz', type=float, nargs='*',
                         default=[250.0, 500.0, 1000.0, 2000.0, 4000.0, 6000.0, 8000.0],
                         help='rates of the 0-loss sweep [Hz]; none to skip it')
     parser.add_argument('--sweep-duration-s', type=float, default=3.0,
                         help='stream length of each sweep run [s] (default 3)')
+    parser.add_argument('--shaper-param', action='append', default=[], metavar='NAME:=VALUE',
+                        help="a parameter of shaper_node instead of its default (-p's form; "
+                             'repeatable), e.g. qos_depth:=10')
     parser.add_argument('--skip-batch', action='store_true',
                         help='leave out bench_shaper_batch.py')
     args = parser.parse_args(argv)
@@ -337,11 +401,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     refusal = unfit(args.rates_hz, args.duration_s) or unfit(args.sweep_hz,
                                                             args.sweep_duration_s)
+    if not refusal and args.repeats < 1:
+        refusal = f'--repeats {args.repeats}: must be at least 1'
+    bad = [p for p in args.shaper_param if ':=' not in p or not p.partition(':=')[0]]
+    if not refusal and bad:
+        refusal = f'--shaper-param {bad[0]!r}: must be NAME:=VALUE'
     if refusal:
         parser.error(refusal)
-    print_rates(args.rates_hz, args.duration_s)
+    print_rates(args.rates_hz, args.duration_s, args.repeats, args.shaper_param)
     if args.sweep_hz:
-        print_sweep(args.sweep_hz, args.sweep_duration_s)
+        print_sweep(args.sweep_hz, args.sweep_duration_s, args.shaper_param)
     if args.skip_batch:
         return 0
     print(flush=True)
