@@ -469,11 +469,11 @@ class ShaperNode(Node):
 
         Every call costs a wake-up of the process, which costs more CPU than shaping a
         command (docs/design/shaper_performance.md), so the timer does not run at
-        ``output_rate_hz`` when nothing can be owed: while the input streams, it next fires when the input would
-        fall silent (``max_interp_gap_s`` after the newest one); once the tail is out and the
-        output constant, or before any input, it is cancelled until an input or a shaper
-        change wakes it (`_wake_tail`). The samples owed and their stamps do not depend on
-        when the timer fires.
+        ``output_rate_hz`` when nothing can be owed: while the input streams, it next fires
+        when the input would fall silent (``max_interp_gap_s`` after the newest one); once
+        the tail is out and the output constant, or before any input, it is cancelled until
+        an input or a shaper change wakes it (`_wake_tail`). The samples owed and their
+        stamps do not depend on when the timer fires.
         """
         now_ns = self._silent_now_ns()
         period_ns = self._tail_period_ns
