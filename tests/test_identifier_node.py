@@ -33,7 +33,8 @@ FORK_HZ, ZETA = 0.9, 0.03  # the synthetic fork after the change [Hz], [-]
 DESIGN_HZ = 1.46  # the stand-in shaper's design frequency [Hz]
 MOVE_S, PERIOD_S, WINDOW_S = 1.0, 8.0, 5.0  # synthetic moves [s]
 TIMEOUT_S = 60.0  # wall time for the node to answer [s]
-GIVE_UP_S = 0.5  # the identifier's retune_timeout_s in the test of an unanswered request [s]
+GIVE_UP_S = 2.0  # the identifier's retune_timeout_s in the test of an unanswered request: an
+# answered request is answered far sooner, also on a loaded machine [s]
 NOISE_M = 1e-5  # sensor noise on the synthetic tip deflection [m]
 ROOT = Path(__file__).resolve().parents[1]
 DEPTH = 10000  # queues deeper than any synthetic run: nothing is dropped on the way
