@@ -14,7 +14,10 @@ Examples
    one by their stamps (shaper_node answers each input with its header; its shaped tail has
    other stamps and is left out). Loss = inputs sent that never came back; latency = receive
    time - stamp. Each run gets its own ROS domain (domain_coordinator) and keeps discovery on
-   the loopback. Ratios are against the relay measured in the same run of this script: the
+   the loopback. Each stream starts ``--settle-s`` after a warm-up message came back through
+   the node: by then the middleware has reacted to the publisher joining the domain, which
+   once delayed shaper_node's output by 1/3 s (``SETTLE_S``). Ratios are against the relay
+   measured in the same run of this script: the
    two nodes run alternately, ``--repeats`` times each, and the row ``all`` pools each node's
    runs (one pair of runs differs by more than the ratios it is read for).
 2. A sweep of the input rate, ascending, until each node first loses a message: the highest
@@ -51,7 +54,12 @@ import numpy as np
 SCRIPT = Path(__file__).resolve()
 NS_PER_S = 1_000_000_000
 DISCOVERY_TIMEOUT_S = 30.0  # DDS discovery took up to 3.5 s on 2 loaded cores [s]
-SETTLE_S = 0.5  # after the warm-up, before the stream [s]
+#: After the warm-up, before the stream [s]: past the node's shaped tail of the warm-up, and
+#: past the middleware's reaction to the publisher joining the domain. With 0.5 s, about one
+#: shaper_node run in four held one stall of 1/3 s at 2.4 s into the stream, about 3 s after
+#: the publisher's participant was discovered (Fast DDS announces participants every 3 s); with
+#: 4 s none in 16 (docs/design/shaper_performance.md). ``--settle-s`` sets it.
+SETTLE_S = 4.0
 WARMUP_PERIOD_S = 0.05  # one warm-up message per this, until one comes back [s]
 DRAIN_S = 1.0  # after the last input, for the stragglers [s]
 STOP_TIMEOUT_S = 10.0
@@ -86,7 +94,7 @@ def run_relay() -> None:
     run_node(make, 'relay', run=lambda node: spin(node, 'events'))
 
 
-def run_publisher(rate_hz: float, duration_s: float, out: str) -> None:
+def run_publisher(rate_hz: float, duration_s: float, out: str, settle_s: float) -> None:
     """Act as the controller: wait for the node, publish, save the stamps sent [ns]."""
     import rclpy
     from flexlink_common import ros_qos
@@ -110,7 +118,8 @@ def run_publisher(rate_hz: float, duration_s: float, out: str) -> None:
         pub.publish(msg)
         executor.spin_once(timeout_sec=WARMUP_PERIOD_S)
     node.destroy_subscription(sub)
-    time.sleep(SETTLE_S)  # the node's shaped tail of the warm-up passes
+    time.sleep(settle_s)  # the warm-up's tail and the publisher's discovery pass
+    print('streaming', flush=True)  # the parent times the node's CPU from here
     n = int(rate_hz * duration_s)
     stamps = np.zeros(n, dtype=np.int64)
     period_s = 1.0 / rate_hz
@@ -264,7 +273,8 @@ def node_command(target: str, params: Sequence[str] = ()) -> list[str]:
                  / 'shaper_node'), *(['--ros-args', *ros_args] if ros_args else [])]
 
 
-def measure(target: str, rate_hz: float, duration_s: float, params: Sequence[str] = ()) -> Result:
+def measure(target: str, rate_hz: float, duration_s: float, params: Sequence[str] = (),
+            settle_s: float = SETTLE_S) -> Result:
     """Run publisher -> node -> receiver once, each in its own process; match the stamps."""
     with ros_environment() as env, tempfile.TemporaryDirectory() as tmp:
         sent_file, got_file = str(Path(tmp) / 'sent.npy'), str(Path(tmp) / 'got.npy')
@@ -276,11 +286,17 @@ def measure(target: str, rate_hz: float, duration_s: float, params: Sequence[str
             if not ready(receiver):
                 msg = f"{target}: the receiver never saw the node's cmd_accel"
                 raise SystemExit(msg)
-            cpu_before_s = cpu_time_s(procs[0].pid)
             publisher = start([sys.executable, str(SCRIPT), '--child', 'publish', str(rate_hz),
-                               str(duration_s), sent_file], env, stdout=subprocess.DEVNULL)
+                               str(duration_s), sent_file, str(settle_s)], env,
+                              stdout=subprocess.PIPE, text=True)
             procs.append(publisher)
-            publisher.wait(timeout=DISCOVERY_TIMEOUT_S + 2.0 * duration_s + 30.0)
+            streaming = publisher.stdout is not None and select.select(
+                [publisher.stdout], [], [], DISCOVERY_TIMEOUT_S + settle_s)[0]
+            cpu_before_s = cpu_time_s(procs[0].pid)
+            if not streaming or publisher.stdout.readline().strip() != 'streaming':
+                msg = f'{target}: the publisher never started its stream'
+                raise SystemExit(msg)
+            publisher.wait(timeout=2.0 * duration_s + 30.0)
             time.sleep(DRAIN_S)
             node_cpu_s = cpu_time_s(procs[0].pid) - cpu_before_s
         finally:
@@ -295,7 +311,7 @@ def measure(target: str, rate_hz: float, duration_s: float, params: Sequence[str
 
 
 def print_rates(rates_hz: Sequence[float], duration_s: float, repeats: int,
-                params: Sequence[str] = ()) -> None:
+                params: Sequence[str] = (), settle_s: float = SETTLE_S) -> None:
     """Both nodes at each rate: loss, p50, p99 and their ratios to the relay.
 
     The two nodes run alternately, `repeats` times each: each run's row has the ratios to the
@@ -320,7 +336,7 @@ def print_rates(rates_hz: Sequence[float], duration_s: float, repeats: int,
         runs: dict[str, list[Result]] = {RELAY: [], SHAPER: []}
         for k in range(repeats):
             for target in (RELAY, SHAPER):
-                runs[target].append(measure(target, rate, duration_s, params))
+                runs[target].append(measure(target, rate, duration_s, params, settle_s))
                 row(target, str(k + 1), rate, runs[target][-1], runs[RELAY][-1])
         relay = pooled(runs[RELAY])
         for target in (RELAY, SHAPER):
@@ -328,14 +344,14 @@ def print_rates(rates_hz: Sequence[float], duration_s: float, repeats: int,
 
 
 def print_sweep(rates_hz: Sequence[float], duration_s: float,
-                params: Sequence[str] = ()) -> None:
+                params: Sequence[str] = (), settle_s: float = SETTLE_S) -> None:
     """Raise the rate until each node loses a message; print its 0-loss limit."""
     print(f'# 0-loss limit: {duration_s:g} s per rate, ascending until the first loss')
     limits = {}
     for target in (RELAY, SHAPER):
         limit = 0.0
         for rate in sorted(rates_hz):
-            r = measure(target, rate, duration_s, params)
+            r = measure(target, rate, duration_s, params, settle_s)
             print(f'{target:<24}{rate:>10.0f} Hz: lost {r.lost} of {r.sent} (sent at '
                   f'{r.send_rate_hz:.0f} Hz), p99 {r.p99_us:.0f} us', flush=True)
             if r.lost:
@@ -387,6 +403,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--shaper-param', action='append', default=[], metavar='NAME:=VALUE',
                         help="a parameter of shaper_node instead of its default (-p's form; "
                              'repeatable), e.g. qos_depth:=10')
+    parser.add_argument('--settle-s', type=float, default=SETTLE_S,
+                        help='wait after the warm-up, before each stream [s] (default '
+                             f"{SETTLE_S:g}: past the publisher's discovery)")
     parser.add_argument('--skip-batch', action='store_true',
                         help='leave out bench_shaper_batch.py')
     args = parser.parse_args(argv)
@@ -395,7 +414,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if role == 'relay':
             run_relay()
         elif role == 'publish':
-            run_publisher(float(rest[0]), float(rest[1]), rest[2])
+            run_publisher(float(rest[0]), float(rest[1]), rest[2], float(rest[3]))
         else:
             run_receiver(rest[0])
         return 0
@@ -403,14 +422,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                             args.sweep_duration_s)
     if not refusal and args.repeats < 1:
         refusal = f'--repeats {args.repeats}: must be at least 1'
+    if not refusal and not 0.0 <= args.settle_s <= MAX_DURATION_S:
+        refusal = f'--settle-s {args.settle_s:g}: must be in [0, {MAX_DURATION_S:g}] s'
     bad = [p for p in args.shaper_param if ':=' not in p or not p.partition(':=')[0]]
     if not refusal and bad:
         refusal = f'--shaper-param {bad[0]!r}: must be NAME:=VALUE'
     if refusal:
         parser.error(refusal)
-    print_rates(args.rates_hz, args.duration_s, args.repeats, args.shaper_param)
+    print_rates(args.rates_hz, args.duration_s, args.repeats, args.shaper_param, args.settle_s)
     if args.sweep_hz:
-        print_sweep(args.sweep_hz, args.sweep_duration_s, args.shaper_param)
+        print_sweep(args.sweep_hz, args.sweep_duration_s, args.shaper_param, args.settle_s)
     if args.skip_batch:
         return 0
     print(flush=True)

@@ -15,7 +15,7 @@ def test_bench_shaper_reports_both_nodes_against_the_relay_of_the_same_run():
     done = subprocess.run(
         [sys.executable, str(ROOT / 'scripts' / 'bench_shaper.py'), '--rates-hz', '200',
          '--duration-s', '1', '--repeats', '2', '--sweep-hz', '200', '--sweep-duration-s', '1',
-         '--skip-batch'],
+         '--settle-s', '0.5', '--skip-batch'],
         capture_output=True, text=True, env=dict(os.environ), timeout=300, check=False)
     assert done.returncode == 0, done.stdout + done.stderr
     rows: dict[tuple[str, str], list[str]] = {}
