@@ -290,10 +290,11 @@ def measure(target: str, rate_hz: float, duration_s: float, params: Sequence[str
                                str(duration_s), sent_file, str(settle_s)], env,
                               stdout=subprocess.PIPE, text=True)
             procs.append(publisher)
-            streaming = publisher.stdout is not None and select.select(
-                [publisher.stdout], [], [], DISCOVERY_TIMEOUT_S + settle_s)[0]
+            said = publisher.stdout
+            streaming = said is not None and bool(select.select(
+                [said], [], [], DISCOVERY_TIMEOUT_S + settle_s)[0])
             cpu_before_s = cpu_time_s(procs[0].pid)
-            if not streaming or publisher.stdout.readline().strip() != 'streaming':
+            if said is None or not streaming or said.readline().strip() != 'streaming':
                 msg = f'{target}: the publisher never started its stream'
                 raise SystemExit(msg)
             publisher.wait(timeout=2.0 * duration_s + 30.0)

@@ -26,6 +26,23 @@ MIN_MESSAGES = 500  # per topic in the first recording: 5 s of either stream
 CLOCK_HZ = 50.0  # /clock rate of the replay [Hz]
 
 
+def long_baseline_slope(x: np.ndarray, y: np.ndarray) -> float:
+    """Return the median of the slopes from each point to the one half the points later."""
+    half = x.size // 2
+    return float(np.median((y[half:2 * half] - y[:half]) / (x[half:2 * half] - x[:half])))
+
+
+def test_long_baseline_slope_is_the_slope_and_shrugs_off_a_delayed_run() -> None:
+    x = np.arange(200) * 0.01
+    assert long_baseline_slope(x, 0.5 * x + 3.0) == pytest.approx(0.5, rel=1e-12)
+    # an eighth of the points delivered late, at once at the run's end (a delay of 1/3 s in
+    # a replayed span of 2.65 s, the test's: a quarter of 3.5 s is skipped)
+    y = 0.5 * x + 3.0
+    late = slice(120, 145)
+    y[late] = y[late.stop]
+    assert long_baseline_slope(x, y) == pytest.approx(0.5, rel=0.05)
+
+
 def recorder(start_executable, ns: str, bag: Path):
     return start_executable('flexlink_tools', 'recorder', '-r', f'__ns:={ns}',
                             '-p', f'output_dir:={bag}', '-p', f'topics:={TOPICS}')
@@ -68,8 +85,6 @@ def run_cli_spinning(ros_node, script: str, *args: str) -> tuple[int, str]:
 
 @pytest.mark.long_running(17)  # its wall time on 2 cores [s]
 def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_node) -> None:
-    from scipy.stats import theilslopes
-
     first, again = tmp_path / 'first', tmp_path / 'again'
     rec1 = recorder(start_executable, '/rec1', first)
     # Real publishers: sim_node (link_state, custom type) and command_generator.
@@ -117,14 +132,18 @@ def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_no
         # Raw subscriptions and publish(bytes) forward the CDR unchanged, padding included.
         assert [m.data for m in got] == [m.data for m in sent], name
         # The slope of the replayed receive times against the recorded ones is 1 / RATE:
-        # the rate was applied. Receive times jitter by milliseconds, and a recorder starved
-        # of CPU takes a run of messages late, so the slope is Theil-Sen's (the median of the
-        # pairwise slopes, robust to up to 29 % of outliers), not the two ends' span. It
-        # starts a quarter into the run: a reliable reader that matched the writer late gets
-        # the first messages in a burst, on a heartbeat (up to a few 100 ms).
+        # the rate was applied. Receive times jitter by milliseconds, a recorder starved of
+        # CPU takes a run of messages late, and the middleware once delays a stream by up to
+        # 1/3 s about 3 s after a participant joins (docs/design/shaper_performance.md), in
+        # either recording. So the slope is the median of slopes over long baselines (each
+        # point to the one half the points later): a delay of d moves such a slope by at most
+        # d over half the span, and only for the pairs with an end in the delayed run, while
+        # short pairs (Theil-Sen's, the two ends' span) can be moved by far more. It starts a
+        # quarter into the run: a reliable reader that matched the writer late gets the first
+        # messages in a burst, on a heartbeat (up to a few 100 ms).
         picked = np.unique(np.linspace(len(sent) // 4, len(sent) - 1, SLOPE_POINTS).astype(int))
-        slope = theilslopes([got[k].log_time_ns for k in picked],
-                            [sent[k].log_time_ns for k in picked]).slope
+        slope = long_baseline_slope(np.array([sent[k].log_time_ns for k in picked]),
+                                    np.array([got[k].log_time_ns for k in picked]))
         assert slope == pytest.approx(1.0 / RATE, rel=0.1), (name, output)
     # /clock: the recorded time the replay reached, every 1 / CLOCK_HZ of wall time
     first_ns = min(m.log_time_ns for m in recorded.messages)
