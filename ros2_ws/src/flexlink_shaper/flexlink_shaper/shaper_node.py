@@ -166,7 +166,6 @@ class ShaperNode(Node):
         self._status_pub = self.create_publisher(ShaperStatus, 'shaper_status',
                                                  qos.command_qos())
         self._pub, self._sub = self._make_topics()
-        self._tail_idle = False  # the tail's timer is cancelled: nothing owed (`_on_tail`)
         self._tail_timer, self._status_timer = self._make_timers()
         # runs only while a deferred change waits (`_commit`, `_on_change_due`)
         self._change_timer = self.create_timer(CHANGE_SPACING_S / 5.0, self._on_change_due,
@@ -221,6 +220,8 @@ class ShaperNode(Node):
     def _make_timers(self) -> tuple[Timer, Timer]:
         """Create the tail's timer (``output_rate_hz``) and the status timer (steady clock)."""
         self._tail_period_ns = round(NS_PER_S / self._config.output_rate_hz)
+        # the tail's timer is cancelled, nothing owed (`_on_tail`): the timer's is_canceled()
+        # kept as a flag, since every input asks and that is a call into rcl
         self._tail_idle = False
         return (self.create_timer(1.0 / self._config.output_rate_hz, self._on_tail),
                 self.create_timer(1.0 / self._config.status_rate_hz, self._publish_status,
@@ -490,6 +491,7 @@ class ShaperNode(Node):
         while next_ns <= now_ns and next_ns <= end_ns:
             self._publish(next_ns)
             next_ns += period_ns
+        # the end again: an output may have started a settle trim, which ends later
         if next_ns > self._tail_end_ns(period_ns):  # the last output was the tail's end
             self._sleep_tail()
         else:
@@ -500,9 +502,9 @@ class ShaperNode(Node):
         return min(self._origin_ns + self._filter.tail_end_s * NS_PER_S + period_ns,
                    cdr_accel.MAX_STAMP_NS + self._offset_ns)
 
-    def _time_tail(self, wait_ns: float) -> None:
+    def _time_tail(self, wait_ns: int) -> None:
         """Have the tail's timer fire next in `wait_ns` [ns], at least a tail period."""
-        period_ns = max(self._tail_period_ns, int(wait_ns))
+        period_ns = max(self._tail_period_ns, wait_ns)
         if self._tail_timer.timer_period_ns != period_ns:
             self._tail_timer.timer_period_ns = period_ns
             self._tail_timer.reset()  # a new period counts from now

@@ -241,8 +241,7 @@ class IdentifierNode(Node):
             self._pending.cancel()
 
     def _retuned(self, future: Future, new: ShaperDesign) -> None:
-        if future is not self._pending:
-            return  # never: an answer is dropped once its request is given up
+        # only the request in flight calls this: once given up, the client drops its answer
         self._pending = None
         self._answer_watch.cancel()
         if future.cancelled():
