@@ -16,10 +16,14 @@ Examples
    time - stamp. Each run gets its own ROS domain (domain_coordinator) and keeps discovery on
    the loopback. Each stream starts ``--settle-s`` after a warm-up message came back through
    the node: by then the middleware has reacted to the publisher joining the domain, which
-   once delayed shaper_node's output by 1/3 s (``SETTLE_S``). Ratios are against the relay
+   would stall the stream once by 1/3 s (``SETTLE_S``). Ratios are against the relay
    measured in the same run of this script: the
    two nodes run alternately, ``--repeats`` times each, and the row ``all`` pools each node's
    runs (one pair of runs differs by more than the ratios it is read for).
+   With ``--joins N`` a participant joins the run's domain N times during each stream, evenly
+   spread (a node in a process of its own, alive ``JOINER_LIFE_S``, as a ``ros2`` command
+   line tool or a visualizer would be): the column ``max`` shows what a join costs a running
+   stream, the relay's as much as the node's.
 2. A sweep of the input rate, ascending, until each node first loses a message: the highest
    rate with 0 loss is its limit (publisher and receiver cap what can be seen: a limit equal
    to the sweep's top is a lower bound).
@@ -50,15 +54,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from cli_common import OneLineArgumentParser
 
 SCRIPT = Path(__file__).resolve()
 NS_PER_S = 1_000_000_000
 DISCOVERY_TIMEOUT_S = 30.0  # DDS discovery took up to 3.5 s on 2 loaded cores [s]
 #: After the warm-up, before the stream [s]: past the node's shaped tail of the warm-up, and
-#: past the middleware's reaction to the publisher joining the domain. With 0.5 s, about one
-#: shaper_node run in four held one stall of 1/3 s at 2.4 s into the stream, about 3 s after
-#: the publisher's participant was discovered (Fast DDS announces participants every 3 s); with
-#: 4 s none in 16 (docs/design/shaper_performance.md). ``--settle-s`` sets it.
+#: past the middleware's reaction to the publisher joining the domain. A participant joining
+#: stalls a running stream once, for 1/3 s, 1.3 to 3.2 s later, in a third to a half of the
+#: joins, through any node (``--joins`` measures it); with 0.5 s, about one run in four held
+#: the publisher's own stall, with 4 s none in 16 (docs/design/shaper_performance.md).
+#: ``--settle-s`` sets it.
 SETTLE_S = 4.0
 WARMUP_PERIOD_S = 0.05  # one warm-up message per this, until one comes back [s]
 DRAIN_S = 1.0  # after the last input, for the stragglers [s]
@@ -71,6 +77,8 @@ WRITER_DEPTH = 10000
 MAX_RATE_HZ = 10000.0
 MAX_DURATION_S = 600.0  # the stamps and receive times are kept in memory: 6 M at 10 kHz [s]
 MIN_SAMPLES = 100  # a p99 of fewer messages is their maximum [messages]
+JOINER_LIFE_S = 2.0  # how long each joining participant stays (``--joins``) [s]
+MAX_JOINS = 100  # joins per run: each is a Python process starting rclpy [-]
 RELAY = 'relay (events)'
 SHAPER = 'shaper_node (default)'
 
@@ -135,6 +143,23 @@ def run_publisher(rate_hz: float, duration_s: float, out: str, settle_s: float) 
         if (left := due - time.perf_counter()) > 0.0:
             time.sleep(left)
     np.save(out, stamps)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def run_joiner(life_s: float) -> None:
+    """Join the domain with a node for `life_s`, then leave, as a command line tool does."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init()
+    node = rclpy.create_node('bench_joiner')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    deadline = time.monotonic() + life_s
+    with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
     node.destroy_node()
     rclpy.try_shutdown()
 
@@ -209,6 +234,11 @@ class Result:
         """99th percentile of the latency [us] (NaN if nothing came back)."""
         return float(np.percentile(self.latency_us, 99)) if self.matched else float('nan')
 
+    @property
+    def max_us(self) -> float:
+        """Largest latency [us] (NaN if nothing came back)."""
+        return float(self.latency_us.max()) if self.matched else float('nan')
+
 
 def pooled(results: Sequence[Result]) -> Result:
     """Return the runs as one: inputs and latencies of all of them, the slowest send rate."""
@@ -274,8 +304,12 @@ def node_command(target: str, params: Sequence[str] = ()) -> list[str]:
 
 
 def measure(target: str, rate_hz: float, duration_s: float, params: Sequence[str] = (),
-            settle_s: float = SETTLE_S) -> Result:
-    """Run publisher -> node -> receiver once, each in its own process; match the stamps."""
+            settle_s: float = SETTLE_S, joins: int = 0) -> Result:
+    """Run publisher -> node -> receiver once, each in its own process; match the stamps.
+
+    `joins` participants join the domain during the stream, at k / (joins + 1) of its
+    length (k = 1 ... joins), each for `JOINER_LIFE_S`.
+    """
     with ros_environment() as env, tempfile.TemporaryDirectory() as tmp:
         sent_file, got_file = str(Path(tmp) / 'sent.npy'), str(Path(tmp) / 'got.npy')
         procs = [start(node_command(target, params), env, stdout=subprocess.DEVNULL)]
@@ -297,6 +331,15 @@ def measure(target: str, rate_hz: float, duration_s: float, params: Sequence[str
             if said is None or not streaming or said.readline().strip() != 'streaming':
                 msg = f'{target}: the publisher never started its stream'
                 raise SystemExit(msg)
+            start_s = time.monotonic()
+            for k in range(1, joins + 1):
+                with contextlib.suppress(subprocess.TimeoutExpired):  # the join is due
+                    publisher.wait(timeout=max(0.0, start_s + duration_s * k / (joins + 1)
+                                               - time.monotonic()))
+                if publisher.poll() is not None:
+                    break
+                procs.append(start([sys.executable, str(SCRIPT), '--child', 'join',
+                                    str(JOINER_LIFE_S)], env, stdout=subprocess.DEVNULL))
             publisher.wait(timeout=2.0 * duration_s + 30.0)
             time.sleep(DRAIN_S)
             node_cpu_s = cpu_time_s(procs[0].pid) - cpu_before_s
@@ -312,8 +355,8 @@ def measure(target: str, rate_hz: float, duration_s: float, params: Sequence[str
 
 
 def print_rates(rates_hz: Sequence[float], duration_s: float, repeats: int,
-                params: Sequence[str] = (), settle_s: float = SETTLE_S) -> None:
-    """Both nodes at each rate: loss, p50, p99 and their ratios to the relay.
+                params: Sequence[str] = (), settle_s: float = SETTLE_S, joins: int = 0) -> None:
+    """Both nodes at each rate: loss, p50, p99, max and the ratios to the relay.
 
     The two nodes run alternately, `repeats` times each: each run's row has the ratios to the
     relay run just before it; the row ``all`` pools every run of the node (all inputs, all
@@ -325,19 +368,23 @@ def print_rates(rates_hz: Sequence[float], duration_s: float, repeats: int,
           f'{repeats} runs each; publisher -> node -> receiver, three processes')
     if params:
         print(f'# shaper_node runs with -p {" -p ".join(params)}, not its defaults')
+    if joins:
+        print(f'# a participant joins the domain {joins} time{"s" * (joins > 1)} during each '
+              f'stream, {JOINER_LIFE_S:g} s each')
     print(f'{"node":<24}{"run":>5}{"rate [Hz]":>10}{"sent":>8}{"lost":>7}{"p50 [us]":>10}'
-          f'{"p99 [us]":>10}{"p50/relay":>11}{"p99/relay":>11}{"CPU/input [us]":>16}')
+          f'{"p99 [us]":>10}{"max [us]":>10}{"p50/relay":>11}{"p99/relay":>11}'
+          f'{"CPU/input [us]":>16}')
 
     def row(target: str, run: str, rate: float, r: Result, relay: Result) -> None:
         print(f'{target:<24}{run:>5}{rate:>10.0f}{r.sent:>8}{r.lost:>7}{r.p50_us:>10.0f}'
-              f'{r.p99_us:>10.0f}{r.p50_us / relay.p50_us:>11.2f}'
+              f'{r.p99_us:>10.0f}{r.max_us:>10.0f}{r.p50_us / relay.p50_us:>11.2f}'
               f'{r.p99_us / relay.p99_us:>11.2f}{r.cpu_us:>16.0f}', flush=True)
 
     for rate in rates_hz:
         runs: dict[str, list[Result]] = {RELAY: [], SHAPER: []}
         for k in range(repeats):
             for target in (RELAY, SHAPER):
-                runs[target].append(measure(target, rate, duration_s, params, settle_s))
+                runs[target].append(measure(target, rate, duration_s, params, settle_s, joins))
                 row(target, str(k + 1), rate, runs[target][-1], runs[RELAY][-1])
         relay = pooled(runs[RELAY])
         for target in (RELAY, SHAPER):
@@ -386,7 +433,7 @@ def unfit(rates_hz: Sequence[float], duration_s: float) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmarks; return the batch benchmark's status."""
-    parser = argparse.ArgumentParser(prog='flexlink bench-shaper',
+    parser = OneLineArgumentParser(prog='flexlink bench-shaper',
                                      description=__doc__.splitlines()[0])
     parser.add_argument('--child', nargs='+', help=argparse.SUPPRESS)
     parser.add_argument('--rates-hz', type=float, nargs='+', default=[1000.0, 4000.0],
@@ -407,6 +454,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--settle-s', type=float, default=SETTLE_S,
                         help='wait after the warm-up, before each stream [s] (default '
                              f"{SETTLE_S:g}: past the publisher's discovery)")
+    parser.add_argument('--joins', type=int, default=0,
+                        help='participants that join the domain during each latency run, '
+                             f'evenly spread, {JOINER_LIFE_S:g} s each (default 0)')
     parser.add_argument('--skip-batch', action='store_true',
                         help='leave out bench_shaper_batch.py')
     args = parser.parse_args(argv)
@@ -414,6 +464,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         role, *rest = args.child
         if role == 'relay':
             run_relay()
+        elif role == 'join':
+            run_joiner(float(rest[0]))
         elif role == 'publish':
             run_publisher(float(rest[0]), float(rest[1]), rest[2], float(rest[3]))
         else:
@@ -425,12 +477,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         refusal = f'--repeats {args.repeats}: must be at least 1'
     if not refusal and not 0.0 <= args.settle_s <= MAX_DURATION_S:
         refusal = f'--settle-s {args.settle_s:g}: must be in [0, {MAX_DURATION_S:g}] s'
+    if not refusal and not 0 <= args.joins <= MAX_JOINS:
+        refusal = f'--joins {args.joins}: must be in [0, {MAX_JOINS}]'
     bad = [p for p in args.shaper_param if ':=' not in p or not p.partition(':=')[0]]
     if not refusal and bad:
         refusal = f'--shaper-param {bad[0]!r}: must be NAME:=VALUE'
     if refusal:
         parser.error(refusal)
-    print_rates(args.rates_hz, args.duration_s, args.repeats, args.shaper_param, args.settle_s)
+    print_rates(args.rates_hz, args.duration_s, args.repeats, args.shaper_param, args.settle_s,
+                args.joins)
     if args.sweep_hz:
         print_sweep(args.sweep_hz, args.sweep_duration_s, args.shaper_param, args.settle_s)
     if args.skip_batch:
