@@ -254,6 +254,29 @@ def test_a_change_during_silence_sends_no_stale_command(link) -> None:
     assert _vector(link.shaped[-1])[0] == pytest.approx(1.0, abs=1e-12)
 
 
+def test_commands_held_up_past_the_gap_are_answered_at_their_stamps_after_the_tail(link) -> None:
+    """A middleware stall upstream (a participant joining holds a stream for 1/3 s) delivers
+    commands late and at once: each is taken and answered at its own stamp, although the tail
+    the silence started has already gone out with later stamps (the output steps back once).
+    """
+    start_ns = link.now_ns()
+    link.stream([start_ns], [(1.0, 0, 0, 0, 0, 0)])
+    held_ns = start_ns + round(0.3 * NS_PER_S)  # past max_interp_gap_s (0.05 s)
+    link.wait_for(lambda: any(_ns(m) >= held_ns for m in link.shaped))
+    # off the tail's 10 ms grid, so that only the late commands' answers carry these stamps
+    late_ns = [start_ns + k * 7_000_000 + 500_000 for k in range(1, 11)]
+    for k, stamp_ns in enumerate(late_ns, 1):  # at once, as a stalled writer sends them
+        link.pub.publish(_command(stamp_ns, (1.0 + 0.1 * k, 0, 0, 0, 0, 0)))
+    link.wait_for(lambda: set(late_ns) <= {_ns(m) for m in link.shaped})
+    link.wait_for(lambda: link.status[-1].accepted_inputs == 11)
+    assert link.status[-1].rejected_inputs == 0
+    stamps = [_ns(m) for m in link.shaped]
+    first = stamps.index(late_ns[0])
+    assert max(stamps[:first]) >= held_ns  # the tail went out first, stamped later
+    assert stamps[first:first + 10] == late_ns  # then every late command, in order
+    link.wait_for(lambda: link.shaped[-1].accel.linear.x == pytest.approx(2.0, abs=1e-12))
+
+
 def test_an_idle_node_runs_no_tail_or_change_timer_and_an_input_wakes_it(link) -> None:
     """Each timer call wakes the process: once the tail is out, neither timer runs."""
     node = link.proc.node
