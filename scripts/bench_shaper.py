@@ -303,16 +303,25 @@ def node_command(target: str, params: Sequence[str] = ()) -> list[str]:
                  / 'shaper_node'), *(['--ros-args', *ros_args] if ros_args else [])]
 
 
-def measure(target: str, rate_hz: float, duration_s: float, params: Sequence[str] = (),
-            settle_s: float = SETTLE_S, joins: int = 0) -> Result:
+@dataclass(frozen=True)
+class Setup:
+    """What every run of one invocation shares besides its node, rate and length."""
+
+    params: Sequence[str] = ()  # shaper_node's ``NAME:=VALUE`` parameters
+    settle_s: float = SETTLE_S  # wait after the warm-up, before the stream [s]
+    joins: int = 0  # participants joining the domain during the stream [-]
+
+
+def measure(target: str, rate_hz: float, duration_s: float, setup: Setup = Setup()) -> Result:
     """Run publisher -> node -> receiver once, each in its own process; match the stamps.
 
-    `joins` participants join the domain during the stream, at k / (joins + 1) of its
+    ``setup.joins`` participants join the domain during the stream, at k / (joins + 1) of its
     length (k = 1 ... joins), each for `JOINER_LIFE_S`.
     """
+    settle_s, joins = setup.settle_s, setup.joins
     with ros_environment() as env, tempfile.TemporaryDirectory() as tmp:
         sent_file, got_file = str(Path(tmp) / 'sent.npy'), str(Path(tmp) / 'got.npy')
-        procs = [start(node_command(target, params), env, stdout=subprocess.DEVNULL)]
+        procs = [start(node_command(target, setup.params), env, stdout=subprocess.DEVNULL)]
         try:
             receiver = start([sys.executable, str(SCRIPT), '--child', 'receive', got_file],
                              env, stdout=subprocess.PIPE, text=True)
@@ -355,7 +364,7 @@ def measure(target: str, rate_hz: float, duration_s: float, params: Sequence[str
 
 
 def print_rates(rates_hz: Sequence[float], duration_s: float, repeats: int,
-                params: Sequence[str] = (), settle_s: float = SETTLE_S, joins: int = 0) -> None:
+                setup: Setup = Setup()) -> None:
     """Both nodes at each rate: loss, p50, p99, max and the ratios to the relay.
 
     The two nodes run alternately, `repeats` times each: each run's row has the ratios to the
@@ -366,9 +375,9 @@ def print_rates(rates_hz: Sequence[float], duration_s: float, repeats: int,
     """
     print(f'# latency and loss: {duration_s:g} s per run, relay and shaper_node alternately, '
           f'{repeats} runs each; publisher -> node -> receiver, three processes')
-    if params:
-        print(f'# shaper_node runs with -p {" -p ".join(params)}, not its defaults')
-    if joins:
+    if setup.params:
+        print(f'# shaper_node runs with -p {" -p ".join(setup.params)}, not its defaults')
+    if joins := setup.joins:
         print(f'# a participant joins the domain {joins} time{"s" * (joins > 1)} during each '
               f'stream, {JOINER_LIFE_S:g} s each')
     print(f'{"node":<24}{"run":>5}{"rate [Hz]":>10}{"sent":>8}{"lost":>7}{"p50 [us]":>10}'
@@ -384,22 +393,21 @@ def print_rates(rates_hz: Sequence[float], duration_s: float, repeats: int,
         runs: dict[str, list[Result]] = {RELAY: [], SHAPER: []}
         for k in range(repeats):
             for target in (RELAY, SHAPER):
-                runs[target].append(measure(target, rate, duration_s, params, settle_s, joins))
+                runs[target].append(measure(target, rate, duration_s, setup))
                 row(target, str(k + 1), rate, runs[target][-1], runs[RELAY][-1])
         relay = pooled(runs[RELAY])
         for target in (RELAY, SHAPER):
             row(target, 'all', rate, pooled(runs[target]), relay)
 
 
-def print_sweep(rates_hz: Sequence[float], duration_s: float,
-                params: Sequence[str] = (), settle_s: float = SETTLE_S) -> None:
+def print_sweep(rates_hz: Sequence[float], duration_s: float, setup: Setup = Setup()) -> None:
     """Raise the rate until each node loses a message; print its 0-loss limit."""
     print(f'# 0-loss limit: {duration_s:g} s per rate, ascending until the first loss')
     limits = {}
     for target in (RELAY, SHAPER):
         limit = 0.0
         for rate in sorted(rates_hz):
-            r = measure(target, rate, duration_s, params, settle_s)
+            r = measure(target, rate, duration_s, setup)
             print(f'{target:<24}{rate:>10.0f} Hz: lost {r.lost} of {r.sent} (sent at '
                   f'{r.send_rate_hz:.0f} Hz), p99 {r.p99_us:.0f} us', flush=True)
             if r.lost:
@@ -484,10 +492,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         refusal = f'--shaper-param {bad[0]!r}: must be NAME:=VALUE'
     if refusal:
         parser.error(refusal)
-    print_rates(args.rates_hz, args.duration_s, args.repeats, args.shaper_param, args.settle_s,
-                args.joins)
+    print_rates(args.rates_hz, args.duration_s, args.repeats,
+                Setup(args.shaper_param, args.settle_s, args.joins))
     if args.sweep_hz:
-        print_sweep(args.sweep_hz, args.sweep_duration_s, args.shaper_param, args.settle_s)
+        print_sweep(args.sweep_hz, args.sweep_duration_s, Setup(args.shaper_param, args.settle_s))
     if args.skip_batch:
         return 0
     print(flush=True)
