@@ -442,7 +442,7 @@ def unfit(rates_hz: Sequence[float], duration_s: float) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmarks; return the batch benchmark's status."""
     parser = OneLineArgumentParser(prog='flexlink bench-shaper',
-                                     description=__doc__.splitlines()[0])
+                                   description=__doc__.splitlines()[0])
     parser.add_argument('--child', nargs='+', help=argparse.SUPPRESS)
     parser.add_argument('--rates-hz', type=float, nargs='+', default=[1000.0, 4000.0],
                         help='input rates of the latency table [Hz] (default 1000 4000)')

@@ -273,7 +273,9 @@ def test_commands_held_up_past_the_gap_are_answered_at_their_stamps_after_the_ta
     stamps = [_ns(m) for m in link.shaped]
     first = stamps.index(late_ns[0])
     assert max(stamps[:first]) >= held_ns  # the tail went out first, stamped later
-    assert stamps[first:first + 10] == late_ns  # then every late command, in order
+    # then every late command once, in order (a starved node may resume its tail in between)
+    late = set(late_ns)
+    assert [s for s in stamps[first:] if s in late] == late_ns
     link.wait_for(lambda: link.shaped[-1].accel.linear.x == pytest.approx(2.0, abs=1e-12))
 
 
