@@ -259,10 +259,10 @@ def cpu_time_s(pid: int) -> float:
 def ros_environment() -> Iterator[dict[str, str]]:
     """Reserve a ROS domain for one run and keep discovery on the loopback."""
     import domain_coordinator
+    from ros_isolation import RANGE, loopback_env
 
     with domain_coordinator.domain_id() as domain:
-        yield {**os.environ, 'ROS_DOMAIN_ID': str(domain),
-               'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+        yield loopback_env({**os.environ, 'ROS_DOMAIN_ID': str(domain), RANGE: 'LOCALHOST'})
 
 
 def start(argv: list[str], env: dict[str, str], stdout: int,

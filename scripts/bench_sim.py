@@ -296,10 +296,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 def ros_domain() -> Iterator[int]:
     """Reserve a ROS domain of this run's own and keep discovery on the loopback."""
     import domain_coordinator
+    from ros_isolation import RANGE, loopback_env
 
     with domain_coordinator.domain_id() as domain:
-        os.environ['ROS_DOMAIN_ID'] = str(domain)
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        os.environ.update(loopback_env({**os.environ, 'ROS_DOMAIN_ID': str(domain),
+                                        RANGE: 'LOCALHOST'}))
         yield domain
 
 

@@ -41,13 +41,14 @@ STOP_TIMEOUT_S = 20.0  # a command still running this long after SIGINT is kille
 def loopback_env(env: Mapping[str, str]) -> dict[str, str]:
     """Return ``env`` with discovery kept on the loopback interface (see the module docstring).
 
-    Idempotent: an environment that already carries the profile is returned unchanged.
+    Idempotent. An environment that carries this profile and asks for ``LOCALHOST`` again (a
+    benchmark reserving a domain inside ``scripts/flexlink``'s environment) gets ``SUBNET``
+    back: with ``LOCALHOST`` rmw_fastrtps would add its own transports to the profile's.
     """
     out = dict(env)
     out.setdefault(RANGE, 'LOCALHOST')
-    if out.get(PROFILE_VARS[0]) == str(PROFILE):
-        return out
-    user_profile = any(out.get(var) for var in PROFILE_VARS)
+    ours = out.get(PROFILE_VARS[0]) == str(PROFILE)
+    user_profile = not ours and any(out.get(var) for var in PROFILE_VARS)
     fast_dds = out.get('RMW_IMPLEMENTATION', '') in FAST_DDS_RMWS
     if out.get(SWITCH) != '0' and out[RANGE] == 'LOCALHOST' and fast_dds and not user_profile:
         for var in PROFILE_VARS:
