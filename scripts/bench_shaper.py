@@ -23,7 +23,7 @@ Examples
    With ``--joins N`` a participant joins the run's domain N times during each stream, evenly
    spread (a node in a process of its own, alive ``JOINER_LIFE_S``, as a ``ros2`` command
    line tool or a visualizer would be): the column ``max`` shows what a join costs a running
-   stream, the relay's as much as the node's.
+   stream, the relay's as much as the node's (1/3 s over Fast DDS's shared memory).
 2. A sweep of the input rate, ascending, until each node first loses a message: the highest
    rate with 0 loss is its limit (publisher and receiver cap what can be seen: a limit equal
    to the sweep's top is a lower bound).
@@ -60,11 +60,11 @@ SCRIPT = Path(__file__).resolve()
 NS_PER_S = 1_000_000_000
 DISCOVERY_TIMEOUT_S = 30.0  # DDS discovery took up to 3.5 s on 2 loaded cores [s]
 #: After the warm-up, before the stream [s]: past the node's shaped tail of the warm-up, and
-#: past the middleware's reaction to the publisher joining the domain. A participant joining
-#: stalls a running stream once, for 1/3 s, 1.3 to 3.2 s later, in a third to a half of the
-#: joins, through any node (``--joins`` measures it); with 0.5 s, about one run in four held
-#: the publisher's own stall, with 4 s none in 16 (docs/design/shaper_performance.md).
-#: ``--settle-s`` sets it.
+#: past the middleware's reaction to the publisher joining the domain. Over Fast DDS's shared
+#: memory a node joining stalls a running stream once, for 1/3 s, 1.3 to 3.2 s later, in
+#: about half the joins, through any node (``--joins`` measures it; the project's loopback
+#: profile has no shared memory); with 0.5 s, about one run in four held the publisher's own
+#: stall, with 4 s none in 16 (docs/design/shaper_performance.md). ``--settle-s`` sets it.
 SETTLE_S = 4.0
 WARMUP_PERIOD_S = 0.05  # one warm-up message per this, until one comes back [s]
 DRAIN_S = 1.0  # after the last input, for the stragglers [s]
