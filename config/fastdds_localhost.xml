@@ -15,9 +15,10 @@ no more:
   the domain: opening a port to a new peer runs a health check that can wait a listener's
   polling period (healthy_check_timeout_ms / 3 = 333 ms) on a healthy, idle port and holds
   up the participant's other sends meanwhile (reported to eProsima as "SHM health check can
-  wait 333 ms on a healthy idle port and block unrelated publishers"). Measured (docs/design/shaper_performance.md): a 1 kHz stream
-  held in 8 of 15 joins with shared memory and UDP, none of 15 with UDP alone, whose p99
-  latency was lower too. Large messages go in UDP fragments;
+  wait 333 ms on a healthy idle port and block unrelated publishers"). Measured
+  (docs/design/shaper_performance.md): a 1 kHz stream held in 8 of 15 joins with shared
+  memory and UDP, none of 15 with UDP alone, whose p99 latency was lower too. Large messages
+  go in UDP fragments;
 - discovery by unicast to 127.0.0.1 only: the metatraffic unicast locator is 127.0.0.1, so no
   multicast locator is created, and 127.0.0.1 is the initial peer, tried for 32 participant
   indices (the number rmw_fastrtps uses for LOCALHOST: each ROS process on the host is one
