@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from cli_common import OneLineArgumentParser
+from cli_common import OneLineArgumentParser, cpu_time_s
 from flexlink_common.executor_names import EXECUTORS
 from flexlink_tools.bag_reader import read_bag
 from flexlink_tools.bag_recover import stream_counts
@@ -77,12 +77,6 @@ class Result:
         return self.expected - self.recorded
 
 
-def _cpu_s(pid: int) -> float:
-    """User + system CPU time of a process so far [s] (from /proc, Linux)."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
 def bench(executor: str, rate_hz: float, duration_s: float, work: Path) -> Result:
     """Record 2 generators at ``rate_hz`` for ``duration_s`` with ``executor``."""
     bag = work / f'{executor}-{rate_hz:g}'
@@ -101,12 +95,12 @@ def bench(executor: str, rate_hz: float, duration_s: float, work: Path) -> Resul
                 '-p', f'qos_overrides.{topic}.publisher.depth:={WRITER_DEPTH}'],
                 work / f'{bag.name}-generator-{p}.log'))
         started_s = time.monotonic()
-        cpu_start_s = _cpu_s(procs[0].popen.pid)
+        cpu_start_s = cpu_time_s(procs[0].popen.pid)
         # The recorder's CPU from the motion's start on: per message, without its start-up.
         time.sleep(max(0.0, started_s + START_DELAY_S - time.monotonic()))
-        cpu_motion_s = _cpu_s(procs[0].popen.pid)
+        cpu_motion_s = cpu_time_s(procs[0].popen.pid)
         _wait_for(bag, 2 * n_samples, started_s + START_DELAY_S + duration_s, procs)
-        cpu_end_s = _cpu_s(procs[0].popen.pid)
+        cpu_end_s = cpu_time_s(procs[0].popen.pid)
         wall_s = time.monotonic() - started_s
     finally:
         for proc in reversed(procs):

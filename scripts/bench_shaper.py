@@ -54,7 +54,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from cli_common import OneLineArgumentParser
+from cli_common import OneLineArgumentParser, cpu_time_s
 
 SCRIPT = Path(__file__).resolve()
 NS_PER_S = 1_000_000_000
@@ -245,14 +245,6 @@ def pooled(results: Sequence[Result]) -> Result:
     return Result(sum(r.sent for r in results),
                   np.concatenate([r.latency_us for r in results]),
                   min(r.send_rate_hz for r in results), sum(r.node_cpu_s for r in results))
-
-
-def cpu_time_s(pid: int) -> float:
-    """Return the user + system CPU time of process `pid` so far [s] (/proc/<pid>/stat)."""
-    # fields 14 and 15 (utime, stime) in clock ticks; the command name (field 2) may hold
-    # spaces, so count from its closing parenthesis
-    fields = Path(f'/proc/{pid}/stat').read_text().rpartition(')')[2].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 @contextlib.contextmanager

@@ -44,7 +44,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from cli_common import OneLineArgumentParser
+from cli_common import OneLineArgumentParser, cpu_time_s
 from flexlink_sim.beam import BeamModel, BeamSpec, ModalState
 from flexlink_sim.beam_spec import MAX_NUM_MODES
 from flexlink_sim.config import PARAMS_BY_NAME, SimConfig
@@ -302,12 +302,6 @@ def ros_domain() -> Iterator[int]:
         os.environ.update(loopback_env({**os.environ, 'ROS_DOMAIN_ID': str(domain),
                                         RANGE: 'LOCALHOST'}))
         yield domain
-
-
-def cpu_time_s(pid: int) -> float:
-    """Return the user + system CPU time of process ``pid`` so far [s] (/proc/<pid>/stat)."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def bench_node(factors: Sequence[float], window_s: float) -> None:

@@ -1,4 +1,4 @@
-"""Pieces every flexlink CLI shares: one-line errors that name the option, and figure files."""
+"""Pieces flexlink CLIs share: one-line errors naming the option, figure files, CPU time."""
 
 import argparse
 import os
@@ -15,6 +15,16 @@ from flexlink_common.param_table import ParamSpec
 #: Where an options helper (add_beam_arguments, add_shaper_arguments) adds its options: a
 #: parser, or an argument group of one (what ``add_argument_group`` returns).
 OptionTarget = argparse.ArgumentParser | argparse._ArgumentGroup
+
+
+def cpu_time_s(pid: int) -> float:
+    """Return the user + system CPU time of process `pid` so far [s] (Linux, /proc/<pid>/stat).
+
+    Fields 14 and 15 (utime, stime) in clock ticks; the command name (field 2) may hold
+    spaces, so the fields are counted from its closing parenthesis.
+    """
+    fields = Path(f'/proc/{pid}/stat').read_text().rpartition(')')[2].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 class OneLineArgumentParser(argparse.ArgumentParser):

@@ -133,10 +133,11 @@ def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_no
         assert [m.data for m in got] == [m.data for m in sent], name
         # The slope of the replayed receive times against the recorded ones is 1 / RATE:
         # the rate was applied. Receive times jitter by milliseconds, a recorder starved of
-        # CPU takes a run of messages late, and the middleware once delays a stream by up to
-        # 1/3 s about 3 s after a participant joins (docs/design/shaper_performance.md), in
-        # either recording. So the slope is the median of slopes over long baselines (each
-        # point to the one half the points later): a delay of d moves such a slope by at most
+        # CPU takes a run of messages late, and Fast DDS's shared-memory transport, where a
+        # machine's profile has it, holds a stream for 1/3 s after a node joins
+        # (docs/design/shaper_performance.md), in either recording. So the slope is the median
+        # of slopes over long baselines (each point to the one half the points later): a
+        # delay of d moves such a slope by at most
         # d over half the span, and only for the pairs with an end in the delayed run, while
         # short pairs (Theil-Sen's, the two ends' span) can be moved by far more. It starts a
         # quarter into the run: a reliable reader that matched the writer late gets the first
