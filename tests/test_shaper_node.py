@@ -293,7 +293,8 @@ def test_an_idle_node_runs_no_tail_or_change_timer_and_an_input_wakes_it(link) -
     link.wait_for(lambda: link.status[-1].design_frequencies[0] == 1.2)
     link.wait_for(node._tail_timer.is_canceled)  # the handover's tail, then idle again
     assert node._change_timer.is_canceled()
-    assert _vector(link.shaped[-1])[0] == pytest.approx(2.0, abs=1e-12)
+    # the tail's last output went out just before its timer stopped: it may still be on its way
+    link.wait_for(lambda: _vector(link.shaped[-1])[0] == pytest.approx(2.0, abs=1e-12))
 
 
 def test_far_stamps_are_dropped_without_locking_the_stream_out(link) -> None:
