@@ -10,15 +10,12 @@ its own UDPv4 transport, one without an interface whitelist, and a shared-memory
 whatever a profile declares, and that UDPv4 transport binds sockets on 0.0.0.0 and on every
 interface. SUBNET leaves the participant to this profile, which does what LOCALHOST means, and
 no more:
-- one UDPv4 transport, whitelisted to 127.0.0.1; no built-in transports, and no shared memory.
-  Fast DDS 2.14's shared-memory transport stalls a running stream for 1/3 s when a node joins
-  the domain: opening a port to a new peer runs a health check that can wait a listener's
-  polling period (healthy_check_timeout_ms / 3 = 333 ms) on a healthy, idle port and holds
-  up the participant's other sends meanwhile (reported to eProsima as "SHM health check can
-  wait 333 ms on a healthy idle port and block unrelated publishers"). Measured
-  (docs/design/shaper_performance.md): a 1 kHz stream held in 8 of 15 joins with shared
-  memory and UDP, none of 15 with UDP alone, whose p99 latency was lower too. Large messages
-  go in UDP fragments;
+- one UDPv4 transport, whitelisted to 127.0.0.1, and shared memory (which opens no socket)
+  for large messages between processes; no built-in transports. Shared memory has a cost:
+  opening a port to a node that joins the domain runs a health check that can hold up the
+  participant's sends for 1/3 s (docs/design/shaper_performance.md). Without it the replay
+  test failed once in six suite runs on the 2-core machine (a run of late messages; cause not
+  checked), so it stays;
 - discovery by unicast to 127.0.0.1 only: the metatraffic unicast locator is 127.0.0.1, so no
   multicast locator is created, and 127.0.0.1 is the initial peer, tried for 32 participant
   indices (the number rmw_fastrtps uses for LOCALHOST: each ROS process on the host is one
@@ -34,6 +31,10 @@ no more:
         <interfaceWhiteList>
           <address>127.0.0.1</address>
         </interfaceWhiteList>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>flexlink_shm</transport_id>
+        <type>SHM</type>
       </transport_descriptor>
     </transport_descriptors>
     <participant profile_name="flexlink_loopback" is_default_profile="true">
@@ -54,7 +55,10 @@ no more:
             </locator>
           </initialPeersList>
         </builtin>
+        <!-- Shared memory first, as in Fast DDS's built-in set and rmw_fastrtps's LOCALHOST
+             set: the first transport that can reach a peer carries the data. -->
         <userTransports>
+          <transport_id>flexlink_shm</transport_id>
           <transport_id>flexlink_udp_loopback</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>

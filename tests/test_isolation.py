@@ -16,7 +16,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DISCOVERY_TIMEOUT_S = 20.0
-LARGE_MESSAGE_BYTES = 4_000_000  # far above a UDP datagram (64 KiB): sent in fragments
+LARGE_MESSAGE_BYTES = 4_000_000  # far above a UDP datagram (64 KiB): fragments or shared memory
 UDP_TABLES = {'udp': socket.AF_INET, 'udp6': socket.AF_INET6}
 TCP_TABLES = {'tcp': socket.AF_INET, 'tcp6': socket.AF_INET6}
 TCP_LISTEN = '0A'  # st column of /proc/net/tcp (include/net/tcp_states.h)
@@ -111,7 +111,7 @@ def test_profile_names_only_the_loopback() -> None:
     ns = {'d': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
     tree = ET.parse(ros_isolation.PROFILE)
     kinds = [t.text for t in tree.iterfind('.//d:transport_descriptor/d:type', ns)]
-    assert kinds == ['UDPv4']  # no shared memory (the profile's comment says why)
+    assert sorted(kinds) == ['SHM', 'UDPv4']
     assert [a.text for a in tree.iterfind('.//d:interfaceWhiteList/d:address', ns)] == \
         ['127.0.0.1']
     assert tree.find('.//d:useBuiltinTransports', ns).text == 'false'
