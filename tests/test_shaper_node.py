@@ -468,8 +468,8 @@ MAX_BURSTS = 10  # bursts of 2000 32 kB commands sent before the loss must be co
 def test_inputs_the_middleware_loses_are_counted(process_link) -> None:
     """A best-effort burst of large commands the middleware drops: lost_inputs counts it.
 
-    Through the node's default executor (the events executor): its message-lost events reach
-    the status as they do with the single-threaded one.
+    Through the node's default executor (the events executor), which never serves the
+    message-lost event (flexlink_common.ros_loss): the node polls the total into its status.
     """
     from geometry_msgs.msg import AccelStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy

@@ -9,9 +9,6 @@ any of them through the read-only ``qos_overrides.<topic>.*`` parameters that
 ``QoSOverridingOptions.with_default_policies()`` declares.
 """
 
-from collections.abc import Callable
-
-from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.qos import (
     HistoryPolicy,
     QoSPolicyKind,
@@ -54,16 +51,3 @@ def overridable(depth: bool = True) -> QoSOverridingOptions:
     if depth:
         return QoSOverridingOptions.with_default_policies()
     return QoSOverridingOptions([QoSPolicyKind.HISTORY, QoSPolicyKind.RELIABILITY])
-
-
-def lost_counter(on_lost: Callable[[int], None]) -> SubscriptionEventCallbacks:
-    """Event callbacks that report a subscription's lost messages as their running total.
-
-    rmw's message-lost event fires when the middleware knows a message was lost before the
-    node's callback could take it (Fast DDS: a gap in a best-effort stream); ``on_lost`` gets
-    the total count since the subscription was created.
-    """
-    def lost(info: QoSMessageLostInfo) -> None:
-        on_lost(int(info.total_count))
-
-    return SubscriptionEventCallbacks(message_lost=lost)

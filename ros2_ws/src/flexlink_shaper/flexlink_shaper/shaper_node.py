@@ -72,6 +72,7 @@ from typing import Any, TypeVar
 from flexlink_common import ros_qos as qos
 from flexlink_common.ros_executor import run_node, take_pending, take_pending_clock
 from flexlink_common.ros_logging import node_logger
+from flexlink_common.ros_loss import LossWatch
 from flexlink_common.ros_params import LiveParameters, declare_table
 from flexlink_msgs.msg import ShaperStatus
 from geometry_msgs.msg import AccelStamped, Twist, TwistStamped
@@ -163,6 +164,7 @@ class ShaperNode(Node):
         self._output_ns = 0  # stream time of the last output: the tail continues after it
         self._change_due_ns = 0  # steady time from which the next change may go in [ns]
         self._limits()
+        self._loss = LossWatch(self)
         self._status_pub = self.create_publisher(ShaperStatus, 'shaper_status',
                                                  qos.command_qos())
         self._pub, self._sub = self._make_topics()
@@ -190,6 +192,11 @@ class ShaperNode(Node):
         self._tolerance_ns = round(self._config.stamp_tolerance_s * NS_PER_S)
         self._max_abs = self._config.max_abs_command
 
+    def destroy_node(self) -> None:
+        """Destroy the lost-message watch's events, then the node (run_node calls this)."""
+        self._loss.destroy()
+        super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy leaves it unannotated
+
     @property
     def executor_name(self) -> str:
         """The ``executor`` parameter: which executor main() spins the node with."""
@@ -198,6 +205,7 @@ class ShaperNode(Node):
     def _reopen_topics(self) -> None:
         """Re-create the command topics (a new ``qos_depth``); the losses so far are kept."""
         self.destroy_publisher(self._pub)
+        self._loss.unwatch(self._sub)
         self.destroy_subscription(self._sub)
         self._lost_before = self._lost
         self._pub, self._sub = self._make_topics()
@@ -213,8 +221,8 @@ class ShaperNode(Node):
                                     qos_overriding_options=qos.overridable(depth=False))
         sub = self.create_subscription(
             msg_type, topic + '_raw', self._callback, profile, raw=True,
-            qos_overriding_options=qos.overridable(depth=False),
-            event_callbacks=qos.lost_counter(self._on_lost))
+            qos_overriding_options=qos.overridable(depth=False))
+        self._loss.watch(sub, self._on_lost)
         return pub, sub
 
     def _make_timers(self) -> tuple[Timer, Timer]:

@@ -57,6 +57,7 @@ from builtin_interfaces.msg import Time as TimeMsg
 from flexlink_common import ros_qos as qos
 from flexlink_common.ros_executor import run_node, take_pending
 from flexlink_common.ros_logging import node_logger
+from flexlink_common.ros_loss import LossWatch
 from flexlink_common.ros_params import LiveParameters, declare_table
 from flexlink_common.ros_trajectory import serialized_callback
 from flexlink_msgs.msg import LinkState
@@ -141,15 +142,14 @@ class SimNode(Node):
         self._lost = {topic: 0, 'base_force': 0}  # reported by the middleware
         self._subs = [
             (self.create_subscription(msg_type, topic, callback, depth,
-                                      qos_overriding_options=qos.overridable(),
-                                      event_callbacks=qos.lost_counter(
-                                          lambda n: self._on_lost(topic, n)), raw=raw),
+                                      qos_overriding_options=qos.overridable(), raw=raw),
              callback),
             (self.create_subscription(WrenchStamped, 'base_force', self._on_force, depth,
-                                      qos_overriding_options=qos.overridable(),
-                                      event_callbacks=qos.lost_counter(
-                                          lambda n: self._on_lost('base_force', n))),
+                                      qos_overriding_options=qos.overridable()),
              self._on_force)]
+        self._loss = LossWatch(self)
+        self._loss.watch(self._subs[0][0], lambda n: self._on_lost(topic, n))
+        self._loss.watch(self._subs[1][0], lambda n: self._on_lost('base_force', n))
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(DRAIN_PERIOD_S, self._take_stranded, clock=self._wall)
         config = self._config
@@ -292,6 +292,11 @@ class SimNode(Node):
             return (f'accel {accel_mps2!r} m/s^2 is at or beyond the critical acceleration '
                     f'{self._model.critical_accel_mps2:.4g} m/s^2 (the fork would buckle)')
         return ''
+
+    def destroy_node(self) -> None:
+        """Destroy the lost-message watch's events, then the node (run_node calls this)."""
+        self._loss.destroy()
+        super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy leaves it unannotated
 
     def _on_lost(self, topic: str, total: int) -> None:
         self._lost[topic] = total

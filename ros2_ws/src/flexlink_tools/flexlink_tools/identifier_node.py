@@ -17,6 +17,7 @@ from flexlink_common import ros_qos as qos
 from flexlink_common.param_table import config_from
 from flexlink_common.ros_executor import run_node
 from flexlink_common.ros_logging import node_logger
+from flexlink_common.ros_loss import LossWatch
 from flexlink_common.ros_params import LiveParameters, declare_table
 from flexlink_msgs.msg import LinkState, ModalEstimate, ShaperStatus
 from flexlink_shaper import cdr_accel
@@ -65,19 +66,19 @@ class IdentifierNode(Node):
         self._pub = self.create_publisher(ModalEstimate, 'modal_estimate', qos.command_qos())
         depth = qos.command_qos(config.queue_depth)
         self._lost_by_topic = {'signal': 0, 'cmd_accel': 0}  # middleware totals
-        lost = qos.lost_counter(lambda n: self._on_lost('signal', n))
+        self._loss = LossWatch(self)
         if config.imu_topic:
             self._signal = f'imu.linear_acceleration.{config.imu_axis}'
-            self.create_subscription(Imu, config.imu_topic, self._on_imu, depth,
-                                     event_callbacks=lost)
+            signal = self.create_subscription(Imu, config.imu_topic, self._on_imu, depth)
         else:
             self._signal = 'tip_deflection'
-            self.create_subscription(LinkState, 'link_state', self._on_link_state, depth,
-                                     event_callbacks=lost, raw=True)
+            signal = self.create_subscription(LinkState, 'link_state', self._on_link_state,
+                                              depth, raw=True)
+        self._loss.watch(signal, lambda n: self._on_lost('signal', n))
         # Both taken serialized (`_on_command`): what the windows need is at fixed offsets.
-        self.create_subscription(AccelStamped, 'cmd_accel', self._on_command, depth,
-                                 event_callbacks=qos.lost_counter(
-                                     lambda n: self._on_lost('cmd_accel', n)), raw=True)
+        commands = self.create_subscription(AccelStamped, 'cmd_accel', self._on_command, depth,
+                                            raw=True)
+        self._loss.watch(commands, lambda n: self._on_lost('cmd_accel', n))
         self.create_subscription(ShaperStatus, 'shaper_status', self._on_status, 10)
         self._client = AsyncParameterClient(self, config.shaper_node)
         # started with each request, stopped by its answer: steady time, since how long an
@@ -146,6 +147,11 @@ class IdentifierNode(Node):
             f'time lies ({self._windows.bad_inputs + 1} bad inputs so far)',
             throttle_duration_sec=WARN_THROTTLE_S)
         return True
+
+    def destroy_node(self) -> None:
+        """Destroy the lost-message watch's events, then the node (run_node calls this)."""
+        self._loss.destroy()
+        super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy leaves it unannotated
 
     def _on_lost(self, topic: str, total: int) -> None:
         new = total - self._lost_by_topic[topic]

@@ -10,8 +10,9 @@ extrapolated between the steps along the steady clock and kept monotonic
 /clock is not logged as a staircase of equal times. :class:`~flexlink_tools.bag_writer.BagWriter`
 flushes at least every ``flush_period_s``; SIGINT/SIGTERM close the bag with its summary.
 
-Loss is counted: every subscription has a ``message_lost`` event callback (rmw's
-``RMW_EVENT_MESSAGE_LOST``; :class:`~flexlink_tools.loss_tally.LossTally` says what it covers).
+Loss is counted: every subscription's rmw ``RMW_EVENT_MESSAGE_LOST`` total is polled
+(:class:`~flexlink_common.ros_loss.LossWatch` says why not through an event callback;
+:class:`~flexlink_tools.loss_tally.LossTally` says what the total covers).
 The totals are in the one-line summary logged at the end and in ``metadata.yaml``:
 ``custom_data`` ``messages_lost`` (all topics) and ``messages_lost_by_topic`` (a JSON object of
 topic name to count).
@@ -40,12 +41,12 @@ from typing import Any
 from flexlink_common.param_table import config_from
 from flexlink_common.ros_executor import run_node, spin, take_pending
 from flexlink_common.ros_logging import node_logger
+from flexlink_common.ros_loss import LossWatch
 from flexlink_common.ros_params import declare_table
 from flexlink_common.validation import shown_name
 from rclpy._rclpy_pybind11 import RCLError  # defined there only
 from rclpy.clock import Clock, ClockChange, ClockType, JumpThreshold, ROSClock, TimeJump
 from rclpy.duration import Duration
-from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
 from rclpy.node import Node
@@ -80,6 +81,7 @@ class Recorder(Node):
                                                    flush_period_s=self._config.flush_period_s)
         self._pending: list[tuple[int, bytes]] = []  # received before the first clock reading
         self._lost = LossTally()
+        self._loss = LossWatch(self)
         self.failed = False  # a write failed: the bag is left for bag-recover
         self._log_clock = LogClock()
         # The node clock's reading while it is on ROS time (/clock), None on system time; kept
@@ -163,17 +165,13 @@ class Recorder(Node):
         def on_raw(data: bytes) -> None:
             self._on_raw(channel, data)
 
-        def on_lost(info: Any) -> None:
-            self._lost.update(topic, info.total_count)
+        def on_lost(total: int) -> None:
+            self._lost.update(topic, total)
 
-        try:
-            subscription = self.create_subscription(
-                msg_class, topic, on_raw, qos, raw=True,
-                event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
-            self._lost.add_topic(topic, reported=True)
-        except UnsupportedEventTypeError:
-            subscription = self.create_subscription(msg_class, topic, on_raw, qos, raw=True)
-            self._lost.add_topic(topic, reported=False)
+        subscription = self.create_subscription(msg_class, topic, on_raw, qos, raw=True)
+        reported = self._loss.watch(subscription, on_lost)
+        self._lost.add_topic(topic, reported=reported)
+        if not reported:
             node_logger(self).warning(f'{topic}: this rmw does not report lost messages')
         self._takes.append((subscription, on_raw))
         node_logger(self).info(f'{topic}: {msgtype}, {qos.reliability.name.lower()}')
@@ -261,6 +259,7 @@ class Recorder(Node):
     def destroy_node(self) -> None:
         """Close the bag before the node goes (run_node calls this on every exit)."""
         self.close()
+        self._loss.destroy()
         super().destroy_node()  # type: ignore[no-untyped-call]  # rclpy leaves it unannotated
 
     def record(self) -> int:
@@ -283,6 +282,7 @@ class Recorder(Node):
         if self._writer is None:
             return
         self._take_pending()  # what arrived but was not taken yet
+        self._loss.poll()  # the totals up to now, for the summary
         writer = self._writer
         if writer is None:
             return  # a write of those failed
