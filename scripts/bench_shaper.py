@@ -257,11 +257,23 @@ def ros_environment() -> Iterator[dict[str, str]]:
         yield loopback_env({**os.environ, 'ROS_DOMAIN_ID': str(domain), RANGE: 'LOCALHOST'})
 
 
-def start(argv: list[str], env: dict[str, str], stdout: int,
-          text: bool = False) -> subprocess.Popen[Any]:
-    """Start a child in its own process group (a background child ignores SIGINT otherwise)."""
-    return subprocess.Popen(argv, env=env, start_new_session=True, stderr=subprocess.DEVNULL,
-                            stdout=stdout, text=text)
+def start(argv: list[str], env: dict[str, str], stdout: int, text: bool = False,
+          log: Path | None = None) -> subprocess.Popen[Any]:
+    """Start a child in its own process group (a background child ignores SIGINT otherwise).
+
+    Its stderr goes to ``log`` (for `child_state`), or nowhere.
+    """
+    with open(log, 'w') if log else contextlib.nullcontext(subprocess.DEVNULL) as stderr:
+        return subprocess.Popen(argv, env=env, start_new_session=True, stderr=stderr,
+                                stdout=stdout, text=text)
+
+
+def child_state(name: str, proc: subprocess.Popen[Any], log: Path) -> str:
+    """Return one phrase on a child for a failure line: running or its status, its last line."""
+    status = proc.poll()
+    lines = log.read_text(errors='replace').strip().splitlines() if log.exists() else []
+    return (f'{name} {"running" if status is None else f"exited {status}"}'
+            + (f' ({lines[-1].strip()})' if lines else ''))
 
 
 def stop(proc: subprocess.Popen[Any]) -> None:
@@ -313,13 +325,17 @@ def measure(target: str, rate_hz: float, duration_s: float, setup: Setup = Setup
     settle_s, joins = setup.settle_s, setup.joins
     with ros_environment() as env, tempfile.TemporaryDirectory() as tmp:
         sent_file, got_file = str(Path(tmp) / 'sent.npy'), str(Path(tmp) / 'got.npy')
-        procs = [start(node_command(target, setup.params), env, stdout=subprocess.DEVNULL)]
+        node_log, receiver_log = Path(tmp) / 'node.log', Path(tmp) / 'receiver.log'
+        procs = [start(node_command(target, setup.params), env, stdout=subprocess.DEVNULL,
+                       log=node_log)]
         try:
             receiver = start([sys.executable, str(SCRIPT), '--child', 'receive', got_file],
-                             env, stdout=subprocess.PIPE, text=True)
+                             env, stdout=subprocess.PIPE, text=True, log=receiver_log)
             procs.append(receiver)
             if not ready(receiver):
-                msg = f"{target}: the receiver never saw the node's cmd_accel"
+                msg = (f"{target}: the receiver never saw the node's cmd_accel (waited up to "
+                       f"{DISCOVERY_TIMEOUT_S:g} s): {child_state('node', procs[0], node_log)}, "
+                       f"{child_state('receiver', receiver, receiver_log)}")
                 raise SystemExit(msg)
             publisher = start([sys.executable, str(SCRIPT), '--child', 'publish', str(rate_hz),
                                str(duration_s), sent_file, str(settle_s)], env,
