@@ -125,3 +125,33 @@ def test_a_stopped_reader_gets_every_answer_sent_before_the_stop(stop_signal, st
             os.kill(reader.pid, signal.SIGCONT)
             reader.kill()
             reader.wait()
+
+
+def test_a_node_prints_every_threads_stack_on_sigusr1_and_keeps_running(start_executable,
+                                                                        ros_node) -> None:
+    """``kill -USR1`` on a node: its threads' Python stacks go to stderr, it goes on serving."""
+    from flexlink_common.process_signals import STACKS_SIGNAL
+
+    shaper = start_executable('flexlink_shaper', 'shaper_node', '-r', '__ns:=/stacks')
+    assert ros_node.spin_until(lambda: ros_node.node.count_publishers('/stacks/cmd_accel') > 0,
+                               DISCOVERY_TIMEOUT_S), shaper.log()
+    os.kill(shaper.popen.pid, STACKS_SIGNAL)
+    assert ros_node.spin_until(lambda: 'ros_executor.py' in shaper.log(), 10.0), shaper.log()
+    assert 'Current thread' in shaper.log() and '(most recent call first)' in shaper.log()
+    assert shaper.running()
+    assert shaper.stop() == 0
+
+
+def test_a_stop_that_times_out_leaves_the_nodes_stacks_in_its_log(start_executable,
+                                                                  ros_node) -> None:
+    """RosProcess.stop past its timeout sends STACKS_SIGNAL before the SIGKILL.
+
+    A timeout of 0 s runs out while the node is still leaving its spin loop: the stacks it
+    prints then are those of its stop.
+    """
+    shaper = start_executable('flexlink_shaper', 'shaper_node', '-r', '__ns:=/stuck')
+    assert ros_node.spin_until(lambda: ros_node.node.count_publishers('/stuck/cmd_accel') > 0,
+                               DISCOVERY_TIMEOUT_S), shaper.log()
+    status = shaper.stop(timeout_s=0.0)
+    assert '(most recent call first)' in shaper.log(), (status, shaper.log())
+    assert status in (0, -signal.SIGKILL)

@@ -51,7 +51,7 @@ def test_a_node_thread_serves_until_its_own_stop_and_ends_with_0(ros_node) -> No
         assert ros_node.get_remote('/second/shaper_node', ['shaper_type'],
                                    timeout_s=WAIT_S) == ['ei2']
     finally:
-        assert second.stop() == 0
+        assert second.stop() == 0, second.log()
         first.stop()
 
 
@@ -109,7 +109,7 @@ def test_a_node_that_ignores_the_stop_is_shut_down_under_it(ros_domain) -> None:
 
     thread = NodeThread('deaf', lambda context: Node('deaf', context=context), deaf)
     start = time.monotonic()
-    assert thread.stop(timeout_s=0.2) == 0
+    assert thread.stop(timeout_s=0.2) == 0, thread.log()
     assert thread.poll() == 0 and not thread.context.ok()
     assert time.monotonic() - start < WAIT_S
 

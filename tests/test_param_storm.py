@@ -255,4 +255,4 @@ def test_a_storm_of_live_changes_loses_no_command(storm_link) -> None:
     last = link.status[-1]
     assert (last.rejected_inputs, last.far_stamped_inputs, last.lost_inputs) == (0, 0, 0)
     assert link.proc.popen.poll() is None
-    assert link.proc.stop() == 0
+    assert link.proc.stop() == 0, link.proc.log()

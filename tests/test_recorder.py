@@ -307,7 +307,7 @@ def record_on_sim_time(tmp_path, start_executable, ros_node, ns: str, count: int
             return False
     assert ros_node.spin_until(enough, TIMEOUT_S), rec.log() + sim.log()
     sim.stop()
-    assert rec.stop() == 0
+    assert rec.stop() == 0, rec.log()
     return read_bag(bag)[f'{ns}/link_state']
 
 
@@ -359,7 +359,7 @@ def test_lost_messages_are_counted(tmp_path, start_executable, ros_node) -> None
         ros_node.spin_until(lambda: False, 0.3)
     assert ros_node.spin_until(lambda: sum(stream_counts(bag).values()) > 0, TIMEOUT_S)
     # its stop takes in and writes the queued burst (32 kB each), after the hand-over
-    assert proc.stop(TIMEOUT_S) == 0
+    assert proc.stop(TIMEOUT_S) == 0, proc.log()
     summary = [line for line in proc.log().splitlines() if 'closed' in line][-1]
     match = re.search(r'\((\d+) lost before reaching the recorder: (\S+) (\d+)\)', summary)
     assert match, summary

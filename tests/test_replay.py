@@ -101,7 +101,7 @@ def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_no
     assert ros_node.spin_until(recorded_enough, TIMEOUT_S), rec1.log() + sim.log() + gen.log()
     gen.stop()
     sim.stop()
-    assert rec1.stop() == 0
+    assert rec1.stop() == 0, rec1.log()
     recorded = read_raw(first)
 
     rec2 = recorder(start_executable, '/again', again)
@@ -121,7 +121,7 @@ def test_replay_re_records_identical_payloads(tmp_path, start_executable, ros_no
     def all_replayed() -> bool:
         return sum(counts(again).values()) >= len(recorded.messages)
     assert ros_node.spin_until(all_replayed, TIMEOUT_S), rec2.log()
-    assert rec2.stop() == 0
+    assert rec2.stop() == 0, rec2.log()
     replayed = read_raw(again)
 
     assert set(replayed.msgtypes) == {'/again/link_state', '/again/cmd_accel_raw'}

@@ -206,7 +206,7 @@ def test_bad_input_is_dropped_counted_and_the_node_lives(process_link) -> None:
     assert 'dropped command' in link.status[-1].last_rejection
     assert all(all(math.isfinite(v) for v in _vector(m)) for m in link.shaped)
     assert link.proc.running()
-    assert link.proc.stop() == 0
+    assert link.proc.stop() == 0, link.proc.log()
 
 
 PARAMS_FILE = str(Path(get_package_share_directory('flexlink_shaper')) / 'config'

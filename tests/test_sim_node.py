@@ -165,7 +165,7 @@ def test_parameters_live_and_rejected(sim_process, ros_node) -> None:
     assert good[0].successful is True
     assert ros_node.spin_until(lambda: states[-1].natural_frequencies[0] < 0.95 * base_hz,
                                TIMEOUT_S), states[-1].natural_frequencies
-    assert proc.stop() == 0
+    assert proc.stop() == 0, proc.log()
 
 
 def test_model_change_that_would_buckle_the_held_command_is_refused(sim, ros_node) -> None:

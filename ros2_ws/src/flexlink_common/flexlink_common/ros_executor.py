@@ -10,6 +10,7 @@ has their CPU per run with either), and scripts/bench_shaper.py measures shaper_
 an events relay.
 """
 
+import faulthandler
 import signal
 import sys
 import threading
@@ -33,13 +34,12 @@ from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 
 from flexlink_common.errors import FlexlinkError
+from flexlink_common.process_signals import STACKS_SIGNAL, STOP_SIGNALS
 from flexlink_common.ros_logging import warm_caller_lookup
 
 NodeT = TypeVar('NodeT', bound=Node)
 
 EXECUTOR_POLL_S = 0.1  # wake-up period of the spin_once loop, to notice a stop request [s]
-#: What stops an executable: Ctrl-C, and what ``ros2 launch`` sends after its SIGINT timeout.
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: Longest wait at exit for the reliable readers to acknowledge what the node published [s]:
 #: the 5 s ``ros2 launch`` leaves between its SIGINT and its SIGTERM.
 HANDOVER_TIMEOUT_S = 5.0
@@ -157,6 +157,7 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
     ``rclpy.try_shutdown``;
     ignore the stop signals until the process exits. It is a process's main
     (:class:`flexlink_common.ros_node_thread.NodeThread` runs a node the same way in a thread).
+    From the start, ``STACKS_SIGNAL`` (SIGUSR1) prints every thread's Python stack to stderr.
 
     The stop signals only request a stop (:func:`running`): rclpy's own handler shuts the
     context down at once, and a node's publishers can then neither publish (a callback under
@@ -195,6 +196,7 @@ def run_node(make_node: Callable[[], NodeT], name: str, args: list[str] | None =
     # that SIGINT (status -2).
     for signum in STOP_SIGNALS:
         signal.signal(signum, _on_stop_signal)
+    faulthandler.register(STACKS_SIGNAL, all_threads=True)  # where a hung node is stuck
     node = None
     status = 0
     try:

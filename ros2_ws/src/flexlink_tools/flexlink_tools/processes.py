@@ -25,10 +25,12 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+from flexlink_common.process_signals import STACKS_SIGNAL
 
 from flexlink_tools.errors import FlexlinkError
 
 DEFAULT_STOP_TIMEOUT_S = 10.0
+STACKS_WAIT_S = 2.0  # for a hung node's stacks to reach its log, before the SIGKILL [s]
 #: ``PR_SET_PDEATHSIG`` of Linux's prctl(2) (``<linux/prctl.h>``).
 PR_SET_PDEATHSIG = 1
 #: What a child gets when its parent dies: SIGINT, the clean shutdown (bags are closed).
@@ -143,6 +145,9 @@ class RosProcess:
     def stop(self, timeout_s: float = DEFAULT_STOP_TIMEOUT_S) -> int:
         """SIGINT the group and wait; SIGKILL it if it has not exited in time.
 
+        Before the SIGKILL, ``STACKS_SIGNAL`` and ``STACKS_WAIT_S``: a flexlink node writes
+        every thread's stack into the log, which then says where it hung.
+
         Returns
         -------
         int
@@ -153,6 +158,10 @@ class RosProcess:
             try:
                 self.popen.wait(timeout=timeout_s)
             except subprocess.TimeoutExpired:
+                with contextlib.suppress(ProcessLookupError):  # the node, not its group
+                    os.kill(self.popen.pid, STACKS_SIGNAL)
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    self.popen.wait(timeout=STACKS_WAIT_S)
                 self.signal(signal.SIGKILL)
                 self.popen.wait()
         if not self._log.closed:
