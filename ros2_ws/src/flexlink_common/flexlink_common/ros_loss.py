@@ -23,8 +23,12 @@ So the event is created here and never given to an executor: with no callback ar
 not ask Fast DDS for sample-lost callbacks (the DataReader listener's status mask leaves it
 out), the receive thread never takes the rmw event's mutex, and a take only reads the
 DataReader's status. :class:`LossWatch` takes each watched event on a steady timer of its node
-(``LOSS_POLL_PERIOD_S``) and hands a total that grew to its callback; a node that reports its
-totals at the end (the recorder's summary) polls once more first.
+(``LOSS_POLL_PERIOD_S``), or when its node calls :meth:`LossWatch.poll` from a periodic timer
+it has anyway (each wake-up of an idle node costs it more than the takes: shaper_node idle used
+1.2 % of a core without the watch, 1.8 % with a 10 Hz timer of its own for it, 1.4 % polled from
+its 20 Hz look for stranded inputs; 30 s each), and hands a total that grew to
+its callback; a node that reports its totals at the end (the recorder's summary) polls once
+more first.
 """
 
 from collections.abc import Callable
@@ -51,17 +55,18 @@ class _Watched:
 
 
 class LossWatch:
-    """The lost-message totals of a node's subscriptions, polled on a steady timer.
+    """The lost-message totals of a node's subscriptions, polled on a steady timer or by the node.
 
     ``on_lost(total)`` gets a subscription's total lost [messages] since it was created, each
     time a poll finds it grew. :meth:`unwatch` before destroying a watched subscription, and
     :meth:`destroy` before destroying the node (the events hold their subscriptions).
     """
 
-    def __init__(self, node: Node, period_s: float = LOSS_POLL_PERIOD_S) -> None:
+    def __init__(self, node: Node, period_s: float | None = LOSS_POLL_PERIOD_S) -> None:
+        """Watch on a steady timer of ``period_s`` [s]; None: the node calls :meth:`poll`."""
         self._watched: list[_Watched] = []
-        self._timer = node.create_timer(period_s, self.poll,
-                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._timer = None if period_s is None else node.create_timer(
+            period_s, self.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def watch(self, subscription: Subscription, on_lost: Callable[[int], None]) -> bool:
         """Watch ``subscription``'s lost messages; False if its rmw does not report them."""
@@ -97,7 +102,8 @@ class LossWatch:
 
     def destroy(self) -> None:
         """Stop the timer and destroy every event, the node's destroy_node's first step."""
-        self._timer.cancel()
+        if self._timer is not None:
+            self._timer.cancel()
         for watched in self._watched:
             watched.event.destroy_when_not_in_use()
         self._watched.clear()

@@ -164,7 +164,7 @@ class ShaperNode(Node):
         self._output_ns = 0  # stream time of the last output: the tail continues after it
         self._change_due_ns = 0  # steady time from which the next change may go in [ns]
         self._limits()
-        self._loss = LossWatch(self)
+        self._loss = LossWatch(self, period_s=None)  # polled by the periodic look
         self._status_pub = self.create_publisher(ShaperStatus, 'shaper_status',
                                                  qos.command_qos())
         self._pub, self._sub = self._make_topics()
@@ -414,8 +414,9 @@ class ShaperNode(Node):
         """Answer the inputs the executor left in the queue (`ros_executor.take_pending`).
 
         The /clock messages waiting first (`ros_executor.take_pending_clock`): the inputs are
-        timed on the newest clock.
+        timed on the newest clock. Then the lost-input total (`ros_loss.LossWatch.poll`).
         """
+        self._loss.poll()
         take_pending_clock(self)
         taken = take_pending(self._sub, self._callback)
         if taken:

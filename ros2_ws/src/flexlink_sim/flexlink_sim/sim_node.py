@@ -147,7 +147,7 @@ class SimNode(Node):
             (self.create_subscription(WrenchStamped, 'base_force', self._on_force, depth,
                                       qos_overriding_options=qos.overridable()),
              self._on_force)]
-        self._loss = LossWatch(self)
+        self._loss = LossWatch(self, period_s=None)  # polled by the periodic look
         self._loss.watch(self._subs[0][0], lambda n: self._on_lost(topic, n))
         self._loss.watch(self._subs[1][0], lambda n: self._on_lost('base_force', n))
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -305,7 +305,11 @@ class SimNode(Node):
                                   throttle_duration_sec=WARN_THROTTLE_S)
 
     def _take_stranded(self) -> None:
-        """Take the commands the executor left in the queues (`ros_executor.take_pending`)."""
+        """Take the commands the executor left in the queues (`ros_executor.take_pending`).
+
+        And the lost-command totals (`ros_loss.LossWatch.poll`).
+        """
+        self._loss.poll()
         for subscription, callback in self._subs:
             take_pending(subscription, callback)
 
