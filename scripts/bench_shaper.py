@@ -316,12 +316,30 @@ class Setup:
     joins: int = 0  # participants joining the domain during the stream [-]
 
 
+class NeverMatchedError(Exception):
+    """The receiver never saw the node's output: the run did not start, nothing was measured."""
+
+
 def measure(target: str, rate_hz: float, duration_s: float, setup: Setup = Setup()) -> Result:
     """Run publisher -> node -> receiver once, each in its own process; match the stamps.
 
     ``setup.joins`` participants join the domain during the stream, at k / (joins + 1) of its
-    length (k = 1 ... joins), each for `JOINER_LIFE_S`.
+    length (k = 1 ... joins), each for `JOINER_LIFE_S`. A run whose receiver never saw the
+    node (no stream was sent yet) is started once more, in a domain of its own, after one
+    line on stderr naming the children's states; a second such failure ends the benchmark.
     """
+    try:
+        return measure_once(target, rate_hz, duration_s, setup)
+    except NeverMatchedError as err:
+        print(f'{err}; starting the run again', file=sys.stderr, flush=True)
+    try:
+        return measure_once(target, rate_hz, duration_s, setup)
+    except NeverMatchedError as err:
+        raise SystemExit(str(err)) from None
+
+
+def measure_once(target: str, rate_hz: float, duration_s: float, setup: Setup) -> Result:
+    """One attempt of `measure`; NeverMatchedError if the receiver never saw the node's output."""
     settle_s, joins = setup.settle_s, setup.joins
     with ros_environment() as env, tempfile.TemporaryDirectory() as tmp:
         sent_file, got_file = str(Path(tmp) / 'sent.npy'), str(Path(tmp) / 'got.npy')
@@ -336,7 +354,7 @@ def measure(target: str, rate_hz: float, duration_s: float, setup: Setup = Setup
                 msg = (f"{target}: the receiver never saw the node's cmd_accel (waited up to "
                        f"{DISCOVERY_TIMEOUT_S:g} s): {child_state('node', procs[0], node_log)}, "
                        f"{child_state('receiver', receiver, receiver_log)}")
-                raise SystemExit(msg)
+                raise NeverMatchedError(msg)
             publisher = start([sys.executable, str(SCRIPT), '--child', 'publish', str(rate_hz),
                                str(duration_s), sent_file, str(settle_s)], env,
                               stdout=subprocess.PIPE, text=True)

@@ -59,3 +59,28 @@ def test_bench_shaper_reports_both_nodes_against_the_relay_of_the_same_run():
         assert rows['relay (events)', run][-3:-1] == ['1.00', '1.00']
     limits = [line for line in done.stdout.splitlines() if '0 loss up to' in line]
     assert len(limits) == 2 and limits[0].startswith('relay (events)'), done.stdout
+
+
+def test_a_run_that_never_started_is_started_once_more(script_module, monkeypatch,
+                                                        capsys) -> None:
+    """The receiver never saw the node: one line, one more attempt; twice: the line ends it."""
+    bench = script_module('bench_shaper')
+    attempts: list[str] = []
+    outcomes = ['never', 'result']
+
+    def once(target, rate_hz, duration_s, setup):
+        attempts.append(target)
+        if outcomes.pop(0) == 'never':
+            msg = f"{target}: the receiver never saw the node's cmd_accel"
+            raise bench.NeverMatchedError(msg)
+        return 'measured'
+
+    monkeypatch.setattr(bench, 'measure_once', once)
+    assert bench.measure('relay (events)', 1000.0, 1.0) == 'measured'
+    assert attempts == ['relay (events)'] * 2
+    assert capsys.readouterr().err == ("relay (events): the receiver never saw the node's "
+                                       'cmd_accel; starting the run again\n')
+    outcomes[:] = ['never', 'never']
+    with pytest.raises(SystemExit, match=r"never saw the node's cmd_accel$"):
+        bench.measure('relay (events)', 1000.0, 1.0)
+    assert len(attempts) == 4
