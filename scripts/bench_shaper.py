@@ -48,13 +48,14 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from cli_common import OneLineArgumentParser, cpu_time_s
+from ros_isolation import loopback_domain_env
 
 SCRIPT = Path(__file__).resolve()
 NS_PER_S = 1_000_000_000
@@ -63,7 +64,7 @@ DISCOVERY_TIMEOUT_S = 30.0  # DDS discovery took up to 3.5 s on 2 loaded cores [
 #: past the middleware's reaction to the publisher joining the domain. Over Fast DDS's shared
 #: memory a node joining stalls a running stream once, for 1/3 s, 1.3 to 3.2 s later, in
 #: about half the joins, through any node (``--joins`` measures it; the project's loopback
-#: profile has no shared memory); with 0.5 s, about one run in four held the publisher's own
+#: profile keeps shared memory); with 0.5 s, about one run in four held the publisher's own
 #: stall, with 4 s none in 16 (docs/design/shaper_performance.md). ``--settle-s`` sets it.
 SETTLE_S = 4.0
 WARMUP_PERIOD_S = 0.05  # one warm-up message per this, until one comes back [s]
@@ -247,16 +248,6 @@ def pooled(results: Sequence[Result]) -> Result:
                   min(r.send_rate_hz for r in results), sum(r.node_cpu_s for r in results))
 
 
-@contextlib.contextmanager
-def ros_environment() -> Iterator[dict[str, str]]:
-    """Reserve a ROS domain for one run and keep discovery on the loopback."""
-    import domain_coordinator
-    from ros_isolation import RANGE, loopback_env
-
-    with domain_coordinator.domain_id() as domain:
-        yield loopback_env({**os.environ, 'ROS_DOMAIN_ID': str(domain), RANGE: 'LOCALHOST'})
-
-
 def start(argv: list[str], env: dict[str, str], stdout: int, text: bool = False,
           log: Path | None = None) -> subprocess.Popen[Any]:
     """Start a child in its own process group (a background child ignores SIGINT otherwise).
@@ -341,7 +332,7 @@ def measure(target: str, rate_hz: float, duration_s: float, setup: Setup = Setup
 def measure_once(target: str, rate_hz: float, duration_s: float, setup: Setup) -> Result:
     """One attempt of `measure`; NeverMatchedError if the receiver never saw the node's output."""
     settle_s, joins = setup.settle_s, setup.joins
-    with ros_environment() as env, tempfile.TemporaryDirectory() as tmp:
+    with loopback_domain_env() as env, tempfile.TemporaryDirectory() as tmp:
         sent_file, got_file = str(Path(tmp) / 'sent.npy'), str(Path(tmp) / 'got.npy')
         node_log, receiver_log = Path(tmp) / 'node.log', Path(tmp) / 'receiver.log'
         procs = [start(node_command(target, setup.params), env, stdout=subprocess.DEVNULL,

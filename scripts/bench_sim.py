@@ -32,13 +32,12 @@ Nothing is asserted.
 """
 
 import argparse
-import contextlib
 import math
 import os
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -49,6 +48,7 @@ from flexlink_sim.beam import BeamModel, BeamSpec, ModalState
 from flexlink_sim.beam_spec import MAX_NUM_MODES
 from flexlink_sim.config import PARAMS_BY_NAME, SimConfig
 from numpy.typing import NDArray
+from ros_isolation import loopback_domain_env
 from scipy.integrate import solve_ivp
 
 DT_S = 1e-3
@@ -292,18 +292,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 # ---------------------------------------------------------------------------- the node
 
-@contextlib.contextmanager
-def ros_domain() -> Iterator[int]:
-    """Reserve a ROS domain of this run's own and keep discovery on the loopback."""
-    import domain_coordinator
-    from ros_isolation import RANGE, loopback_env
-
-    with domain_coordinator.domain_id() as domain:
-        os.environ.update(loopback_env({**os.environ, 'ROS_DOMAIN_ID': str(domain),
-                                        RANGE: 'LOCALHOST'}))
-        yield domain
-
-
 def bench_node(factors: Sequence[float], window_s: float) -> None:
     """Run sim_node as the time source at each factor; print the factor achieved and CPU."""
     import rclpy
@@ -317,7 +305,8 @@ def bench_node(factors: Sequence[float], window_s: float) -> None:
     print(f'sim_node (installed executable) as the time source, {rate_hz:g} Hz steps, '
           f'N = {SimConfig().num_modes}, no command, {window_s:g} s of wall time each:')
     print(f'  {"real_time_factor":>16} {"achieved x":>11} {"steps/s":>10} {"CPU [cores]":>12}')
-    with ros_domain(), tempfile.TemporaryDirectory() as logs:
+    with loopback_domain_env() as env, tempfile.TemporaryDirectory() as logs:
+        os.environ.update(env)  # this process's node and sim_node's, in the reserved domain
         for factor in factors:
             rclpy.init()
             node = rclpy.create_node('bench_sim_clock')

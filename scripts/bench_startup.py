@@ -10,7 +10,6 @@ Run: ``scripts/flexlink python scripts/bench_startup.py --started`` (docs/design
 """
 
 import argparse
-import os
 import resource
 import subprocess
 import sys
@@ -81,12 +80,9 @@ def report(name: str, cpu_s: float, bare_s: float) -> None:
 
 def bench_started(python: str, repeats: int, bare_s: float) -> None:
     """Print a row per `STARTED` node: CPU to import, build and destroy it."""
-    import domain_coordinator
-    from ros_isolation import RANGE, loopback_env
+    from ros_isolation import loopback_domain_env
 
-    with domain_coordinator.domain_id() as domain:
-        env = loopback_env({**os.environ, RANGE: 'LOCALHOST'})
-        env['ROS_DOMAIN_ID'] = str(domain)
+    with loopback_domain_env() as env:
         for module, cls, params in STARTED:
             code = BUILD_NODE.format(module=module, cls=cls, params=params)
             shown = ', '.join(f'{k}={v}' for k, v in params.items()) or 'defaults'

@@ -1,7 +1,7 @@
 """The environment that keeps flexlink's ROS processes to themselves on this host.
 
-Two things, used by ``scripts/flexlink`` (for every command, and ``env``) and by the test
-harness (``conftest.py``):
+Three things, used by ``scripts/flexlink`` (for every command, and ``env``), its benchmarks
+and the test harness (``conftest.py``):
 
 - :func:`loopback_env`: discovery and data on the loopback interface only. When the range
   asked for is ``LOCALHOST`` (the default here) and the RMW is Fast DDS, the processes get the
@@ -12,6 +12,8 @@ harness (``conftest.py``):
   comment has the details). Another range (``SUBNET`` for two hosts), another RMW, a
   profile of the user's own, or ``FLEXLINK_LOOPBACK_PROFILE=0`` (see ``SWITCH``) is left
   alone.
+- :func:`loopback_domain_env`: the same for a benchmark's processes, in a ``ROS_DOMAIN_ID``
+  reserved for them, on the loopback whatever range the caller's environment asks for.
 - :func:`run_in_own_domain` (this file's command line): run a command with a ``ROS_DOMAIN_ID``
   of its own, reserved with ``domain_coordinator`` for as long as the command runs (the
   mechanism ament_cmake_ros and the test harness use), so that a demo never sees another run.
@@ -25,7 +27,7 @@ import os
 import signal
 import subprocess
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
 PROFILE = Path(__file__).resolve().parent.parent / 'config' / 'fastdds_localhost.xml'
@@ -55,6 +57,22 @@ def loopback_env(env: Mapping[str, str]) -> dict[str, str]:
             out[var] = str(PROFILE)
         out[RANGE] = 'SUBNET'
     return out
+
+
+@contextlib.contextmanager
+def loopback_domain_env() -> Iterator[dict[str, str]]:
+    """Reserve a ROS domain; yield this process's environment with it, on the loopback.
+
+    ``ROS_DOMAIN_ID`` is the reserved domain (``domain_coordinator``, until the block ends),
+    and the range is ``LOCALHOST`` whatever this environment asked for, through
+    :func:`loopback_env`: a benchmark's processes never leave the host.
+    """
+    import domain_coordinator
+
+    with domain_coordinator.domain_id() as domain:
+        env = loopback_env({**os.environ, RANGE: 'LOCALHOST'})
+        env['ROS_DOMAIN_ID'] = str(domain)
+        yield env
 
 
 def run_in_own_domain(argv: Sequence[str]) -> int:

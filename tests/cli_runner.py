@@ -75,3 +75,11 @@ def run_script(script: str, *args: str) -> subprocess.CompletedProcess[str]:
                                                     w.lineno, w.line))
     return subprocess.CompletedProcess([str(SCRIPTS / script), *args], status,
                                        stdout.getvalue(), stderr.getvalue())
+
+
+def assert_refused_in_one_line(done: subprocess.CompletedProcess[str], named: str) -> None:
+    """Assert argparse's kind of refusal: status 2, one stderr line naming ``named``, no stdout."""
+    assert done.returncode == 2, done.stdout + done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and named in lines[0], done.stderr
+    assert done.stdout == ''

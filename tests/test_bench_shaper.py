@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.cli_runner import assert_refused_in_one_line
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -26,10 +28,7 @@ def test_runs_it_cannot_honour_are_refused_in_one_line(args: list[str], named: s
     done = subprocess.run([sys.executable, str(ROOT / 'scripts' / 'bench_shaper.py'), *args],
                           capture_output=True, text=True, env=dict(os.environ), timeout=60,
                           check=False)
-    assert done.returncode == 2
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and named in lines[0], done.stderr
-    assert done.stdout == ''
+    assert_refused_in_one_line(done, named)
 
 
 @pytest.mark.long_running(33)  # its wall time on 2 cores [s]

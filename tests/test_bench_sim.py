@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.cli_runner import assert_refused_in_one_line
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -27,11 +29,7 @@ def _bench(*args: str) -> subprocess.CompletedProcess:
     (['--node-window-s', '0'], '--node-window-s'),
 ])
 def test_settings_it_cannot_honour_are_refused_in_one_line(args: list[str], named: str) -> None:
-    done = _bench(*args)
-    assert done.returncode == 2
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and named in lines[0], done.stderr
-    assert done.stdout == ''
+    assert_refused_in_one_line(_bench(*args), named)
 
 
 def test_rates_as_ratios_to_real_time_and_the_node_in_one_run() -> None:

@@ -201,6 +201,20 @@ def test_demo_runs_in_a_domain_of_its_own(ros_domain) -> None:
     assert profile == str(ros_isolation.PROFILE)
 
 
+def test_a_benchmark_domain_is_reserved_and_kept_on_the_loopback(monkeypatch,
+                                                                 ros_domain) -> None:
+    """loopback_domain_env: a reserved domain, and the loopback even if SUBNET was asked."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
+    monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE', raising=False)
+    monkeypatch.delenv('FASTDDS_DEFAULT_PROFILES_FILE', raising=False)
+    with ros_isolation.loopback_domain_env() as env:
+        assert 1 <= int(env['ROS_DOMAIN_ID']) <= 100
+        assert int(env['ROS_DOMAIN_ID']) != ros_domain  # reserved by this run's tests
+        assert env['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(ros_isolation.PROFILE)
+        assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'  # the profile's way to it
+    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'  # this process untouched
+
+
 def test_flexlink_demo_goes_through_the_own_domain_runner(monkeypatch, ros_domain) -> None:
     monkeypatch.setenv('FLEXLINK_VENV', sys.prefix)
     flexlink = _load('flexlink_cli', ROOT / 'scripts' / 'flexlink')
